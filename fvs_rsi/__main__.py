@@ -1,0 +1,3 @@
+from fvs_rsi.cli import main
+
+raise SystemExit(main())

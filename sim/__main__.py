@@ -1,0 +1,3 @@
+from sim.emulator_cli import main
+
+raise SystemExit(main())
