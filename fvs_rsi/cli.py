@@ -15,6 +15,7 @@ from fvs_rsi.logs import configure_logging
 # name -> module under fvs_rsi.commands
 COMMANDS: dict[str, str] = {
     "rsi-config": "rsi_config",
+    "serve": "serve",
 }
 
 

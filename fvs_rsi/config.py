@@ -66,7 +66,7 @@ class PoscorrLimits(_Model):
 
 class RsiConfig(_Model):
     host: str = "0.0.0.0"
-    port: Annotated[int, Field(ge=1, le=65535)] = 49152
+    port: Annotated[int, Field(ge=0, le=65535)] = 49152  # 0 = any free port (tests, demo)
     allowed_robots: list[str] = Field(default_factory=list)
     sentype: str = "ImFree"
     correction_frame: Literal["base", "tool"] = "base"
@@ -133,7 +133,9 @@ class CameraConfig(_Model):
 
 
 class SyntheticVisionConfig(_Model):
-    hole: PoseConfig = PoseConfig()
+    # The hole frame in robot BASE. Default: a wall 2.4 m in front of the robot (hole axis = base
+    # +X, into the wall; its x axis = base -Z, the reference direction), 1.1 m up.
+    hole: PoseConfig = PoseConfig(x=2.4, y=0.0, z=1.1, a=0.0, b=90.0, c=0.0)
     hole_radius: Annotated[float, Field(gt=0.001, le=0.5)] = 0.02
     noise: bool = True
     seed: int = 0

@@ -17,9 +17,12 @@ from collections.abc import Sequence
 import numpy as np
 
 # Below this |cos B| the Z-Y-X decomposition is at gimbal lock (B = ±90°): A and C are no longer
-# separable, so A takes the whole rotation about the common axis and C is 0. The round trip of the
-# *matrix* stays exact; the angles are one of infinitely many valid readings.
-_GIMBAL_EPS = 1e-9
+# separable, so A takes the whole rotation about the common axis and C is (about) 0. That reading
+# moves the matrix by about |cos B|, so the threshold sits at rounding level (cos 90° in floats is
+# 6e-17); above it C is computed from the matrix with A's rotation taken out, which keeps the
+# round trip of the *matrix* exact however close B is to ±90°. The angles are one of infinitely
+# many valid readings there.
+_GIMBAL_EPS = 1e-15
 
 
 def rot_x_deg(angle_deg: float) -> np.ndarray:
@@ -52,7 +55,7 @@ def abc_to_matrix(a_deg: float, b_deg: float, c_deg: float) -> np.ndarray:
 
 
 def matrix_to_abc(rot: np.ndarray) -> tuple[float, float, float]:
-    """KUKA A, B, C in degrees (A, C in (-180, 180], B in [-90, 90]) of a rotation matrix."""
+    """KUKA A, B, C in degrees (A, C in [-180, 180], B in [-90, 90]) of a rotation matrix."""
     r = rot
     # cos B from the first column's XY part keeps full precision near B = ±90°, where asin(-r20)
     # would lose half the digits.
@@ -60,11 +63,15 @@ def matrix_to_abc(rot: np.ndarray) -> tuple[float, float, float]:
     b = math.atan2(-r[2][0], cb)
     if cb > _GIMBAL_EPS:
         a = math.atan2(r[1][0], r[0][0])
-        c = math.atan2(r[2][1], r[2][2])
     else:
-        # sin B = ±1: R = Rz(A ∓ C)·Ry(±90°) only through A ∓ C; choose C = 0.
+        # sin B = ±1: R = Rz(A ∓ C)·Ry(±90°) only through A ∓ C; A takes it all.
         a = math.atan2(-r[0][1], r[1][1])
-        c = 0.0
+    # C from Rz(A)ᵀ·R = Ry(B)·Rx(C), whose row 1 is (0, cos C, −sin C). Near gimbal lock A rests on
+    # the tiny, rounding-dominated first column; taking C from the de-rotated matrix makes C
+    # compensate whatever A came out as, so Rz(A)·Ry(B)·Rx(C) reproduces R to rounding. (Reading C
+    # off r21, r22 = cos B·(sin C, cos C) instead loses all digits there: 1e-8 errors at B ≈ 90°.)
+    sa, ca = math.sin(a), math.cos(a)
+    c = math.atan2(sa * r[0][2] - ca * r[1][2], ca * r[1][1] - sa * r[0][1])
     return math.degrees(a), math.degrees(b), math.degrees(c)
 
 
@@ -107,17 +114,26 @@ def rotvec_to_matrix(rotvec: Sequence[float] | np.ndarray) -> np.ndarray:
 
 def matrix_to_rotvec(rot: np.ndarray) -> np.ndarray:
     """Rotation vector (axis · angle in radians, angle in [0, π]) of a rotation matrix."""
-    cos_theta = max(-1.0, min(1.0, (float(np.trace(rot)) - 1.0) * 0.5))
-    theta = math.acos(cos_theta)
+    # R = cos θ·I + sin θ·[k]× + (1 − cos θ)·k·kᵀ: the skew part gives sin θ·k, the trace cos θ.
     vee = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
-    if theta < 1e-6:
-        return 0.5 * vee
-    if math.pi - theta > 1e-6:
-        return vee * (theta / (2.0 * math.sin(theta)))
-    # Near π the skew part vanishes; the axis comes from the symmetric part R = 2·k·kᵀ − I.
-    sym = (rot + np.eye(3)) * 0.5
-    col = int(np.argmax(np.diag(sym)))
-    axis = sym[:, col] / math.sqrt(max(sym[col, col], 1e-300))
+    sin_theta = 0.5 * math.sqrt(float(vee @ vee))
+    cos_theta = 0.5 * (float(np.trace(rot)) - 1.0)
+    # atan2 of both keeps θ accurate at every angle (acos of the trace alone loses half the
+    # digits near 0 and near π).
+    theta = math.atan2(sin_theta, cos_theta)
+    if cos_theta >= 0.0:
+        # θ <= 90°: the skew part carries the axis well; θ/sin θ -> 1 as θ -> 0.
+        if sin_theta == 0.0:
+            return np.zeros(3)
+        return vee * (0.5 * theta / sin_theta)
+    # θ > 90°: the skew part fades (sin θ -> 0 at π) but the symmetric part
+    # (R + Rᵀ)/2 − cos θ·I = (1 − cos θ)·k·kᵀ does not; its largest column is the axis times
+    # |k_i|. The skew part then only fixes the axis's sign (either sign is right at exactly π).
+    kk = (0.5 * (rot + rot.T) - cos_theta * np.eye(3)) / (1.0 - cos_theta)
+    col = int(np.argmax(np.diag(kk)))
+    axis = kk[:, col] / math.sqrt(kk[col, col])
+    if float(axis @ vee) < 0.0:
+        axis = -axis
     return axis * theta
 
 

@@ -1,0 +1,46 @@
+"""Serve a robot controller over RSI: answer every <Rob> packet with the servo's correction."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+from pathlib import Path
+
+import uvloop
+
+from fvs_rsi.commands import CommandError
+from fvs_rsi.config import Settings, load_settings
+from fvs_rsi.service.runner import Service
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="TOML config file (default: $FVS_CONFIG)")
+    parser.add_argument("--record", type=Path, help="write per-cycle telemetry to this CSV file")
+    parser.add_argument(
+        "--no-vision", action="store_true", help="run without a camera (answers zero corrections)"
+    )
+
+
+def make_vision(settings: Settings):
+    """The camera worker process for ``[vision] source`` (not started yet)."""
+    from fvs_rsi.vision.worker import VisionWorker
+
+    return VisionWorker(settings.vision, settings.camera.mount)
+
+
+def make_service(settings: Settings, record: Path | None, with_vision: bool = True) -> Service:
+    try:
+        vision = make_vision(settings) if with_vision else None
+        return Service(settings, vision=vision, record_path=record)
+    except (OSError, ValueError) as exc:
+        raise CommandError(str(exc)) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = load_settings(args.config)
+    service = make_service(settings, args.record, with_vision=not args.no_vision)
+    try:
+        with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
+            return runner.run(service.run())
+    except OSError as exc:  # e.g. the port is taken
+        raise CommandError(f"cannot serve on {settings.rsi.host}:{settings.rsi.port}: {exc}") from None

@@ -1,0 +1,171 @@
+"""Pose fusion: a 30–90 Hz hole pose turned into a fresh T_cam_hole every 4 ms cycle.
+
+fusion = "base" (default): each camera observation T_cam_hole, taken at capture time t_c, is
+moved into robot BASE with the TCP pose the robot reported at t_c (interpolated in the recent
+RIst history) and the camera mount:
+
+    T_base_hole = T_base_tcp(t_c) · T_tcp_cam · T_cam_hole(t_c)
+
+The hole does not move, so every cycle the servo sees T_cam_hole(now) = (T_base_tcp(now) ·
+T_tcp_cam)⁻¹ · T_base_hole, from the RIst of the packet it is answering: the error follows the
+robot's motion at 250 Hz instead of jumping at the camera rate, and the camera's latency does
+not turn into servo lag.
+
+fusion = "camera": the latest T_cam_hole is used as it is until the next frame (the paper's
+set-up); the error is then up to one camera period old.
+
+An observation is *doubtful* (not used, counted) when the detector found nothing, its quality is
+below the threshold, the RIst history does not cover its capture time, or it jumps away from the
+current estimate by more than max_jump_m / max_jump_deg. A jump that the next frames confirm
+(``confirm_frames`` in a row agreeing with each other) is accepted: the hole estimate was wrong,
+not the new frames. Pure: times are arguments.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from fvs_rsi.pose import interpolate, invert, rotation_angle_deg
+
+FusionMode = Literal["base", "camera"]
+
+
+class PoseHistory:
+    """The last robot TCP poses with their times (seconds on the caller's clock)."""
+
+    def __init__(self, capacity: int = 256) -> None:
+        self._items: deque[tuple[float, np.ndarray]] = deque(maxlen=capacity)
+
+    def add(self, time_s: float, t_base_tcp: np.ndarray) -> None:
+        self._items.append((time_s, t_base_tcp))
+
+    def clear(self) -> None:
+        self._items.clear()
+
+    def at(self, time_s: float, tolerance_s: float) -> np.ndarray | None:
+        """The TCP pose at ``time_s``: interpolated between the two samples around it, the
+        nearest end sample within ``tolerance_s`` outside the covered span, else None."""
+        items = self._items
+        if not items:
+            return None
+        t_first, pose_first = items[0]
+        t_last, pose_last = items[-1]
+        if time_s >= t_last:
+            return pose_last if time_s - t_last <= tolerance_s else None
+        if time_s <= t_first:
+            return pose_first if t_first - time_s <= tolerance_s else None
+        # Newest first: capture times are a few tens of ms old, so this ends after a few steps.
+        later_t, later_pose = t_last, pose_last
+        for i in range(len(items) - 2, -1, -1):
+            t_i, pose_i = items[i]
+            if t_i <= time_s:
+                s = (time_s - t_i) / (later_t - t_i) if later_t > t_i else 0.0
+                return interpolate(pose_i, later_pose, s)
+            later_t, later_pose = t_i, pose_i
+        return None
+
+
+@dataclass(frozen=True, slots=True)
+class FusedPose:
+    t_cam_hole: np.ndarray | None
+    doubt: str | None  # why not to trust it this cycle; None = trusted
+    age_s: float | None  # age of the newest accepted observation
+
+
+class Fusion:
+    def __init__(
+        self,
+        mode: FusionMode,
+        t_tcp_cam: np.ndarray,
+        max_age_s: float,
+        min_quality: float,
+        max_jump_m: float,
+        max_jump_deg: float,
+        history_tolerance_s: float = 0.012,
+        confirm_frames: int = 3,
+    ) -> None:
+        self.mode = mode
+        self._t_tcp_cam = t_tcp_cam
+        self._max_age_s = max_age_s
+        self._min_quality = min_quality
+        self._max_jump_m = max_jump_m
+        self._max_jump_deg = max_jump_deg
+        self._tolerance_s = history_tolerance_s
+        self._confirm_frames = confirm_frames
+        self.history = PoseHistory()
+        # The accepted estimate: T_base_hole ("base") or T_cam_hole ("camera").
+        self._estimate: np.ndarray | None = None
+        self._estimate_time_s: float | None = None
+        self._pending: list[np.ndarray] = []
+        self._last_rejection: str | None = None
+        self.counts = {"accepted": 0, "not_found": 0, "low_quality": 0, "no_tcp_pose": 0, "outlier": 0}
+
+    def reset(self) -> None:
+        self.history.clear()
+        self._estimate = None
+        self._estimate_time_s = None
+        self._pending = []
+        self._last_rejection = None
+
+    def on_observation(
+        self, capture_time_s: float, found: bool, t_cam_hole: np.ndarray | None, quality: float
+    ) -> str:
+        """Take one camera observation; returns what became of it (a key of ``counts``)."""
+        if not found or t_cam_hole is None:
+            return self._reject("not_found")
+        if not quality >= self._min_quality:
+            return self._reject("low_quality")
+        if self.mode == "base":
+            t_base_tcp = self.history.at(capture_time_s, self._tolerance_s)
+            if t_base_tcp is None:
+                return self._reject("no_tcp_pose")
+            candidate = t_base_tcp @ self._t_tcp_cam @ t_cam_hole
+        else:
+            candidate = t_cam_hole
+        if self._estimate is not None and self._jumps(self._estimate, candidate):
+            # Frames that jump together are a moved (or a first wrong) estimate, not outliers.
+            if self._pending and self._jumps(self._pending[-1], candidate):
+                self._pending = []
+            self._pending.append(candidate)
+            if len(self._pending) < self._confirm_frames:
+                return self._reject("outlier")
+        self._pending = []
+        self._estimate = candidate
+        self._estimate_time_s = capture_time_s
+        self._last_rejection = None
+        self.counts["accepted"] += 1
+        return "accepted"
+
+    def current(self, now_s: float, t_base_tcp_now: np.ndarray | None) -> FusedPose:
+        """T_cam_hole for the cycle being answered, and whether to trust it."""
+        if self._estimate is None or self._estimate_time_s is None:
+            return FusedPose(None, "no hole pose yet", None)
+        age_s = now_s - self._estimate_time_s
+        if self.mode == "base":
+            if t_base_tcp_now is None:
+                return FusedPose(None, "no TCP pose in this packet", age_s)
+            t_cam_hole = invert(t_base_tcp_now @ self._t_tcp_cam) @ self._estimate
+        else:
+            t_cam_hole = self._estimate
+        doubt = None
+        if age_s > self._max_age_s:
+            doubt = f"hole pose is {age_s:.3f} s old" + (
+                f" (last frame: {self._last_rejection})" if self._last_rejection else ""
+            )
+        return FusedPose(t_cam_hole, doubt, age_s)
+
+    def _reject(self, kind: str) -> str:
+        self.counts[kind] += 1
+        self._last_rejection = kind
+        return kind
+
+    def _jumps(self, a: np.ndarray, b: np.ndarray) -> bool:
+        d_m = math.dist(a[:3, 3], b[:3, 3])
+        if d_m > self._max_jump_m:
+            return True
+        return rotation_angle_deg(a[:3, :3].T @ b[:3, :3]) > self._max_jump_deg

@@ -1,0 +1,132 @@
+"""The safety supervisor: what step actually goes to the robot, given what the servo wants.
+
+The servo proposes a camera-frame step every cycle; the supervisor decides how much of it is
+sent. Its one rule for smoothness: the *magnitude* of the sent step (translation and rotation
+separately) changes by at most ``decel·τ²`` (``alpha_decel·τ²``) per cycle whenever it ramps —
+a velocity change of at most ``decel·τ`` per cycle, i.e. an acceleration bounded by ``decel``.
+
+- TRACKING: the pose is trusted; the servo's step is sent, its magnitude ramped up from the
+  previous one at ``decel`` (so a start or a resume never jumps from 0 to v_max in one cycle).
+- RAMPING: the pose is missing, stale, doubtful, or the vision worker is gone. The last sent step
+  keeps its direction and loses ``decel·τ²`` of magnitude a cycle; at 50 mm/s and 0.5 m/s² that
+  is 0.1 s and 2.5 mm of blind travel. Then HOLDING (zero) until trust returns.
+- STOPPING: the next step would leave the robot-side POSCORR envelope, or the service is shutting
+  down: the answer carries Stop = 1 and a zero correction for ``stop_cycles`` cycles, then STOPPED.
+
+Time is an argument (the cycle period); no clock is read here.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class State(enum.Enum):
+    WAITING = "waiting"  # no hole pose seen yet
+    TRACKING = "tracking"
+    RAMPING = "ramping"
+    HOLDING = "holding"
+    STOPPING = "stopping"
+    STOPPED = "stopped"
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    dp_m: np.ndarray  # camera-frame translation step, metres
+    drot_rad: np.ndarray  # camera-frame rotation step (rotation vector), radians
+    stop: bool
+    message: str | None
+
+
+_ZERO3 = np.zeros(3)
+
+
+class Supervisor:
+    def __init__(self, cycle_s: float, decel: float, alpha_decel_deg: float, stop_cycles: int) -> None:
+        self._dv_m = decel * cycle_s * cycle_s
+        self._dw_rad = math.radians(alpha_decel_deg) * cycle_s * cycle_s
+        self._stop_cycles = stop_cycles
+        self.state = State.WAITING
+        self.reason: str | None = None
+        self._last_dp = _ZERO3
+        self._last_drot = _ZERO3
+        self._stop_left = 0
+        self._stop_message: str | None = None
+
+    def reset(self) -> None:
+        """A new RSI session: forget the previous motion and any stop."""
+        self.state = State.WAITING
+        self.reason = None
+        self._last_dp = _ZERO3
+        self._last_drot = _ZERO3
+        self._stop_left = 0
+        self._stop_message = None
+
+    def request_stop(self, message: str) -> None:
+        if self.state not in (State.STOPPING, State.STOPPED):
+            self.state = State.STOPPING
+            self._stop_left = self._stop_cycles
+            self._stop_message = message
+            self.reason = message
+
+    def decide(self, dp_m: np.ndarray | None, drot_rad: np.ndarray | None, doubt: str | None) -> Decision:
+        """One cycle. ``dp_m``/``drot_rad``: the servo's step (None when there is no pose at
+        all); ``doubt``: why the pose is not trusted this cycle (None = trusted)."""
+        if self.state in (State.STOPPING, State.STOPPED):
+            return self._stopping()
+        if dp_m is None or drot_rad is None or doubt is not None:
+            return self._ramp_down(doubt or "no hole pose")
+        self.state = State.TRACKING
+        self.reason = None
+        dp = _ramped_towards(self._last_dp, dp_m, self._dv_m)
+        drot = _ramped_towards(self._last_drot, drot_rad, self._dw_rad)
+        return self._send(dp, drot)
+
+    def _ramp_down(self, why: str) -> Decision:
+        if self.state is not State.WAITING:
+            self.reason = why
+        dp = _shrunk(self._last_dp, self._dv_m)
+        drot = _shrunk(self._last_drot, self._dw_rad)
+        moving = bool(dp.any() or drot.any())
+        if self.state is not State.WAITING:
+            self.state = State.RAMPING if moving else State.HOLDING
+        return self._send(dp, drot)
+
+    def _stopping(self) -> Decision:
+        self._last_dp = _ZERO3
+        self._last_drot = _ZERO3
+        if self._stop_left > 0:
+            self._stop_left -= 1
+            if self._stop_left == 0:
+                self.state = State.STOPPED
+        return Decision(_ZERO3, _ZERO3, True, self._stop_message)
+
+    def _send(self, dp: np.ndarray, drot: np.ndarray) -> Decision:
+        self._last_dp = dp
+        self._last_drot = drot
+        return Decision(dp, drot, False, None)
+
+
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(float(v @ v))
+
+
+def _ramped_towards(last: np.ndarray, wanted: np.ndarray, max_growth: float) -> np.ndarray:
+    """``wanted``, its magnitude capped at |last| + max_growth (it may shrink freely: the servo
+    itself only shrinks smoothly, on the exponential tail)."""
+    wanted_norm = _norm(wanted)
+    cap = _norm(last) + max_growth
+    if wanted_norm <= cap:
+        return wanted
+    return wanted * (cap / wanted_norm)
+
+
+def _shrunk(last: np.ndarray, decrement: float) -> np.ndarray:
+    n = _norm(last)
+    if n <= decrement:
+        return _ZERO3
+    return last * ((n - decrement) / n)

@@ -1,0 +1,128 @@
+"""Reading RSI datagrams safely: one hardened, reused lxml parser and the value readers.
+
+Why each guard exists:
+- Size first (``max_datagram``): nothing larger than a real packet reaches the parser.
+- ``<!DOCTYPE`` / ``<!ENTITY`` are refused by a byte scan before parsing, so billion-laughs and
+  XXE payloads cost one ``in`` test. The parser is forced to UTF-8, so a UTF-16 or EBCDIC
+  document cannot hide a DOCTYPE from that scan (it fails to parse instead), and it never
+  loads a DTD, resolves an entity or touches the network in any case.
+- Depth: libxml2 itself stops at 256 levels (huge_tree off); the readers then allow nothing
+  below the children of the root (real packets are two levels deep).
+- Values: float() reads "nan" and "inf" too: non-finite values are refused, so a pose value
+  is a finite number or an error. (float() also reads PEP 515 underscores, "1_0" = 10; that
+  reading is unambiguous, so it is left alone.)
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+from lxml import etree
+
+from fvs_rsi.protocol.errors import ProtocolError
+
+DEFAULT_MAX_DATAGRAM = 8192  # bytes, [rsi] max_datagram
+MAX_IPOC_CHARS = 32  # an IPOC is a counter; 32 characters hold any 64-bit value with room
+
+# One parser for every datagram. lxml parsers are reusable and keep their option set; building
+# one per packet would cost more than parsing the packet.
+_PARSER = etree.XMLParser(
+    encoding="utf-8",
+    resolve_entities=False,
+    no_network=True,
+    load_dtd=False,
+    dtd_validation=False,
+    attribute_defaults=False,
+    huge_tree=False,
+    collect_ids=False,
+)
+
+# The error path's cheap look for the IPOC: exact tag, digits only (a bad packet's IPOC is only
+# worth echoing when it is unambiguous).
+_IPOC_SCAN = re.compile(rb"<IPOC>\s*(\d{1,%d})\s*</IPOC>" % MAX_IPOC_CHARS)
+
+
+def scan_ipoc(data: bytes) -> str | None:
+    """The IPOC digits of a (possibly bad) datagram, or None when they cannot be read."""
+    match = _IPOC_SCAN.search(data)
+    return match.group(1).decode("ascii") if match else None
+
+
+def parse_root(data: bytes, max_datagram: int) -> etree._Element:
+    """Parse one datagram into its root element, or raise ProtocolError (without IPOC)."""
+    size = len(data)
+    if size > max_datagram:
+        raise ProtocolError("datagram too large", f"{size} bytes > {max_datagram}")
+    if not size:
+        raise ProtocolError("empty datagram")
+    if b"<!" in data and (b"<!DOCTYPE" in data or b"<!ENTITY" in data):
+        raise ProtocolError("DTD refused")
+    try:
+        return etree.fromstring(data, _PARSER)
+    except (etree.LxmlError, ValueError) as exc:
+        raise ProtocolError("malformed XML", str(exc)[:120]) from None
+
+
+def read_number(text: str | None, where: str) -> float:
+    """A finite decimal number from attribute/element text."""
+    if text is None:
+        raise ProtocolError("missing value", where)
+    try:
+        value = float(text)
+    except ValueError:
+        raise ProtocolError("non-numeric value", f"{where}={text[:32]!r}") from None
+    # x - x is 0 for every finite x and NaN for ±inf and NaN: one test for both.
+    if value - value != 0.0:
+        raise ProtocolError("non-finite value", f"{where}={text[:32]!r}")
+    return value
+
+
+def read_int(text: str | None, where: str) -> int:
+    if text is None:
+        raise ProtocolError("missing value", where)
+    try:
+        value = int(text)
+    except ValueError:
+        raise ProtocolError("non-numeric value", f"{where}={text[:32]!r}") from None
+    return value
+
+
+def read_numbers(element: etree._Element, names: Sequence[str]) -> tuple[float, ...]:
+    """The named attributes of ``element`` as finite numbers, in the order of ``names``.
+
+    Fast path: convert all, test the sum once (finite values give a finite sum unless it
+    overflows). Any failure reruns value by value, which names the bad one or, for the overflow
+    case only, returns the values after all.
+    """
+    get = element.get
+    try:
+        values = tuple([float(get(name)) for name in names])  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        pass
+    else:
+        total = sum(values)
+        if total - total == 0.0:
+            return values
+    tag = element.tag
+    return tuple([read_number(get(name), f"{tag}.{name}") for name in names])
+
+
+def read_ipoc(element: etree._Element) -> str:
+    """The IPOC text, stripped; opaque but bounded and non-empty."""
+    if len(element):
+        raise ProtocolError("nesting too deep", "IPOC")
+    text = (element.text or "").strip()
+    if not text:
+        raise ProtocolError("empty IPOC")
+    if len(text) > MAX_IPOC_CHARS:
+        raise ProtocolError("bad IPOC", f"{len(text)} characters")
+    return text
+
+
+def type_attribute(root: etree._Element) -> str:
+    """Type= as KUKA writes it, TYPE= as some simulators do; "" when neither is there."""
+    value = root.get("Type")
+    if value is None:
+        value = root.get("TYPE", "")
+    return value

@@ -1,0 +1,263 @@
+"""The service's per-packet work, sans I/O: bytes and a time in, the answer's bytes out.
+
+This is what ``datagram_received`` calls inline, once per robot packet (every 4 ms):
+
+    parse <Rob> → IPOC bookkeeping → RIst into the pose history → fused T_cam_hole →
+    FeatureServo step → supervisor (trust, ramps, stop) → camera step as RKorr (BASE/TOOL) →
+    POSCORR envelope → last check (finite, ≤ v_max·τ / w_max·τ as sent) → <Sen> bytes
+
+No socket, no clock, no asyncio: the adapter passes the receive time and the vision
+observations in, and sends what comes out. Every packet whose IPOC can be read gets an answer:
+a new cycle gets the supervised correction; a duplicate, a stale (older IPOC) or a malformed
+packet gets a zero correction, so a correction is never applied twice and the robot's late
+counter does not climb.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from fvs_rsi.config import Settings
+from fvs_rsi.control.correction import camera_step_to_rkorr
+from fvs_rsi.control.fusion import Fusion
+from fvs_rsi.control.rkorr import apply_relative_correction
+from fvs_rsi.control.servo import FeatureServo
+from fvs_rsi.control.supervisor import State, Supervisor
+from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.protocol.errors import ProtocolError
+from fvs_rsi.protocol.messages import CartesianPose, RobotFrame, SensorAnswer
+from fvs_rsi.protocol.rob import parse_rob
+from fvs_rsi.protocol.sen import build_sen
+from fvs_rsi.protocol.session import CycleKind, RsiSession
+
+# Silence longer than this between packets ends an RSI session (RSI_OFF, a robot-side stop, a
+# network outage past the Timeout budget): the next packet starts a new one from rest.
+SESSION_GAP_S = 0.5
+
+# The wire carries 4 decimals; values are cut toward zero to that grid *before* the last check,
+# so what is checked is exactly what is sent and rounding can never push a step over a limit.
+_WIRE_QUANTUM = 1e-4
+
+_ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(slots=True)
+class CoreCounters:
+    cycles: int = 0  # new robot cycles answered with a supervised correction
+    zero_answers: int = 0  # duplicates, stale, malformed-with-IPOC, IPOC-only
+    unanswerable: int = 0  # malformed and no IPOC to answer with
+    vetoed: int = 0  # steps the last check refused (sent as zero instead)
+    sessions: int = 0
+    envelope_stops: int = 0
+    max_step_mm: float = 0.0
+    max_step_deg: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class CycleRecord:
+    """One row of telemetry (see --record)."""
+
+    t_s: float
+    ipoc: str
+    rist: tuple[float, float, float, float, float, float]
+    error: tuple[float, ...]
+    korr: tuple[float, float, float, float, float, float]
+    vision_age_s: float | None
+    state: str
+
+
+@dataclass(slots=True)
+class Reply:
+    payload: bytes
+    t_base_tcp: np.ndarray | None  # metres: the RIst of the answered packet, for the camera
+
+
+class ServiceCore:
+    def __init__(self, settings: Settings) -> None:
+        self._settings = settings
+        ctl = settings.control
+        self._sentype = settings.rsi.sentype
+        self._extra = dict(settings.rsi.extra_answer)
+        self._max_datagram = settings.rsi.max_datagram
+        self._frame = settings.rsi.correction_frame
+        m = settings.camera.mount
+        self._t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+        self._max_step_m = ctl.v_max * ctl.cycle_s
+        self._max_step_deg = ctl.w_max * ctl.cycle_s
+        lim = settings.rsi.poscorr
+        self._lower_m = lim.lower_m
+        self._upper_m = lim.upper_m
+        self._max_rot_deg = lim.max_rot_deg
+        v = settings.vision
+        self.fusion = Fusion(
+            v.fusion, self._t_tcp_cam, v.max_age_s, v.min_quality, v.max_jump_m, v.max_jump_deg
+        )
+        self.servo = FeatureServo(ctl, settings.target)
+        s = settings.safety
+        self.supervisor = Supervisor(ctl.cycle_s, s.decel, s.alpha_decel, s.stop_cycles)
+        self.session = RsiSession()
+        self.counters = CoreCounters()
+        # The correction summed since the session started, as the robot's POSCORR sums it.
+        self._acc_t = np.eye(4)
+        self._last_packet_s: float | None = None
+        self.last_error_norm: float | None = None
+        self.last_vision_age_s: float | None = None
+        self.records: deque[CycleRecord] | None = None
+
+    # -- inputs -------------------------------------------------------------------------------
+    def on_observation(
+        self, capture_time_s: float, found: bool, t_cam_hole: np.ndarray | None, quality: float
+    ) -> str:
+        return self.fusion.on_observation(capture_time_s, found, t_cam_hole, quality)
+
+    def request_stop(self, message: str) -> None:
+        self.supervisor.request_stop(message)
+
+    def on_datagram(self, data: bytes, now_s: float) -> Reply | None:
+        if self._last_packet_s is not None and now_s - self._last_packet_s > SESSION_GAP_S:
+            self._new_session()
+        elif self._last_packet_s is None:
+            self.counters.sessions += 1
+        self._last_packet_s = now_s
+        try:
+            frame = parse_rob(data, self._max_datagram)
+        except ProtocolError as err:
+            self.session.on_parse_error(err)
+            if err.ipoc is None:
+                self.counters.unanswerable += 1
+                return None
+            return self._zero_reply(err.ipoc, None)
+        kind = self.session.on_frame(frame)
+        if kind is not CycleKind.NEW or frame.rist is None:
+            return self._zero_reply(frame.ipoc, None)
+        return self._cycle(frame, now_s)
+
+    # -- one new cycle ------------------------------------------------------------------------
+    def _cycle(self, frame: RobotFrame, now_s: float) -> Reply:
+        r = frame.rist
+        assert r is not None
+        t_base_tcp = pose_to_matrix(
+            r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3, r.a_deg, r.b_deg, r.c_deg
+        )
+        self.fusion.history.add(now_s, t_base_tcp)
+        fused = self.fusion.current(now_s, t_base_tcp)
+        self.last_vision_age_s = fused.age_s
+        error: tuple[float, ...] = ()
+        dp = drot = None
+        if fused.t_cam_hole is not None:
+            step = self.servo.step(fused.t_cam_hole)
+            error = tuple(step.error)
+            self.last_error_norm = math.sqrt(sum(e * e for e in error))
+            dp, drot = step.dp_m, step.drot_rad
+        decision = self.supervisor.decide(dp, drot, fused.doubt)
+        korr = _ZERO_KORR
+        if not decision.stop:
+            korr = self._to_wire(decision.dp_m, decision.drot_rad, t_base_tcp)
+            if korr is not _ZERO_KORR and not self._inside_envelope(korr):
+                self.counters.envelope_stops += 1
+                self.supervisor.request_stop("POSCORR envelope reached: correction stopped")
+                decision = self.supervisor.decide(None, None, None)
+                korr = _ZERO_KORR
+        if korr is not _ZERO_KORR:
+            self._acc_t = self._applied(self._acc_t, korr)
+        self.counters.cycles += 1
+        answer = SensorAnswer(
+            ipoc=frame.ipoc,
+            rkorr=korr,
+            estr=decision.message,
+            stop=decision.stop,
+            extra=self._extra,
+            sen_type=self._sentype,
+        )
+        if self.records is not None:
+            self.records.append(
+                CycleRecord(
+                    now_s,
+                    frame.ipoc,
+                    (r.x_mm, r.y_mm, r.z_mm, r.a_deg, r.b_deg, r.c_deg),
+                    error,
+                    (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg),
+                    fused.age_s,
+                    self.supervisor.state.value,
+                )
+            )
+        return Reply(build_sen(answer, self._sentype), t_base_tcp)
+
+    def _to_wire(self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray) -> CartesianPose:
+        """The supervised camera step as the RKorr that is sent, or zero if it fails the check."""
+        if not (dp_m.any() or drot_rad.any()):
+            return _ZERO_KORR
+        dxyz_mm, dabc_deg = camera_step_to_rkorr(dp_m, drot_rad, t_base_tcp, self._t_tcp_cam, self._frame)
+        for scale in (1.0, 0.99):
+            korr = CartesianPose(*(_to_quantum(scale * v) for v in (*dxyz_mm, *dabc_deg)))
+            step_mm, step_deg = self._camera_motion(korr, t_base_tcp)
+            if step_mm <= self._max_step_m * 1e3 and step_deg <= self._max_step_deg:
+                self.counters.max_step_mm = max(self.counters.max_step_mm, step_mm)
+                self.counters.max_step_deg = max(self.counters.max_step_deg, step_deg)
+                return korr
+            if not (math.isfinite(step_mm) and math.isfinite(step_deg)):
+                break
+        self.counters.vetoed += 1
+        return _ZERO_KORR
+
+    def _camera_motion(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> tuple[float, float]:
+        """How far (mm) and how much (deg) the camera moves if the robot applies ``korr``."""
+        values = (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg)
+        if not all(math.isfinite(v) for v in values):
+            return math.inf, math.inf
+        before = t_base_tcp @ self._t_tcp_cam
+        after = self._applied(t_base_tcp, korr) @ self._t_tcp_cam
+        rel = invert(before) @ after
+        return float(np.linalg.norm(rel[:3, 3])) * 1e3, rotation_angle_deg(rel[:3, :3])
+
+    def _applied(self, t: np.ndarray, korr: CartesianPose) -> np.ndarray:
+        return apply_relative_correction(
+            t,
+            (korr.x_mm * 1e-3, korr.y_mm * 1e-3, korr.z_mm * 1e-3),
+            (korr.a_deg, korr.b_deg, korr.c_deg),
+            self._frame,
+        )
+
+    def _inside_envelope(self, korr: CartesianPose) -> bool:
+        acc = self._applied(self._acc_t, korr)
+        for i in range(3):
+            if not self._lower_m[i] <= acc[i, 3] <= self._upper_m[i]:
+                return False
+        return rotation_angle_deg(acc[:3, :3]) <= self._max_rot_deg
+
+    def _zero_reply(self, ipoc: str, t_base_tcp: np.ndarray | None) -> Reply:
+        self.counters.zero_answers += 1
+        stop = self.supervisor.state in (State.STOPPING, State.STOPPED)
+        answer = SensorAnswer(
+            ipoc=ipoc,
+            rkorr=_ZERO_KORR,
+            estr=self.supervisor.reason if stop else None,
+            stop=stop,
+            extra=self._extra,
+            sen_type=self._sentype,
+        )
+        return Reply(build_sen(answer, self._sentype), t_base_tcp)
+
+    def _new_session(self) -> None:
+        self.counters.sessions += 1
+        self.supervisor.reset()
+        self.servo.reset()
+        self._acc_t = np.eye(4)
+        self.session = RsiSession()
+        self.fusion.history.clear()
+
+    @property
+    def state(self) -> State:
+        return self.supervisor.state
+
+
+def _to_quantum(value: float) -> float:
+    """Cut toward zero onto the wire's 4-decimal grid (never rounds a magnitude up)."""
+    if not math.isfinite(value):
+        return value
+    q = math.trunc(value / _WIRE_QUANTUM) * _WIRE_QUANTUM
+    return round(q, 4)

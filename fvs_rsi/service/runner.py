@@ -1,0 +1,245 @@
+"""The running service: socket, vision worker, realtime set-up, the once-a-second summary.
+
+Start-up order matters for the 4 ms loop: the camera worker process is started first (its
+start-up is heavy and must not inherit realtime priority), then the socket is bound, then the
+heap is collected once and frozen (``gc.freeze``: a full collection of a numpy/lxml/pydantic
+process costs ~9 ms, a frozen one ~1 µs), and only then is SCHED_FIFO requested (with
+RESET_ON_FORK, so a restarted worker comes back as an ordinary process).
+
+Shutdown (SIGINT/SIGTERM, or ``stop()``): the core answers zero corrections with Stop = 1 for
+``[safety] stop_cycles`` cycles, so the robot leaves RSI_MOVECORR cleanly, then everything
+closes within a bounded wait.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import gc
+import os
+import signal
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fvs_rsi.config import Settings
+from fvs_rsi.control.supervisor import State
+from fvs_rsi.logs import get_logger
+from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.telemetry import TelemetryWriter
+from fvs_rsi.service.udp import RsiDatagramProtocol
+
+log = get_logger("fvs_rsi.service")
+
+SUMMARY_PERIOD_S = 1.0
+# A restarted worker is given this long to come up before the next restart attempt.
+WORKER_RESTART_BACKOFF_S = 2.0
+
+
+@dataclass(slots=True)
+class GcWatch:
+    """Counts garbage collections and their longest pause (gc.callbacks)."""
+
+    collections: int = 0
+    max_pause_us: float = 0.0
+    _t0: float = 0.0
+
+    def __call__(self, phase: str, info: dict[str, Any]) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter()
+        else:
+            self.collections += 1
+            self.max_pause_us = max(self.max_pause_us, (time.perf_counter() - self._t0) * 1e6)
+
+
+def apply_realtime(priority: int, cpus: list[int]) -> dict[str, Any]:
+    """Ask for CPU affinity and SCHED_FIFO where permitted; say what was applied."""
+    applied: dict[str, Any] = {}
+    if cpus:
+        try:
+            os.sched_setaffinity(0, cpus)
+            applied["cpu_affinity"] = sorted(os.sched_getaffinity(0))
+        except (OSError, ValueError) as exc:
+            applied["cpu_affinity_error"] = str(exc)
+    if priority > 0:
+        try:
+            os.sched_setscheduler(
+                0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority)
+            )
+            applied["sched_fifo"] = priority
+        except (OSError, AttributeError) as exc:
+            applied["sched_fifo_error"] = str(exc)
+    return applied
+
+
+def percentiles_us(values_ns: list[int] | np.ndarray, qs: tuple[float, ...]) -> list[float]:
+    if len(values_ns) == 0:
+        return [float("nan")] * len(qs)
+    arr = np.asarray(values_ns, dtype=float) / 1e3
+    return [round(float(v), 1) for v in np.percentile(arr, qs)]
+
+
+class Service:
+    """``fvs-rsi serve``: construct, then ``await run()``; ``stop()`` asks it to end."""
+
+    def __init__(
+        self, settings: Settings, vision: Any | None = None, record_path: Path | None = None
+    ) -> None:
+        self.settings = settings
+        self.core = ServiceCore(settings)
+        self.vision = vision
+        self.telemetry = TelemetryWriter(record_path) if record_path is not None else None
+        if self.telemetry is not None:
+            self.core.records = self.telemetry.buffer
+        self.protocol: RsiDatagramProtocol | None = None
+        self.local_addr: tuple[str, int] | None = None
+        self.ready = asyncio.Event()
+        self._stop = asyncio.Event()
+        self.gc_watch = GcWatch()
+        self.answer_times_ns: deque[int] = deque(maxlen=1_000_000)
+        self.worker_restarts = 0
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    async def run(self) -> int:
+        loop = asyncio.get_running_loop()
+        rsi = self.settings.rsi
+        if self.vision is not None:
+            self.vision.start()
+        transport, protocol = await loop.create_datagram_endpoint(
+            lambda: RsiDatagramProtocol(self.core, self.vision, frozenset(rsi.allowed_robots)),
+            local_addr=(rsi.host, rsi.port),
+        )
+        self.protocol = protocol
+        self.local_addr = transport.get_extra_info("sockname")[:2]
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+                loop.add_signal_handler(sig, self._stop.set)
+        gc.collect()
+        gc.freeze()
+        gc.callbacks.append(self.gc_watch)
+        applied = apply_realtime(rsi.realtime_priority, rsi.cpu_affinity)
+        log.info(
+            "serving",
+            address=f"{self.local_addr[0]}:{self.local_addr[1]}",
+            sentype=rsi.sentype,
+            correction_frame=rsi.correction_frame,
+            vision=self.settings.vision.source if self.vision is not None else None,
+            fusion=self.settings.vision.fusion,
+            realtime=applied,
+        )
+        self.ready.set()
+        try:
+            await self._supervise_until_stopped()
+            await self._stop_robot()
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+                    loop.remove_signal_handler(sig)
+            transport.close()
+            with contextlib.suppress(ValueError):
+                gc.callbacks.remove(self.gc_watch)
+            gc.unfreeze()
+            if self.vision is not None:
+                await loop.run_in_executor(None, self.vision.stop)
+            if self.telemetry is not None:
+                self.telemetry.close()
+        log.info("stopped", **self.totals())
+        return 0
+
+    async def _supervise_until_stopped(self) -> None:
+        last_restart_s = -WORKER_RESTART_BACKOFF_S
+        while not self._stop.is_set():
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._stop.wait(), SUMMARY_PERIOD_S)
+            now_s = time.monotonic()
+            if (
+                self.vision is not None
+                and not self.vision.alive
+                and now_s - last_restart_s >= WORKER_RESTART_BACKOFF_S
+            ):
+                # The supervisor is already ramping down (the pose goes stale); bring the
+                # camera back so the servo can resume.
+                log.warning("vision worker died; restarting it", restarts=self.worker_restarts)
+                self.vision.restart()
+                self.worker_restarts += 1
+                last_restart_s = now_s
+            if self.telemetry is not None:
+                self.telemetry.flush()
+            self._log_summary()
+
+    async def _stop_robot(self) -> None:
+        """Answer Stop = 1 for the configured cycles, if a robot is talking at all."""
+        protocol = self.protocol
+        assert protocol is not None
+        self.core.request_stop("fvs-rsi shutting down")
+        if protocol.last_packet_s is None or time.monotonic() - protocol.last_packet_s > 0.5:
+            return
+        cycles = self.settings.safety.stop_cycles
+        deadline = time.monotonic() + cycles * self.settings.control.cycle_s * 4 + 0.5
+        while self.core.state is not State.STOPPED and time.monotonic() < deadline:
+            await asyncio.sleep(self.settings.control.cycle_s)
+
+    def _log_summary(self) -> None:
+        p = self.protocol
+        assert p is not None
+        window = p.answer_times_ns
+        p.answer_times_ns = []
+        self.answer_times_ns.extend(window)
+        p50, p99, pmax = percentiles_us(window, (50, 99, 100))
+        c = self.core.counters
+        s = self.core.session
+        log.info(
+            "summary",
+            packets=len(window),
+            cycles=c.cycles,
+            robot_delay=s.last_delay,
+            answer_us={"p50": p50, "p99": p99, "max": pmax},
+            vision_frames=p.vision_frames,
+            vision_age_s=_round(self.core.last_vision_age_s, 3),
+            error_norm_mm=_round(
+                self.core.last_error_norm * 1e3 if self.core.last_error_norm is not None else None, 3
+            ),
+            state=self.core.state.value,
+            reason=self.core.supervisor.reason,
+            gc_max_pause_us=round(self.gc_watch.max_pause_us, 1),
+        )
+
+    def totals(self) -> dict[str, Any]:
+        p = self.protocol
+        c = self.core.counters
+        s = self.core.session
+        allt = list(self.answer_times_ns) + (p.answer_times_ns if p is not None else [])
+        p50, p99, p999, pmax = percentiles_us(allt, (50, 99, 99.9, 100))
+        return {
+            "cycles": c.cycles,
+            "zero_answers": c.zero_answers,
+            "unanswerable": c.unanswerable,
+            "vetoed": c.vetoed,
+            "sessions": c.sessions,
+            "envelope_stops": c.envelope_stops,
+            "max_step_mm": round(c.max_step_mm, 6),
+            "max_step_deg": round(c.max_step_deg, 6),
+            "packets": s.packets,
+            "duplicates": s.duplicates,
+            "stale": s.stale,
+            "parse_errors": s.parse_errors,
+            "robot_max_delay": s.max_delay,
+            "dropped_not_allowed": p.dropped_not_allowed if p is not None else 0,
+            "send_errors": p.send_errors if p is not None else 0,
+            "vision_frames": p.vision_frames if p is not None else 0,
+            "vision": dict(self.core.fusion.counts),
+            "worker_restarts": self.worker_restarts,
+            "answer_us": {"p50": p50, "p99": p99, "p999": p999, "max": pmax},
+            "gc_collections": self.gc_watch.collections,
+            "gc_max_pause_us": round(self.gc_watch.max_pause_us, 1),
+        }
+
+
+def _round(v: float | None, nd: int) -> float | None:
+    return None if v is None else round(v, nd)

@@ -1,0 +1,94 @@
+import numpy as np
+import pytest
+
+from fvs_rsi.control.fusion import Fusion, PoseHistory
+from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
+
+MOUNT = pose_to_matrix(0.08, 0.0, 0.0, 0.0, 90.0, 0.0)
+HOLE_IN_BASE = pose_to_matrix(2.4, 0.0, 1.1, 0.0, 90.0, 0.0)
+
+
+def tcp_at(t_s: float) -> np.ndarray:
+    """A TCP moving 50 mm/s along base X while turning 10°/s about base Z."""
+    return pose_to_matrix(1.4 + 0.05 * t_s, 0.0, 1.2, 10.0 * t_s, 0.0, 0.0)
+
+
+def seen_from(t_base_tcp: np.ndarray) -> np.ndarray:
+    return invert(t_base_tcp @ MOUNT) @ HOLE_IN_BASE
+
+
+def make(mode: str = "base") -> Fusion:
+    return Fusion(mode, MOUNT, max_age_s=0.2, min_quality=0.5, max_jump_m=0.02, max_jump_deg=3.0)
+
+
+def test_history_interpolates_between_samples() -> None:
+    h = PoseHistory()
+    for k in range(10):
+        h.add(k * 0.004, tcp_at(k * 0.004))
+    mid = h.at(0.006, 0.012)
+    assert mid is not None
+    assert np.allclose(mid, tcp_at(0.006), atol=1e-9)
+    assert h.at(0.5, 0.012) is None  # far beyond the newest sample
+    assert h.at(0.036 + 0.01, 0.012) is not None  # just past it: the newest sample
+
+
+def test_base_fusion_tracks_the_robot_between_camera_frames() -> None:
+    f = make("base")
+    for k in range(20):
+        f.history.add(k * 0.004, tcp_at(k * 0.004))
+    # A frame captured at t = 0.02 s, seen 50 ms later than it was taken.
+    assert f.on_observation(0.02, True, seen_from(tcp_at(0.02)), 0.9) == "accepted"
+    now = 0.076
+    fused = f.current(now, tcp_at(now))
+    assert fused.doubt is None
+    assert np.allclose(fused.t_cam_hole, seen_from(tcp_at(now)), atol=1e-9)
+    # The camera-relative mode uses the old frame as it is: an error of the camera's motion.
+    c = make("camera")
+    c.on_observation(0.02, True, seen_from(tcp_at(0.02)), 0.9)
+    stale = c.current(now, tcp_at(now)).t_cam_hole
+    assert np.linalg.norm(stale[:3, 3] - seen_from(tcp_at(now))[:3, 3]) > 1e-3
+
+
+def test_old_pose_is_doubtful_and_says_why() -> None:
+    f = make("base")
+    f.history.add(0.0, tcp_at(0.0))
+    f.on_observation(0.0, True, seen_from(tcp_at(0.0)), 0.9)
+    assert f.current(0.1, tcp_at(0.0)).doubt is None
+    f.on_observation(0.15, True, seen_from(tcp_at(0.0)), 0.1)  # low quality: not used
+    fused = f.current(0.25, tcp_at(0.0))
+    assert fused.doubt is not None and "old" in fused.doubt and "low_quality" in fused.doubt
+
+
+@pytest.mark.parametrize(
+    ("found", "quality", "expected"),
+    [(False, 0.9, "not_found"), (True, 0.2, "low_quality"), (True, float("nan"), "low_quality")],
+)
+def test_unusable_observations_are_counted(found: bool, quality: float, expected: str) -> None:
+    f = make("base")
+    f.history.add(0.0, tcp_at(0.0))
+    assert f.on_observation(0.0, found, seen_from(tcp_at(0.0)), quality) == expected
+    assert f.counts[expected] == 1
+    assert f.current(0.0, tcp_at(0.0)).t_cam_hole is None
+
+
+def test_capture_time_outside_the_history_is_refused() -> None:
+    f = make("base")
+    f.history.add(1.0, tcp_at(1.0))
+    assert f.on_observation(0.5, True, seen_from(tcp_at(0.5)), 0.9) == "no_tcp_pose"
+
+
+def test_a_single_jump_is_an_outlier_but_confirmed_jumps_are_accepted() -> None:
+    f = make("base")
+    f.history.add(0.0, tcp_at(0.0))
+    good = seen_from(tcp_at(0.0))
+    assert f.on_observation(0.0, True, good, 0.9) == "accepted"
+    moved = good.copy()
+    moved[0, 3] += 0.05
+    assert f.on_observation(0.0, True, moved, 0.9) == "outlier"
+    assert f.on_observation(0.0, True, good, 0.9) == "accepted"  # the outlier left no trace
+    assert f.on_observation(0.0, True, moved, 0.9) == "outlier"
+    assert f.on_observation(0.0, True, moved, 0.9) == "outlier"
+    assert f.on_observation(0.0, True, moved, 0.9) == "accepted"  # three frames agree
+    est = f.current(0.0, tcp_at(0.0)).t_cam_hole
+    assert np.allclose(est, moved, atol=1e-12)
+    assert rotation_angle_deg(est[:3, :3].T @ good[:3, :3]) < 1e-9
