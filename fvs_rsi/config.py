@@ -139,6 +139,10 @@ class SyntheticVisionConfig(_Model):
     hole_radius: Annotated[float, Field(gt=0.001, le=0.5)] = 0.02
     noise: bool = True
     seed: int = 0
+    # The wall around the hole (width, height in m, centred on it) and the back wall seen through
+    # the hole, in m behind the wall's front surface (None: nothing behind, no depth there).
+    wall_size_m: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
+    back_wall_m: Annotated[float, Field(gt=0.02, le=10.0)] | None = 0.5
 
 
 class VisionConfig(_Model):

@@ -56,7 +56,8 @@ def abc_to_matrix(a_deg: float, b_deg: float, c_deg: float) -> np.ndarray:
 
 def matrix_to_abc(rot: np.ndarray) -> tuple[float, float, float]:
     """KUKA A, B, C in degrees (A, C in [-180, 180], B in [-90, 90]) of a rotation matrix."""
-    r = rot
+    # Nested lists index several times faster than numpy's per-element access.
+    r = rot.tolist() if isinstance(rot, np.ndarray) else rot
     # cos B from the first column's XY part keeps full precision near B = ±90°, where asin(-r20)
     # would lose half the digits.
     cb = math.hypot(r[0][0], r[1][0])
@@ -102,14 +103,24 @@ def invert(t: np.ndarray) -> np.ndarray:
 
 
 def rotvec_to_matrix(rotvec: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Rodrigues: rotation by |w| radians about w/|w| (exact for any size, identity at 0)."""
-    w = np.asarray(rotvec, dtype=float)
-    theta = math.sqrt(float(w @ w))
-    if theta < 1e-12:
-        # First order is exact to the float precision there.
-        return np.eye(3) + _skew(w)
-    k = _skew(w / theta)
-    return np.eye(3) + math.sin(theta) * k + (1.0 - math.cos(theta)) * (k @ k)
+    """Rodrigues: rotation by |w| radians about w/|w| (exact for any size, identity at 0).
+
+    R = cos θ·I + sin θ·[k]× + (1 − cos θ)·k·kᵀ, written out in floats (one allocation: this runs
+    in the 4 ms cycle), with 1 − cos θ as 2·sin²(θ/2) so small angles keep their digits."""
+    wx, wy, wz = float(rotvec[0]), float(rotvec[1]), float(rotvec[2])
+    theta = math.hypot(wx, wy, wz)
+    if theta == 0.0:
+        return np.eye(3)
+    kx, ky, kz = wx / theta, wy / theta, wz / theta
+    s, c = math.sin(theta), math.cos(theta)
+    v = 2.0 * math.sin(0.5 * theta) ** 2
+    return np.array(
+        [
+            [c + v * kx * kx, v * kx * ky - s * kz, v * kx * kz + s * ky],
+            [v * kx * ky + s * kz, c + v * ky * ky, v * ky * kz - s * kx],
+            [v * kx * kz - s * ky, v * ky * kz + s * kx, c + v * kz * kz],
+        ]
+    )
 
 
 def matrix_to_rotvec(rot: np.ndarray) -> np.ndarray:
@@ -156,6 +167,3 @@ def interpolate(t0: np.ndarray, t1: np.ndarray, s: float) -> np.ndarray:
     rot = t0[:3, :3] @ rotvec_to_matrix(s * matrix_to_rotvec(rel))
     return make_transform(rot, (1.0 - s) * t0[:3, 3] + s * t1[:3, 3])
 
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])

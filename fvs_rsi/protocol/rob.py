@@ -32,18 +32,39 @@ from fvs_rsi.protocol.xml_read import (
 )
 from fvs_rsi.protocol.xml_write import check_finite, check_name, escape, ipoc_text, to_ascii
 
-POSE_NAMES = ("X", "Y", "Z", "A", "B", "C")
-AXIS_NAMES = ("A1", "A2", "A3", "A4", "A5", "A6")
-EXTERNAL_NAMES = ("E1", "E2", "E3", "E4", "E5", "E6")
+POSE_NAMES = ["X", "Y", "Z", "A", "B", "C"]
+AXIS_NAMES = ["A1", "A2", "A3", "A4", "A5", "A6"]
+EXTERNAL_NAMES = ["E1", "E2", "E3", "E4", "E5", "E6"]
 
-# wire tag -> (RobotFrame field, attribute names); poses become CartesianPose, axes tuples
-_POSES = {"RIst": "rist", "RSol": "rsol"}
-_AXES = {
-    "AIPos": ("aipos", AXIS_NAMES),
-    "ASPos": ("asipos", AXIS_NAMES),
-    "EIPos": ("eipos", EXTERNAL_NAMES),
-    "ESPos": ("espos", EXTERNAL_NAMES),
-}
+
+def read_pose(element: etree._Element) -> CartesianPose:
+    return CartesianPose(*read_numbers(element, POSE_NAMES))
+
+
+def _read_axes(element: etree._Element) -> tuple[float, ...]:
+    return read_numbers(element, AXIS_NAMES)
+
+
+def _read_external(element: etree._Element) -> tuple[float, ...]:
+    return read_numbers(element, EXTERNAL_NAMES)
+
+
+def _read_delay(element: etree._Element) -> int:
+    return read_int(element.get("D"), "Delay.D")
+
+
+# The typed elements, in RobotFrame's field order after ipoc and rob_type: wire tag -> slot.
+_TYPED = ("RIst", "RSol", "AIPos", "ASPos", "EIPos", "ESPos", "Delay")
+_SLOT = {tag: slot for slot, tag in enumerate(_TYPED)}
+_READERS = (
+    read_pose,
+    read_pose,
+    _read_axes,
+    _read_axes,
+    _read_external,
+    _read_external,
+    _read_delay,
+)
 
 
 def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFrame:
@@ -62,7 +83,7 @@ def _frame(root: etree._Element) -> RobotFrame:
         return RobotFrame(ipoc=read_ipoc(root), rob_type="")
     if tag != "Rob":
         raise ProtocolError("root is not Rob", str(tag)[:32])
-    fields: dict[str, object] = {}
+    typed: list[object] = [None] * len(_TYPED)
     extra: dict[str, object] = {}
     ipoc: str | None = None
     for child in root:
@@ -71,20 +92,11 @@ def _frame(root: etree._Element) -> RobotFrame:
             continue
         if len(child):
             raise ProtocolError("nesting too deep", name)
-        if name in _POSES:
-            key = _POSES[name]
-            if key in fields:
+        slot = _SLOT.get(name)
+        if slot is not None:
+            if typed[slot] is not None:
                 raise ProtocolError("duplicate element", name)
-            fields[key] = CartesianPose(*read_numbers(child, POSE_NAMES))
-        elif name in _AXES:
-            key, names = _AXES[name]
-            if key in fields:
-                raise ProtocolError("duplicate element", name)
-            fields[key] = read_numbers(child, names)
-        elif name == "Delay":
-            if "delay" in fields:
-                raise ProtocolError("duplicate element", name)
-            fields["delay"] = read_int(child.get("D"), "Delay.D")
+            typed[slot] = _READERS[slot](child)
         elif name == "IPOC":
             if ipoc is not None:
                 raise ProtocolError("duplicate element", name)
@@ -97,10 +109,10 @@ def _frame(root: etree._Element) -> RobotFrame:
     if ipoc is None:
         raise ProtocolError("missing IPOC")
     return RobotFrame(
-        ipoc=ipoc,
-        rob_type=type_attribute(root),
-        extra=MappingProxyType(extra) if extra else EMPTY_MAPPING,
-        **fields,  # type: ignore[arg-type]
+        ipoc,
+        type_attribute(root),
+        *typed,  # type: ignore[arg-type]
+        MappingProxyType(extra) if extra else EMPTY_MAPPING,  # type: ignore[arg-type]
     )
 
 
@@ -111,16 +123,21 @@ def build_rob(frame: RobotFrame, precision: int = 4) -> bytes:
     Raises ValueError on a non-finite value or a tag that is not a plain XML name.
     """
     parts = [f'<Rob Type="{escape(frame.rob_type)}">']
-    for tag, field_name in _POSES.items():
-        pose: CartesianPose | None = getattr(frame, field_name)
+    poses = (("RIst", frame.rist), ("RSol", frame.rsol))
+    for tag, pose in poses:
         if pose is not None:
             parts.append(_attrs_element(tag, POSE_NAMES, pose.as_tuple(), precision))
-    for tag, (field_name, names) in _AXES.items():
-        axes: tuple[float, ...] | None = getattr(frame, field_name)
-        if axes is not None:
-            if len(axes) != len(names):
-                raise ValueError(f"{tag} needs {len(names)} values, got {len(axes)}")
-            parts.append(_attrs_element(tag, names, axes, precision))
+    axes = (
+        ("AIPos", AXIS_NAMES, frame.aipos),
+        ("ASPos", AXIS_NAMES, frame.asipos),
+        ("EIPos", EXTERNAL_NAMES, frame.eipos),
+        ("ESPos", EXTERNAL_NAMES, frame.espos),
+    )
+    for tag, names, values in axes:
+        if values is not None:
+            if len(values) != len(names):
+                raise ValueError(f"{tag} needs {len(names)} values, got {len(values)}")
+            parts.append(_attrs_element(tag, names, values, precision))
     if frame.delay is not None:
         parts.append(f'<Delay D="{int(frame.delay)}"/>')
     for tag, value in frame.extra.items():
@@ -134,7 +151,7 @@ def build_rob(frame: RobotFrame, precision: int = 4) -> bytes:
     return to_ascii("".join(parts))
 
 
-def _attrs_element(tag: str, names: tuple[str, ...], values: tuple[float, ...], prec: int) -> str:
+def _attrs_element(tag: str, names: list[str], values: tuple[float, ...], prec: int) -> str:
     check_finite(values, tag)
     attrs = "".join(
         f' {name}="{value:.{prec}f}"' for name, value in zip(names, values, strict=True)

@@ -18,12 +18,11 @@ from lxml import etree
 
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import EMPTY_MAPPING, CartesianPose, SensorAnswer
-from fvs_rsi.protocol.rob import POSE_NAMES
+from fvs_rsi.protocol.rob import read_pose
 from fvs_rsi.protocol.xml_read import (
     DEFAULT_MAX_DATAGRAM,
     parse_root,
     read_ipoc,
-    read_numbers,
     scan_ipoc,
     type_attribute,
 )
@@ -92,7 +91,7 @@ def _answer(root: etree._Element) -> SensorAnswer:
             raise ProtocolError("nesting too deep", name)
         if name == "RKorr":
             _once(rkorr, name)
-            rkorr = CartesianPose(*read_numbers(child, POSE_NAMES))
+            rkorr = read_pose(child)
         elif name == "IPOC":
             _once(ipoc, name)
             ipoc = read_ipoc(child)

@@ -16,7 +16,6 @@ Why each guard exists:
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
 
 from lxml import etree
 
@@ -88,22 +87,25 @@ def read_int(text: str | None, where: str) -> int:
     return value
 
 
-def read_numbers(element: etree._Element, names: Sequence[str]) -> tuple[float, ...]:
+def read_numbers(element: etree._Element, names: list[str]) -> tuple[float, ...]:
     """The named attributes of ``element`` as finite numbers, in the order of ``names``.
 
-    Fast path: convert all, test the sum once (finite values give a finite sum unless it
-    overflows). Any failure reruns value by value, which names the bad one or, for the overflow
-    case only, returns the values after all.
+    Fast path, taken by every real packet: the attributes are exactly ``names`` in that order;
+    convert them all and test the sum once (finite values give a finite sum unless it
+    overflows). Anything else reruns name by name, which names the bad or missing value or,
+    for a reordered element or the overflow case, returns the values after all. Attributes
+    beyond ``names`` are ignored.
     """
+    if element.keys() == names:
+        try:
+            values = tuple(map(float, element.values()))
+        except ValueError:
+            pass
+        else:
+            total = sum(values)
+            if total - total == 0.0:
+                return values
     get = element.get
-    try:
-        values = tuple([float(get(name)) for name in names])  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        pass
-    else:
-        total = sum(values)
-        if total - total == 0.0:
-            return values
     tag = element.tag
     return tuple([read_number(get(name), f"{tag}.{name}") for name in names])
 

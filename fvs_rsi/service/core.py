@@ -148,12 +148,15 @@ class ServiceCore:
         self.last_vision_age_s = fused.age_s
         error: tuple[float, ...] = ()
         dp = drot = None
+        doubt = fused.doubt
         if fused.t_cam_hole is not None:
             step = self.servo.step(fused.t_cam_hole)
-            error = tuple(step.error)
-            self.last_error_norm = math.sqrt(sum(e * e for e in error))
+            error = step.error
+            if step.problem is None:
+                self.last_error_norm = math.sqrt(sum(e * e for e in error))
             dp, drot = step.dp_m, step.drot_rad
-        decision = self.supervisor.decide(dp, drot, fused.doubt)
+            doubt = doubt or step.problem
+        decision = self.supervisor.decide(dp, drot, doubt)
         korr = _ZERO_KORR
         if not decision.stop:
             korr = self._to_wire(decision.dp_m, decision.drot_rad, t_base_tcp)

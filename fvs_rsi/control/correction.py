@@ -1,0 +1,54 @@
+"""From the servo's camera-frame step to the robot's #RELATIVE RKorr increment (BASE or TOOL).
+
+The exact inverse of ``fvs_rsi.control.rkorr.apply_relative_correction``. With the TCP pose T
+(RIst, in BASE), the camera mount M = T_tcp_cam and the step S = T_cam_cam' = [Rot(ω), t], the
+camera must go from T·M to T·M·S, so the TCP must go to
+
+    T' = T·M·S·M⁻¹,   M·S·M⁻¹ = [Rot(R_M·ω),  R_M·t + (I − Rot(R_M·ω))·t_M].
+
+- TOOL (T <- T·T(Δ)): Δ = M·S·M⁻¹, so R_Δ = Rot(R_M·ω) and Δp = R_M·t + (I − R_Δ)·t_M.
+- BASE (p <- p + Δp, R <- R_Δ·R): R_Δ = R_T·Rot(R_M·ω)·R_Tᵀ = Rot(R_base_cam·ω) and
+  Δp = R_base_cam·t + (I − R_Δ)·(R_T·t_M).
+
+One formula for both, with F the rotation to the correction frame (R_M for TOOL, R_base_cam for
+BASE) and ℓ the TCP-to-camera lever arm in that frame (t_M, R_T·t_M):
+
+    R_Δ = Rot(F·ω),   Δp = F·t + ℓ − R_Δ·ℓ.
+
+The TCP rotates about itself, which would swing the camera on its lever arm by (R_Δ − I)·ℓ; the
+translation takes that swing back out, so the camera turns about its own origin as commanded.
+A B C are read off R_Δ (no Euler-angle arithmetic), so the result is exact for any step, any
+mount and any TCP orientation, gimbal lock of the TCP included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fvs_rsi.control.features import Vec3
+from fvs_rsi.control.rkorr import CorrectionFrame
+from fvs_rsi.pose import matrix_to_abc, rotvec_to_matrix
+
+
+def camera_step_to_rkorr(
+    dp_m: np.ndarray,
+    drot_rad: np.ndarray,
+    t_base_tcp: np.ndarray,
+    t_tcp_cam: np.ndarray,
+    frame: CorrectionFrame,
+) -> tuple[Vec3, Vec3]:
+    """The RKorr increment ((X, Y, Z) mm, (A, B, C) deg) that moves the camera by the step
+    T_cam_cam' = [rotvec_to_matrix(drot_rad), dp_m] (metres, radians, current camera frame)."""
+    r_tcp_cam = t_tcp_cam[:3, :3]
+    if frame == "base":
+        r_base_tcp = t_base_tcp[:3, :3]
+        to_frame = r_base_tcp @ r_tcp_cam
+        lever = r_base_tcp @ t_tcp_cam[:3, 3]
+    elif frame == "tool":
+        to_frame = r_tcp_cam
+        lever = t_tcp_cam[:3, 3]
+    else:
+        raise ValueError(f"unknown correction frame {frame!r}")
+    r_delta = rotvec_to_matrix(to_frame @ drot_rad)
+    dx, dy, dz = ((to_frame @ dp_m + lever - r_delta @ lever) * 1e3).tolist()
+    return (dx, dy, dz), matrix_to_abc(r_delta)

@@ -1,0 +1,162 @@
+"""The service core as a pure closed loop: packets in, answers out, the robot moved by them."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fvs_rsi.config import PoscorrLimits, Settings
+from fvs_rsi.control.rkorr import apply_relative_correction
+from fvs_rsi.pose import angle_between_deg, invert, matrix_to_pose, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
+from fvs_rsi.protocol.rob import build_rob
+from fvs_rsi.protocol.sen import parse_sen
+from fvs_rsi.service.core import ServiceCore
+from sim import paper_scenario
+
+CYCLE_S = 0.004
+WIRE_M = 0.5e-6  # what the wire's 4-decimal resolution can add to a camera step
+MOUNT = paper_scenario.mount_matrix()
+HOLE = paper_scenario.hole_in_base()
+
+
+def settings(**updates) -> Settings:
+    s = Settings()
+    s = s.model_copy(update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})})
+    for table, values in updates.items():
+        s = s.model_copy(update={table: getattr(s, table).model_copy(update=values)})
+    return s
+
+
+def packet(ipoc: int, t_base_tcp: np.ndarray | None) -> bytes:
+    rist = None
+    if t_base_tcp is not None:
+        x, y, z, a, b, c = matrix_to_pose(t_base_tcp)
+        rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
+    return build_rob(RobotFrame(ipoc=str(ipoc), rist=rist, delay=0))
+
+
+def seen(t_base_tcp: np.ndarray) -> np.ndarray:
+    return invert(t_base_tcp @ MOUNT) @ HOLE
+
+
+def apply(t: np.ndarray, korr: CartesianPose, frame: str) -> np.ndarray:
+    return apply_relative_correction(
+        t, (korr.x_mm * 1e-3, korr.y_mm * 1e-3, korr.z_mm * 1e-3), (korr.a_deg, korr.b_deg, korr.c_deg), frame
+    )
+
+
+def run_loop(core: ServiceCore, cycles: int, frame: str = "base", camera_every: int = 8, blind=()):
+    """The robot follows every answer exactly; the camera sees the truth every 8th cycle
+    (31 Hz) with a 2-cycle latency, except in the cycles listed in ``blind``."""
+    t = paper_scenario.flange_start_matrix()
+    history = {}
+    steps = []
+    for k in range(cycles):
+        now = k * CYCLE_S
+        history[k] = t
+        if k % camera_every == 0 and k >= 2 and k not in blind:
+            core.on_observation((k - 2) * CYCLE_S, True, seen(history[k - 2]), 0.95)
+        reply = core.on_datagram(packet(1000 + 4 * k, t), now)
+        answer = parse_sen(reply.payload)
+        assert answer.ipoc == str(1000 + 4 * k)
+        t_next = apply(t, answer.rkorr, frame)
+        rel = invert(t @ MOUNT) @ (t_next @ MOUNT)
+        steps.append((np.linalg.norm(rel[:3, 3]), rotation_angle_deg(rel[:3, :3]), answer))
+        t = t_next
+    return t, steps
+
+
+def goal_errors(t_base_tcp: np.ndarray, s: Settings) -> tuple[float, float]:
+    t_cam_d = seen(t_base_tcp) @ invert(pose_to_matrix(s.target.x, s.target.y, s.target.z, 0, s.target.b, s.target.c))
+    return float(np.linalg.norm(t_cam_d[:3, 3])) * 1e3, angle_between_deg(t_cam_d[:3, 2], (0, 0, 1))
+
+
+@pytest.mark.parametrize("frame", ["base", "tool"])
+def test_closed_loop_reaches_the_goal_within_the_limits(frame: str) -> None:
+    s = settings(rsi={"correction_frame": frame})
+    core = ServiceCore(s)
+    t, steps = run_loop(core, int(30 / CYCLE_S), frame)
+    pos_mm, axis_deg = goal_errors(t, s)
+    assert pos_mm < 3.0 and axis_deg < 0.3  # paper-notes: ~3 mm / 0.2° left at 20 s, less at 30 s
+    max_mm = max(st[0] for st in steps) * 1e3
+    max_deg = max(st[1] for st in steps)
+    assert max_mm <= 0.2 + 1e-9 and max_deg <= 0.16 + 1e-9
+    assert max_mm > 0.19  # it did run at the cap
+    assert core.counters.vetoed == 0
+
+
+def test_start_is_a_ramp_not_a_jump() -> None:
+    core = ServiceCore(settings())
+    _, steps = run_loop(core, 60)
+    sizes = [st[0] for st in steps]
+    dv = 0.5 * CYCLE_S**2  # [safety] decel · τ²
+    # The wire's 4 decimals (0.1 µm, 1e-4° through the 80 mm mount) move a step by < 0.5 µm.
+    assert all(b - a <= dv + WIRE_M for a, b in zip(sizes, sizes[1:], strict=False))
+    assert sizes[0] == 0.0  # no pose before the first frame
+    assert max(sizes) > 0.19e-3
+
+
+def test_losing_the_camera_ramps_down_and_resumes() -> None:
+    core = ServiceCore(settings())
+    blind = set(range(500, 900))  # 1.6 s without frames, while running at v_max
+    _, steps = run_loop(core, 1300, blind=blind)
+    sizes = np.array([st[0] for st in steps])
+    states = [st[2] for st in steps]
+    assert sizes[490] > 1.9e-4
+    # 0.2 s max_age after the last frame, then a ramp of v/decel = 0.1 s: zero by ~cycle 580.
+    assert np.all(sizes[600:900] == 0.0)
+    assert sizes[540] > 0.0  # ... and not an instant stop either
+    dv = 0.5 * CYCLE_S**2
+    assert np.all(np.abs(np.diff(sizes[490:600])) <= dv + WIRE_M)
+    assert sizes[1200] > 1.5e-4  # back at (the tail of) full speed
+    assert all(not a.stop for a in states)
+
+
+def test_envelope_stop_sends_stop_and_a_message() -> None:
+    box = PoscorrLimits(lower_m=(-0.01, -0.01, -0.01), upper_m=(0.01, 0.01, 0.01), max_rot_deg=45)
+    s = settings(rsi={"poscorr": box})
+    core = ServiceCore(s)
+    t, steps = run_loop(core, 400)
+    stops = [st[2] for st in steps if st[2].stop]
+    assert stops and all(a.rkorr == CartesianPose(0, 0, 0, 0, 0, 0) for a in stops)
+    assert "POSCORR" in (stops[0].estr or "")
+    assert core.counters.envelope_stops == 1
+    # BASE corrections: the accumulated correction is the TCP's displacement, kept in the box.
+    assert np.all(np.abs(t[:3, 3] - paper_scenario.flange_start_matrix()[:3, 3]) <= 0.01 + 1e-9)
+
+
+def test_duplicate_stale_and_malformed_packets_get_zero_answers() -> None:
+    core = ServiceCore(settings())
+    t = paper_scenario.flange_start_matrix()
+    for k in range(100):
+        core.on_observation(k * CYCLE_S, True, seen(t), 0.95)
+        core.on_datagram(packet(4 * k, t), k * CYCLE_S)
+    moving = parse_sen(core.on_datagram(packet(400, t), 0.4).payload)
+    assert moving.rkorr != CartesianPose(0, 0, 0, 0, 0, 0)
+    dup = parse_sen(core.on_datagram(packet(400, t), 0.4001).payload)
+    stale = parse_sen(core.on_datagram(packet(396, t), 0.4002).payload)
+    for a in (dup, stale):
+        assert a.rkorr == CartesianPose(0, 0, 0, 0, 0, 0)
+    assert dup.ipoc == "400" and stale.ipoc == "396"
+    bad = core.on_datagram(b'<Rob Type="KUKA"><RIst X="nan" Y="0" Z="0" A="0" B="0" C="0"/><IPOC>404</IPOC></Rob>', 0.404)
+    assert parse_sen(bad.payload).ipoc == "404" and parse_sen(bad.payload).rkorr.x_mm == 0.0
+    assert core.on_datagram(b"<Rob><RIst/></Rob>", 0.405) is None
+    assert core.counters.unanswerable == 1
+    assert core.session.duplicates == 1 and core.session.stale == 1
+
+
+def test_ipoc_only_first_packet_is_answered_with_zero() -> None:
+    core = ServiceCore(settings())
+    a = parse_sen(core.on_datagram(b"<Rob Type=\"KUKA\"><IPOC>123456789012</IPOC></Rob>", 0.0).payload)
+    assert a.ipoc == "123456789012" and a.rkorr == CartesianPose(0, 0, 0, 0, 0, 0)
+
+
+def test_silence_starts_a_new_session_from_rest() -> None:
+    core = ServiceCore(settings())
+    run_loop(core, 500)
+    t = paper_scenario.flange_start_matrix()
+    a = parse_sen(core.on_datagram(packet(10**9, t), 500 * CYCLE_S + 1.0).payload)
+    assert core.counters.sessions == 2
+    # After the gap the pose is stale anyway, and the motion restarts from zero.
+    assert math.hypot(a.rkorr.x_mm, a.rkorr.y_mm, a.rkorr.z_mm) == 0.0
