@@ -16,6 +16,7 @@ from fvs_rsi.logs import configure_logging
 COMMANDS: dict[str, str] = {
     "rsi-config": "rsi_config",
     "serve": "serve",
+    "simulate": "simulate",
 }
 
 

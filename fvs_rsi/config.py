@@ -224,13 +224,19 @@ def load_settings(path: str | os.PathLike[str] | None = None, **overrides: Any) 
     where = str(path) if path is not None else "(defaults and FVS_ environment)"
     if path is not None:
         file = Path(path)
-        if not file.is_file():
+        if not file.exists():
             raise ConfigError(f"config error: {where}: file not found")
+        if not file.is_file():
+            raise ConfigError(f"config error: {where}: not a regular file")
         try:
             with file.open("rb") as fh:
                 tomllib.load(fh)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"config error: {where}: not valid TOML: {exc}") from None
+        except UnicodeDecodeError as exc:  # tomllib decodes first; that error is not its own
+            raise ConfigError(
+                f"config error: {where}: not valid TOML: not UTF-8 text (byte {exc.start})"
+            ) from None
         except OSError as exc:
             raise ConfigError(f"config error: {where}: cannot read: {exc.strerror}") from None
         _toml_path_for_load = file
@@ -248,10 +254,24 @@ def _first_problem(exc: ValidationError) -> str:
     problems = []
     for err in exc.errors(include_url=False):
         key = ".".join(str(part) for part in err["loc"]) or "(top level)"
+        env_var = _env_source(err["loc"])
+        if env_var is not None:  # the value came from the environment, not from the file
+            key += f" (from {env_var})"
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown key"
+        elif not isinstance(err.get("input"), dict | list):
+            msg += f" (got {err.get('input')!r:.40})"
         problems.append(f"{key}: {msg}")
     more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
     return problems[0] + more
 
+
+def _env_source(loc: tuple[int | str, ...]) -> str | None:
+    """The FVS_ environment variable that set the value at ``loc`` (or a table around it)."""
+    names = {name.upper(): name for name in os.environ}
+    for depth in range(len(loc), 0, -1):
+        candidate = "FVS_" + "__".join(str(part) for part in loc[:depth]).upper()
+        if candidate in names:
+            return names[candidate]
+    return None

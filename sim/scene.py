@@ -1,4 +1,4 @@
-"""The world the synthetic D435 looks at: a flat wall with round through-holes, a back wall, clutter.
+"""What the synthetic D435 looks at: a flat wall with round through-holes, a back wall, clutter.
 
 Wall frame W (a 4x4 pose in the world, which is the robot BASE for the service): origin on the
 wall's front surface, z the wall normal pointing *into* the wall (away from a viewer in front of
@@ -92,7 +92,7 @@ def single_hole_scene(
 
 
 def scene_from_config(cfg: SyntheticVisionConfig) -> Scene:
-    """The ``[vision.synthetic]`` scene: the hole pose in BASE, its radius, the wall and back wall."""
+    """The ``[vision.synthetic]`` scene: hole pose in BASE, its radius, the wall, the back wall."""
     h = cfg.hole
     width_m, height_m = cfg.wall_size_m
     return single_hole_scene(

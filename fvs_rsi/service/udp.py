@@ -44,8 +44,8 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         self.last_packet_s: float | None = None
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        assert isinstance(transport, asyncio.DatagramTransport)
-        self.transport = transport
+        # uvloop's UDPTransport has the DatagramTransport methods without subclassing it.
+        self.transport = transport  # type: ignore[assignment]
 
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         t0_ns = time.perf_counter_ns()

@@ -51,8 +51,10 @@ class Intrinsics:
         if extra:
             raise ValueError("intrinsics: unknown key(s) " + ", ".join(extra))
         w, h = data["width"], data["height"]
-        if isinstance(w, bool) or isinstance(h, bool) or not (
-            isinstance(w, int) and isinstance(h, int)
+        if (
+            isinstance(w, bool)
+            or isinstance(h, bool)
+            or not (isinstance(w, int) and isinstance(h, int))
         ):
             raise ValueError("intrinsics: width and height must be integers")
         try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import statistics
 import time
 
@@ -96,11 +97,15 @@ def test_reordered_attributes_still_read_by_name() -> None:
     ("packet", "reason"),
     [
         (b'<Rob><RIst X="1" Y="2" Z="3" A="4" B="5"/><IPOC>8</IPOC></Rob>', "missing value"),
-        (b'<Rob><RIst X="1" Y="a" Z="3" A="4" B="5" C="6"/><IPOC>8</IPOC></Rob>', "non-numeric value"),
-        (b'<Rob><RIst X="nan" Y="0" Z="3" A="4" B="5" C="6"/><IPOC>8</IPOC></Rob>', "non-finite value"),
-        (b'<Rob><RIst X="1" Y="0" Z="inf" A="4" B="5" C="6"/><IPOC>8</IPOC></Rob>', "non-finite value"),
+        (b'<Rob><RIst X="1" Y="a" Z="3" A="4" B="5" C="6"/><IPOC>8</IPOC></Rob>',
+         "non-numeric value"),
+        (b'<Rob><RIst X="nan" Y="0" Z="3" A="4" B="5" C="6"/><IPOC>8</IPOC></Rob>',
+         "non-finite value"),
+        (b'<Rob><RIst X="1" Y="0" Z="inf" A="4" B="5" C="6"/><IPOC>8</IPOC></Rob>',
+         "non-finite value"),
         (b'<Rob><AIPos A1="1" A2="2" A3="3" A4="4" A5="5" A6="-Infinity"/><IPOC>8</IPOC></Rob>',
          "non-finite value"),
+        (b"<Rob><IPOC>8</IPOC></Rob><Rob/>", "malformed XML"),
         (b'<Rob><Delay D="x"/><IPOC>8</IPOC></Rob>', "non-numeric value"),
         (b"<Rob><Delay/><IPOC>8</IPOC></Rob>", "missing value"),
         (b'<Rob><Delay D="1"/><Delay D="2"/><IPOC>8</IPOC></Rob>', "duplicate element"),
@@ -126,7 +131,6 @@ def test_bad_packets_raise_with_reason_and_ipoc(packet: bytes, reason: str) -> N
         (b"<Rob><IPOC>" + b"1" * 33 + b"</IPOC></Rob>", "bad IPOC"),
         (b"", "empty datagram"),
         (b"\x00\x01\x02", "malformed XML"),
-        (b"<Rob><IPOC>1</IPOC></Rob><Rob/>", "malformed XML"),
     ],
 )
 def test_bad_packets_without_a_readable_ipoc(packet: bytes, reason: str) -> None:
@@ -267,10 +271,8 @@ def test_any_finite_frame_round_trips_to_four_decimals(
 @settings(max_examples=300, deadline=None)
 @given(data=st.binary(max_size=600))
 def test_arbitrary_bytes_raise_only_protocol_error(data: bytes) -> None:
-    try:
+    with contextlib.suppress(ProtocolError):
         parse_rob(data)
-    except ProtocolError:
-        pass
 
 
 @settings(max_examples=300, deadline=None)

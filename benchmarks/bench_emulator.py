@@ -1,0 +1,97 @@
+"""Send-clock benchmark of the bundled KR 120 emulator.
+
+A minimal sensor in another process answers every <Rob> at once with a zero correction
+(parse_rob + build_sen, blocking socket); the emulator runs in this process on uvloop for
+--cycles cycles (default 15,000 = 60 s at 4 ms), --runs times (default 3). Printed per run and
+as medians: send-clock jitter (actual send - absolute deadline) p50/p99/max, late cycles,
+round-trip time p50/p99/max. The goal: jitter p99 <= 200 us and 0 late cycles.
+
+    python benchmarks/bench_emulator.py [--cycles 15000] [--runs 3] [--realtime-priority 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import socket
+import statistics
+import sys
+from multiprocessing.connection import Connection
+from pathlib import Path
+
+import uvloop
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from fvs_rsi.protocol import (  # noqa: E402
+    CartesianPose,
+    ProtocolError,
+    SensorAnswer,
+    build_sen,
+    parse_rob,
+)
+from sim.emulator import EmulatorConfig, run_emulator  # noqa: E402
+from sim.rsi_robot import RsiSetup  # noqa: E402
+
+_ZERO = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def zero_sensor(conn: Connection) -> None:
+    """Answer each datagram at once with a zero RKorr; runs until terminated."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    conn.send(sock.getsockname()[1])
+    while True:
+        data, addr = sock.recvfrom(65536)
+        try:
+            ipoc = parse_rob(data).ipoc
+        except ProtocolError:
+            continue
+        sock.sendto(build_sen(SensorAnswer(ipoc, _ZERO), "ImFree"), addr)
+
+
+def one_run(cycles: int, cycle_s: float, priority: int) -> dict:
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=zero_sensor, args=(child,), daemon=True)
+    proc.start()
+    try:
+        port = parent.recv()
+        cfg = EmulatorConfig(
+            rsi=RsiSetup(cycle_s=cycle_s), cycles=cycles, realtime_priority=priority
+        )
+        return uvloop.run(run_emulator(cfg, ("127.0.0.1", port))).to_dict()
+    finally:
+        proc.terminate()
+        proc.join(5)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=15_000)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--cycle-ms", type=float, default=4.0, choices=(4.0, 12.0))
+    ap.add_argument("--realtime-priority", type=int, default=0)
+    args = ap.parse_args()
+    rows = []
+    for i in range(args.runs):
+        s = one_run(args.cycles, args.cycle_ms / 1e3, args.realtime_priority)
+        j, r = s["send_jitter_us"], s["rtt_us"]
+        rows.append((j["p50"], j["p99"], j["max"], s["late"], r["p50"], r["p99"], r["max"]))
+        notes = "; ".join(s["setup"]["notes"])
+        print(
+            f"run {i + 1}: {s['cycles']} cycles, jitter p50 {j['p50']} p99 {j['p99']} max "
+            f"{j['max']} us, late {s['late']}, rtt p50 {r['p50']} p99 {r['p99']} max "
+            f"{r['max']} us {notes}",
+            flush=True,
+        )
+    med = [statistics.median(col) for col in zip(*rows, strict=True)]
+    print(
+        f"median of {args.runs}: jitter p50 {med[0]:.1f} p99 {med[1]:.1f} max {med[2]:.1f} us, "
+        f"late {med[3]:g}, rtt p50 {med[4]:.1f} p99 {med[5]:.1f} max {med[6]:.1f} us "
+        f"(goal: jitter p99 <= 200 us, 0 late)"
+    )
+
+
+if __name__ == "__main__":
+    main()

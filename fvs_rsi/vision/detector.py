@@ -1,0 +1,583 @@
+"""The hole detector: one depth image in, the hole frame in the camera frame out (pure, numpy).
+
+The physics it leans on. A stereo camera measures disparity δ = f·B/z with a roughly constant
+error σ_d (≈ 0.08 px on a D435), which is why depth noise grows as σ_z = z²·σ_d/(f·B). In
+*inverse depth* w = 1/z that noise is constant, σ_w = σ_d/(f·B), and a plane n·p = d seen along
+the ray r = (xn, yn, 1) of a pixel has w = (n/d)·r: linear in the pixel's normalised coordinates.
+So the wall is found and fitted by ordinary least squares of w on (xn, yn, 1) — the best estimator
+for that noise, with one threshold valid at every distance — and an invalid pixel (w = 0) is
+never near the wall.
+
+Steps:
+1. Planes: RANSAC of w = a·xn + b·yn + c on a 16-px grid (hypotheses from nearby triplets, so a
+   second plane does not spoil them), least-squares refit on the inliers; up to three planes,
+   biggest first, each tried until one holds a hole.
+2. Candidates at half resolution: pixels off the plane (invalid, deeper, or in front of it)
+   form connected regions; a hole is one surrounded by wall (not touching the image border),
+   of plausible size at that depth, mostly not *in front* of the wall (that would be clutter).
+3. Per candidate at full resolution: a local plane from the wall around it (the hole axis is
+   its normal), the wall/not-wall edge between pixel pairs (midpoints: ±0.5 px), each edge point
+   carried along its ray onto the local plane (so depth noise does not enter the rim at all),
+   a circle fitted in the plane (RANSAC start, Levenberg–Marquardt on the inliers, re-selected
+   once), and checks: enough rim points, enough of the rim seen, a small residual, a plausible
+   radius.
+4. Several holes: the one nearest the previous estimate when one is given, else the one nearest
+   the image centre; the result says which rule chose it.
+
+A hole the image border cuts never becomes a candidate (its region touches the border), so it
+is "not found", never a confident wrong pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage, optimize
+
+from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
+from fvs_rsi.vision.intrinsics import Intrinsics
+
+# Why a frame has no hole. The handoff to the service carries the index into this tuple.
+REASONS: tuple[str, ...] = (
+    "no_valid_depth",
+    "no_plane",
+    "no_hole",
+    "hole_cut_by_border",
+    "too_few_rim_points",
+    "rim_mostly_hidden",
+    "rim_not_circular",
+    "radius_out_of_range",
+    "reference_parallel_to_axis",
+)
+
+SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous")
+
+_SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
+_PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
+_RIM_BINS = 24  # angular bins for the seen fraction of the rim
+_LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
+
+
+@dataclass(frozen=True, slots=True)
+class DetectorParams:
+    baseline_m: float = 0.05  # stereo baseline B (D435)
+    subpixel_rms_px: float = 0.08  # σ_d the wall's noise is judged against
+    inlier_sigmas: float = 4.0  # a pixel is wall within this many σ of the plane
+    rim_deeper_sigmas: float = 2.5  # ... but at the rim only this many σ deeper than it
+    flatness_m: float = 0.001  # wall unevenness allowed on top of the noise
+    min_range_m: float = 0.15
+    max_range_m: float = 4.0
+    min_radius_m: float = 0.004
+    max_radius_m: float = 0.15
+    min_rim_points: int = 12
+    # Rejection limits (each also the zero of its factor in the quality score):
+    min_rim_fraction: float = 0.6  # share of the rim's angular bins holding rim points
+    min_rim_inlier_share: float = 0.7  # share of the edge points on the fitted circle
+    max_rim_rms_px: float = 0.9  # RMS distance of rim points from the circle, in pixels
+    max_planes: int = 3
+    ransac_hypotheses: int = 96
+    seed: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class HoleQuality:
+    score: float  # overall, in [0, 1]: what the service thresholds
+    plane_inliers: int  # wall pixels in the local plane fit around the hole
+    plane_rms_m: float  # their RMS distance from the plane
+    rim_fraction: float  # share of the rim's angular bins that hold rim points
+    circle_residual_m: float  # RMS distance of the rim inliers from the fitted circle
+    rim_points: int  # rim inliers used for the circle
+
+
+@dataclass(frozen=True, slots=True)
+class HoleDetection:
+    found: bool
+    reason: str | None  # one of REASONS when not found
+    t_cam_hole: np.ndarray | None  # 4x4, metres
+    radius_m: float | None
+    quality: HoleQuality | None  # of the chosen hole, or of the best rejected candidate
+    selection: str | None  # one of SELECTIONS when found
+    candidates: int  # holes that passed every check
+
+    @property
+    def score(self) -> float:
+        return self.quality.score if (self.found and self.quality is not None) else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class _Plane:
+    coef: np.ndarray  # (a, b, c): w = a·xn + b·yn + c
+    support: int
+
+
+@dataclass(slots=True)
+class _Candidate:
+    centre_cam: np.ndarray
+    normal: np.ndarray
+    radius_m: float
+    quality: HoleQuality
+    reason: str | None  # None when it passed every check
+
+
+def detect_hole(
+    depth: np.ndarray,
+    intrinsics: Intrinsics,
+    reference_dir: np.ndarray | tuple[float, float, float] = (0.0, 1.0, 0.0),
+    *,
+    depth_units_m: float = 0.001,
+    previous: np.ndarray | None = None,
+    params: DetectorParams = DetectorParams(),
+) -> HoleDetection:
+    """Find the hole in one depth image.
+
+    ``depth``: (height, width) integers in ``depth_units_m`` (Z16, 0 = no depth) or floats in
+    metres (0 or non-finite = no depth). ``reference_dir``: in camera coordinates; its projection
+    onto the wall plane is the hole frame's x axis. ``previous``: the last T_cam_hole, to follow
+    that hole when several are in view.
+    """
+    if depth.ndim != 2 or depth.shape != (intrinsics.height, intrinsics.width):
+        raise ValueError(
+            f"depth image is {'x'.join(map(str, depth.shape[::-1]))}, intrinsics say "
+            f"{intrinsics.width}x{intrinsics.height}"
+        )
+    ref = np.asarray(reference_dir, dtype=float)
+    if ref.shape != (3,) or not np.all(np.isfinite(ref)) or not np.any(ref):
+        raise ValueError("reference direction must be a finite non-zero 3-vector")
+    run = _Run(depth, intrinsics, depth_units_m, params)
+    if run.valid_count == 0:
+        return _not_found("no_valid_depth", None)
+    accepted: list[_Candidate] = []
+    rejected: list[_Candidate] = []
+    cut_by_border = False
+    planes_seen = 0
+    for plane in run.planes():
+        planes_seen += 1
+        found, failed, cut = run.holes_in(plane)
+        accepted += found
+        rejected += failed
+        cut_by_border |= cut
+        if accepted:
+            break
+    if planes_seen == 0:
+        return _not_found("no_plane", None)
+    if not accepted:
+        if rejected:
+            best = max(rejected, key=lambda c: c.quality.score)
+            return _not_found(best.reason or "no_hole", best.quality)
+        return _not_found("hole_cut_by_border" if cut_by_border else "no_hole", None)
+    chosen, selection = _select(accepted, intrinsics, previous)
+    try:
+        t_cam_hole = hole_frame(chosen.centre_cam, chosen.normal, ref)
+    except ReferenceParallelError:
+        return _not_found("reference_parallel_to_axis", chosen.quality)
+    return HoleDetection(
+        True, None, t_cam_hole, chosen.radius_m, chosen.quality, selection, len(accepted)
+    )
+
+
+def _not_found(reason: str, quality: HoleQuality | None) -> HoleDetection:
+    return HoleDetection(False, reason, None, None, quality, None, 0)
+
+
+def _select(
+    accepted: list[_Candidate], intrinsics: Intrinsics, previous: np.ndarray | None
+) -> tuple[_Candidate, str]:
+    if len(accepted) == 1:
+        return accepted[0], "only"
+    if previous is not None:
+        prev_centre = np.asarray(previous, dtype=float)[:3, 3]
+        return min(accepted, key=lambda c: float(np.linalg.norm(c.centre_cam - prev_centre))), (
+            "previous"
+        )
+    centre_px = np.array([intrinsics.ppx, intrinsics.ppy])
+
+    def off_centre(c: _Candidate) -> float:
+        return float(np.linalg.norm(intrinsics.project(c.centre_cam[None, :])[0] - centre_px))
+
+    return min(accepted, key=off_centre), "image_centre"
+
+
+class _Run:
+    """One detection: the image at the working resolutions and the noise model for it."""
+
+    def __init__(
+        self, depth: np.ndarray, intrinsics: Intrinsics, units_m: float, params: DetectorParams
+    ) -> None:
+        self.depth = depth
+        self.intr = intrinsics
+        self.units_m = units_m
+        self.p = params
+        self.rng = np.random.default_rng(params.seed)
+        self.xn, self.yn = intrinsics.ray_coordinates(np.float32)
+        s = _SEARCH_STRIDE
+        self.xs, self.ys = self.xn[::s], self.yn[::s]
+        self.ws = self._inverse_depth(depth[::s, ::s])
+        self.valid_count = int(np.count_nonzero(self.ws))
+        # Noise in w (1/m): matching noise, Z16 rounding and wall unevenness (these two grow as
+        # w² because they are fixed in depth): tol(w)² = k²·(σ_w² + (q²/12 + flat²)·w⁴).
+        sigma_w = params.subpixel_rms_px / (intrinsics.fx * params.baseline_m)
+        quant_m = units_m if np.issubdtype(depth.dtype, np.integer) else 0.0
+        k2 = params.inlier_sigmas**2
+        self.tol_a = np.float32(k2 * sigma_w**2)
+        self.tol_b = np.float32(k2 * (quant_m**2 / 12.0 + params.flatness_m**2))
+        self.deep_share2 = np.float32((params.rim_deeper_sigmas / params.inlier_sigmas) ** 2)
+
+    # -- conversions ------------------------------------------------------------------------------
+    def _inverse_depth(self, raw: np.ndarray) -> np.ndarray:
+        """1/z in 1/m for a block of the input, 0 where there is no (usable) depth."""
+        if np.issubdtype(raw.dtype, np.integer):
+            z = raw.astype(np.float32) * np.float32(self.units_m)
+        else:
+            z = np.nan_to_num(raw.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+        ok = (z >= self.p.min_range_m) & (z <= self.p.max_range_m)
+        w = np.zeros_like(z)
+        np.divide(np.float32(1.0), z, out=w, where=ok)
+        return w
+
+    def _tol2(self, wp: np.ndarray) -> np.ndarray:
+        wp2 = wp * wp
+        return self.tol_a + self.tol_b * (wp2 * wp2)
+
+    # -- step 1: planes ---------------------------------------------------------------------------
+    def planes(self) -> Iterator[_Plane]:
+        g = _PLANE_STRIDE
+        wg = self.ws[::g, ::g]
+        gy, gx = np.nonzero(wg > 0.0)
+        if gy.size < 30:
+            return
+        pts = np.column_stack(
+            (self.xs[::g][gx], self.ys[::g][gy], np.ones(gy.size, dtype=np.float32))
+        ).astype(np.float64)
+        wv = wg[gy, gx].astype(np.float64)
+        tol2 = self._tol2(wv.astype(np.float32)).astype(np.float64)
+        cell = np.full(wg.shape, -1, dtype=np.int64)
+        cell[gy, gx] = np.arange(gy.size)
+        remaining = np.ones(gy.size, dtype=bool)
+        min_support = max(30, int(0.04 * gy.size))
+        for _ in range(self.p.max_planes):
+            coef = self._ransac(pts, wv, tol2, cell, gy, gx, remaining)
+            if coef is None:
+                return
+            inl = np.zeros(gy.size, dtype=bool)
+            for _ in range(2):  # least-squares refit on the inliers, twice
+                inl = remaining & ((pts @ coef - wv) ** 2 < tol2)
+                if np.count_nonzero(inl) < 3:
+                    break
+                coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
+            support = int(np.count_nonzero(inl))
+            if support < min_support or not np.all(np.isfinite(coef)):
+                return
+            yield _Plane(coef, support)
+            remaining &= ~inl
+
+    def _ransac(
+        self,
+        pts: np.ndarray,
+        wv: np.ndarray,
+        tol2: np.ndarray,
+        cell: np.ndarray,
+        gy: np.ndarray,
+        gx: np.ndarray,
+        remaining: np.ndarray,
+    ) -> np.ndarray | None:
+        idx = np.nonzero(remaining)[0]
+        if idx.size < 30:
+            return None
+        k = self.p.ransac_hypotheses
+        anchor = idx[self.rng.integers(0, idx.size, k)]
+        # Partners within ±6 grid cells (about ±100 px): nearby points share a plane far more
+        # often than random ones when a second surface is in view.
+        h, w = cell.shape
+        tri = np.empty((k, 3), dtype=np.int64)
+        tri[:, 0] = anchor
+        for j in (1, 2):
+            py = np.clip(gy[anchor] + self.rng.integers(-6, 7, k), 0, h - 1)
+            px = np.clip(gx[anchor] + self.rng.integers(-6, 7, k), 0, w - 1)
+            tri[:, j] = cell[py, px]
+        ok = np.all(tri >= 0, axis=1)
+        ok[ok] &= remaining[tri[ok]].all(axis=1)
+        tri = tri[ok]
+        if tri.shape[0] == 0:
+            return None
+        a = pts[tri]  # (k, 3, 3)
+        det = np.linalg.det(a)
+        good = np.abs(det) > 1e-6
+        if not np.any(good):
+            return None
+        coefs = np.linalg.solve(a[good], wv[tri[good]][..., None])[..., 0]  # (k', 3)
+        # Score on a random subset of the remaining points (the refit uses all of them).
+        sub = idx if idx.size <= 1500 else idx[self.rng.choice(idx.size, 1500, replace=False)]
+        resid2 = (pts[sub] @ coefs.T - wv[sub, None]) ** 2
+        score = np.count_nonzero(resid2 < tol2[sub, None], axis=0)
+        return coefs[int(np.argmax(score))]
+
+    # -- step 2: candidates -----------------------------------------------------------------------
+    def _plane_w(self, coef: np.ndarray, xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
+        a, b, c = (np.float32(v) for v in coef)
+        return (a * xn)[None, :] + (b * yn + c)[:, None]
+
+    def ws_plane(self, plane: _Plane, row: int, col: int) -> float:
+        """The plane's w at one half-resolution pixel."""
+        return float(plane.coef @ (float(self.xs[col]), float(self.ys[row]), 1.0))
+
+    def holes_in(self, plane: _Plane) -> tuple[list[_Candidate], list[_Candidate], bool]:
+        """Accepted and rejected candidates on this plane, and whether a hole-sized region
+        off the plane touches the image border."""
+        s = _SEARCH_STRIDE
+        wp = self._plane_w(plane.coef, self.xs, self.ys)
+        diff = self.ws - wp
+        tol2 = self._tol2(wp)
+        wall = (diff * diff < tol2) & (wp > 0.0)
+        in_front = diff * diff >= tol2
+        in_front &= diff > 0.0
+        labels, count = ndimage.label(~wall)
+        if count == 0:
+            return [], [], False
+        sizes = np.bincount(labels.ravel(), minlength=count + 1)
+        front_counts = np.bincount(labels[in_front], minlength=count + 1)
+        boxes = ndimage.find_objects(labels)
+        hs, ws_ = labels.shape
+        fx = self.intr.fx
+        accepted: list[_Candidate] = []
+        rejected: list[_Candidate] = []
+        cut = False
+        for i in np.nonzero((sizes >= 3) & (sizes <= hs * ws_ // 4))[0]:
+            if i == 0:
+                continue
+            box = boxes[i - 1]
+            cy = (box[0].start + box[0].stop - 1) // 2
+            cx = (box[1].start + box[1].stop - 1) // 2
+            w_c = float(wp[cy, cx])
+            if w_c <= 0.0:
+                continue
+            # The rim's image is an ellipse whose long axis is about 2·r·f/z pixels.
+            long_px = max(box[0].stop - box[0].start, box[1].stop - box[1].start) * s
+            lo_px = 2.0 * self.p.min_radius_m * fx * w_c - 2 * s
+            hi_px = 2.0 * self.p.max_radius_m * fx * w_c * 1.6 + 2 * s
+            if not lo_px <= long_px <= hi_px:
+                continue
+            if box[0].start == 0 or box[1].start == 0 or box[0].stop == hs or box[1].stop == ws_:
+                cut = True
+                continue
+            if front_counts[i] > 0.3 * sizes[i]:
+                continue  # something in front of the wall, not a hole in it
+            cand = self._fit_candidate(plane, labels, i, box, wall)
+            if cand is not None:
+                (accepted if cand.reason is None else rejected).append(cand)
+        return accepted, rejected, cut
+
+    # -- step 3: one candidate at full resolution -------------------------------------------------
+    def _fit_candidate(
+        self,
+        plane: _Plane,
+        labels: np.ndarray,
+        label: int,
+        box: tuple[slice, slice],
+        wall: np.ndarray,
+    ) -> _Candidate | None:
+        s = _SEARCH_STRIDE
+        hs, ws_ = labels.shape
+        bh, bw = box[0].stop - box[0].start, box[1].stop - box[1].start
+        # Local plane: wall pixels in a window reaching 1.5 box sizes, and at least
+        # _LOCAL_PLANE_M, beyond the candidate (the normal's error falls with the window's size).
+        cy = (box[0].start + box[0].stop - 1) // 2
+        cx = (box[1].start + box[1].stop - 1) // 2
+        reach = int(_LOCAL_PLANE_M * self.intr.fx * float(self.ws_plane(plane, cy, cx)) / s)
+        my, mx = max(bh * 3 // 2, reach, 4), max(bw * 3 // 2, reach, 4)
+        win = (
+            slice(max(box[0].start - my, 0), min(box[0].stop + my, hs)),
+            slice(max(box[1].start - mx, 0), min(box[1].stop + mx, ws_)),
+        )
+        coef, inliers, rms_m = self._local_plane(plane.coef, win, wall[win])
+        if coef is None:
+            return None
+        # Full-resolution window around the candidate, one search pixel of margin and more.
+        pad = s + 2
+        h, w = self.depth.shape
+        v0, v1 = max(box[0].start * s - pad, 0), min(box[0].stop * s + pad, h)
+        u0, u1 = max(box[1].start * s - pad, 0), min(box[1].stop * s + pad, w)
+        w_roi = self._inverse_depth(self.depth[v0:v1, u0:u1])
+        wp = self._plane_w(coef, self.xn[u0:u1], self.yn[v0:v1])
+        diff = w_roi - wp
+        # Deeper than the wall (diff < 0) is judged more strictly than in front of it: just
+        # inside the rim a thick wall shows its bore, a few mm deeper than the surface and
+        # growing away from the rim; a loose limit would call its first pixels wall and pull
+        # the rim inwards on that side.
+        tol2 = self._tol2(wp)
+        wall_f = (diff * diff < np.where(diff < 0.0, self.deep_share2 * tol2, tol2)) & (wp > 0.0)
+        lab_f, n_f = ndimage.label(~wall_f)
+        if n_f == 0:
+            return None
+        # The full-resolution region that the half-resolution candidate falls on.
+        cand_v, cand_u = np.nonzero(labels[box] == label)
+        fv = (cand_v + box[0].start) * s - v0
+        fu = (cand_u + box[1].start) * s - u0
+        hits = lab_f[fv, fu]
+        hits = hits[hits > 0]
+        if hits.size == 0:
+            return None
+        region = lab_f == np.bincount(hits).argmax()
+        self.last_seen_through = float(np.count_nonzero(region & (w_roi > 0.0))) / max(
+            1, int(np.count_nonzero(region))
+        )
+        edge_u, edge_v = _edge_points(region)
+        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0)
+
+    def _local_plane(
+        self, coef: np.ndarray, win: tuple[slice, slice], wall_win: np.ndarray
+    ) -> tuple[np.ndarray | None, int, float]:
+        vy, vx = np.nonzero(wall_win)
+        if vy.size < 20:
+            return None, 0, 0.0
+        xn = self.xs[win[1]][vx].astype(np.float64)
+        yn = self.ys[win[0]][vy].astype(np.float64)
+        wv = self.ws[win][vy, vx].astype(np.float64)
+        a = np.column_stack((xn, yn, np.ones_like(xn)))
+        inl = np.ones(vy.size, dtype=bool)
+        for _ in range(2):
+            coef = np.linalg.lstsq(a[inl], wv[inl], rcond=None)[0]
+            resid = a @ coef - wv
+            inl = resid**2 < self._tol2(np.abs(a @ coef)).astype(np.float64)
+            if np.count_nonzero(inl) < 20:
+                return None, 0, 0.0
+        # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
+        # n·p − d = (w_plane − w)/(w·|coef|).
+        dist = resid[inl] / (wv[inl] * np.linalg.norm(coef))
+        return coef, int(np.count_nonzero(inl)), float(np.sqrt(np.mean(dist**2)))
+
+    def _fit_circle(
+        self,
+        coef: np.ndarray,
+        plane_inliers: int,
+        plane_rms_m: float,
+        edge_u: np.ndarray,
+        edge_v: np.ndarray,
+    ) -> _Candidate:
+        norm = float(np.linalg.norm(coef))
+        normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
+        rays = np.column_stack(
+            (
+                (edge_u - self.intr.ppx) / self.intr.fx,
+                (edge_v - self.intr.ppy) / self.intr.fy,
+                np.ones(edge_u.size),
+            )
+        )
+        points = rays / (rays @ coef)[:, None]  # each rim ray meets the local plane
+        foot = normal / norm
+        e1 = np.cross(normal, [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(normal, e1)
+        q = np.column_stack(((points - foot) @ e1, (points - foot) @ e2))
+        # Pixel footprint on the wall at the candidate, widened by the viewing obliquity.
+        mid = points.mean(axis=0)
+        cos_view = abs(float(normal @ mid)) / float(np.linalg.norm(mid))
+        footprint = float(mid[2]) / self.intr.fx / max(cos_view, 0.5)
+        circle, inl = _robust_circle(q, footprint, self.rng)
+        empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
+        if circle is None:
+            return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
+        cx, cy, radius = circle
+        resid = np.hypot(q[inl, 0] - cx, q[inl, 1] - cy) - radius
+        rms_m = float(np.sqrt(np.mean(resid**2)))
+        ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
+        bins = np.unique(((ang + np.pi) / (2 * np.pi) * _RIM_BINS).astype(int) % _RIM_BINS)
+        rim_fraction = bins.size / _RIM_BINS
+        n_in = int(np.count_nonzero(inl))
+        share = n_in / len(q)
+        score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
+        quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
+        centre = foot + cx * e1 + cy * e2
+        reason = None
+        if n_in < self.p.min_rim_points:
+            reason = "too_few_rim_points"
+        elif not self.p.min_radius_m <= radius <= self.p.max_radius_m:
+            reason = "radius_out_of_range"
+        elif rim_fraction <= self.p.min_rim_fraction:
+            reason = "rim_mostly_hidden"
+        elif rms_m >= self.p.max_rim_rms_px * footprint or share <= self.p.min_rim_inlier_share:
+            reason = "rim_not_circular"
+        return _Candidate(centre, normal, radius, quality, reason)
+
+
+def _edge_points(region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it."""
+    us, vs = [], []
+    horiz = region[:, :-1] != region[:, 1:]
+    v, u = np.nonzero(horiz)
+    us.append(u + 0.5)
+    vs.append(v.astype(float))
+    vert = region[:-1, :] != region[1:, :]
+    v, u = np.nonzero(vert)
+    us.append(u.astype(float))
+    vs.append(v + 0.5)
+    return np.concatenate(us), np.concatenate(vs)
+
+
+def _robust_circle(
+    q: np.ndarray, footprint: float, rng: np.random.Generator
+) -> tuple[tuple[float, float, float] | None, np.ndarray]:
+    """Circle (cx, cy, r) through 2-D points with outliers: RANSAC of 3-point circles, then
+    Levenberg–Marquardt on the inliers (SciPy's MINPACK), inliers re-selected once."""
+    n = len(q)
+    none = np.zeros(n, dtype=bool)
+    if n < 6:
+        return None, none
+    thr = 1.0 * footprint
+    tri = rng.integers(0, n, (64, 3))
+    pts = q[tri]  # (64, 3, 2)
+    a = np.concatenate((pts, np.ones((64, 3, 1))), axis=2)
+    rhs = -(pts**2).sum(axis=2)
+    good = np.abs(np.linalg.det(a)) > 1e-12
+    if not np.any(good):
+        return None, none
+    sol = np.linalg.solve(a[good], rhs[good][..., None])[..., 0]  # x² + y² + D x + E y + F = 0
+    cxs, cys = -sol[:, 0] / 2.0, -sol[:, 1] / 2.0
+    r2 = cxs**2 + cys**2 - sol[:, 2]
+    ok = r2 > 0.0
+    if not np.any(ok):
+        return None, none
+    cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
+    dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
+    best = int(np.argmax(np.count_nonzero(dist < thr, axis=0)))
+    params = np.array([cxs[best], cys[best], rs[best]])
+    inl = dist[:, best] < thr
+    for _ in range(2):
+        if np.count_nonzero(inl) < 4:
+            return None, none
+        params = _lm_circle(q[inl], params)
+        inl = np.abs(np.hypot(q[:, 0] - params[0], q[:, 1] - params[1]) - params[2]) < thr
+    if np.count_nonzero(inl) < 4 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
+        return None, none
+    return (float(params[0]), float(params[1]), float(params[2])), inl
+
+
+def _lm_circle(q: np.ndarray, start: np.ndarray) -> np.ndarray:
+    def resid(p: np.ndarray) -> np.ndarray:
+        return np.hypot(q[:, 0] - p[0], q[:, 1] - p[1]) - p[2]
+
+    def jac(p: np.ndarray) -> np.ndarray:
+        dx, dy = q[:, 0] - p[0], q[:, 1] - p[1]
+        d = np.maximum(np.hypot(dx, dy), 1e-12)
+        return np.column_stack((-dx / d, -dy / d, -np.ones_like(d)))
+
+    return optimize.least_squares(resid, start, jac=jac, method="lm").x
+
+
+def _score(
+    rim_fraction: float, rms_px: float, rim_points: int, inlier_share: float, p: DetectorParams
+) -> float:
+    """Overall quality in [0, 1]: 1 for a whole, clean, well-sampled rim; each figure that
+    approaches its rejection limit pulls it down linearly, and any at the limit makes it 0."""
+
+    def ramp(x: float, bad: float, good: float) -> float:
+        return min(max((x - bad) / (good - bad), 0.0), 1.0)
+
+    return (
+        ramp(rim_fraction, p.min_rim_fraction, 0.9)
+        * ramp(-rms_px, -p.max_rim_rms_px, -0.5)
+        * ramp(rim_points, p.min_rim_points, 3 * p.min_rim_points)
+        * ramp(inlier_share, p.min_rim_inlier_share, 0.9)
+    )

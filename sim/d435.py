@@ -1,0 +1,471 @@
+"""A synthetic RealSense D435: ray-cast depth images of a Scene with the camera's imperfections.
+
+Camera frame: x right, y down, z forward (RealSense). Every pixel's ray is r = (xn, yn, 1), so a
+ray parameter t *is* the z-depth the camera reports. The scene is cast analytically, vectorised
+over whole rows and columns: the wall's front plane (its outline is, row by row, an interval of
+columns cut by five half-planes), each hole only inside the image box of its rim (cylinder wall
+or what lies behind), the back wall, spheres. Then, as a D435 gives it:
+
+- stereo occlusion: the right imager sits B = 50 mm to the right (+x) of the left imager, whose
+  view the depth image is. A point the right imager cannot see has no depth: the band at the
+  image's left edge (u − f·B/z < 0) and the shadow left of every foreground edge, e.g. inside a
+  hole's right rim, of width f·B·(1/z_front − 1/z_back) px;
+- noise: σ_z = z²·σ_d/(f·B) with subpixel matching noise σ_d ≈ 0.08 px (0.94 mm at 0.5 m, 3.8 mm
+  at 1 m), Gaussian (drawn from a per-camera bank of normals at a random offset and sign per
+  frame: drawing 400 k normals costs 4 ms, a slice nothing);
+- flying pixels: at a depth edge inside a hole's or a sphere's image box the far-side pixel takes,
+  with some probability, a depth between the two sides;
+- invalid patches: irregular (star-shaped) blobs of 0 (low texture, specular spots), a Poisson
+  number per frame;
+- range 0.3–3 m (outside -> 0) and Z16 quantisation at 1 mm units.
+
+Deterministic for a given seed and sequence of calls. Every frame carries its ground truth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fvs_rsi.pose import invert
+from fvs_rsi.vision.intrinsics import D435_848X480, Intrinsics
+from sim.scene import Scene
+
+BASELINE_M = 0.05  # D435 stereo baseline
+_RIM_SAMPLES = 64  # points on a rim circle used to bound its image box and judge visibility
+_PAD_PX = 3
+_VISIBLE_MARGIN_PX = 4.0
+_EDGE_JUMP_M = 0.01  # a neighbour pair farther apart than this in depth is a depth edge
+_MAX_VIEW_EDGE_ANGLE = 1e-6  # rays closer than this to parallel with the wall plane miss it
+
+
+@dataclass(frozen=True, slots=True)
+class DepthArtifacts:
+    """What makes a D435 image imperfect (see the module header). ``IDEAL`` switches all off."""
+
+    subpixel_rms_px: float = 0.08  # σ_d of stereo matching
+    flying_pixel_prob: float = 0.3  # chance that a far-side edge pixel takes a mixed depth
+    invalid_patches_per_frame: float = 1.0  # Poisson mean of invalid blobs
+    patch_radius_px: tuple[float, float] = (4.0, 14.0)
+    stereo_occlusion: bool = True  # the left band and the shadows beside foreground edges
+
+
+IDEAL = DepthArtifacts(0.0, 0.0, 0.0, stereo_occlusion=False)
+
+
+@dataclass(frozen=True, slots=True)
+class SyntheticFrame:
+    depth: np.ndarray  # (height, width) uint16, Z16
+    depth_units_m: float
+    intrinsics: Intrinsics
+    frame_number: int
+    t_cam_holes: tuple[np.ndarray, ...]  # the true hole frames in the camera frame, scene order
+    # Hole 0's whole rim, with a ring of _VISIBLE_MARGIN_PX around it, is in the image, in range
+    # and seen by both imagers: a detector can be expected to find it.
+    hole_visible: bool
+
+    @property
+    def t_cam_hole(self) -> np.ndarray | None:
+        """The true pose of hole 0 (the one the scene is about), or None if it has no holes."""
+        return self.t_cam_holes[0] if self.t_cam_holes else None
+
+
+class SyntheticD435:
+    def __init__(
+        self,
+        intrinsics: Intrinsics = D435_848X480,
+        artifacts: DepthArtifacts = DepthArtifacts(),
+        seed: int = 0,
+        min_range_m: float = 0.3,
+        max_range_m: float = 3.0,
+        depth_units_m: float = 0.001,
+        baseline_m: float = BASELINE_M,
+    ) -> None:
+        if not 0.0 < min_range_m < max_range_m:
+            raise ValueError("need 0 < min_range_m < max_range_m")
+        if not depth_units_m > 0.0 or max_range_m / depth_units_m > 65535:
+            raise ValueError("depth units must be > 0 and max range fit in 16 bits")
+        self.intrinsics = intrinsics
+        self.artifacts = artifacts
+        self.min_range_m = min_range_m
+        self.max_range_m = max_range_m
+        self.depth_units_m = depth_units_m
+        self.baseline_m = baseline_m
+        self.frame_number = 0
+        self._rng = np.random.default_rng(seed)
+        self._xn, self._yn = intrinsics.ray_coordinates(np.float32)
+        self._cols = np.arange(intrinsics.width, dtype=np.float32)
+        n = intrinsics.width * intrinsics.height
+        self._noise_bank = (
+            self._rng.standard_normal(3 * n, dtype=np.float32)
+            if artifacts.subpixel_rms_px > 0.0
+            else None
+        )
+
+    # -- public ---------------------------------------------------------------------------------
+    def render(self, scene: Scene, t_world_cam: np.ndarray) -> SyntheticFrame:
+        """One Z16 frame of ``scene`` seen from the camera pose ``t_world_cam`` (metres)."""
+        t_cam_world = invert(np.asarray(t_world_cam, dtype=float))
+        depth = self.render_metres(scene, t_cam_world)
+        self._apply_noise(depth)
+        self._apply_invalid_patches(depth)
+        z16 = self._quantise(depth)
+        truth = tuple(t_cam_world @ scene.t_world_hole(i) for i in range(len(scene.holes)))
+        visible = bool(scene.holes) and self._rim_visible(scene, t_cam_world, 0)
+        frame = SyntheticFrame(
+            z16, self.depth_units_m, self.intrinsics, self.frame_number, truth, visible
+        )
+        self.frame_number += 1
+        return frame
+
+    def render_metres(self, scene: Scene, t_cam_world: np.ndarray) -> np.ndarray:
+        """Float32 depth in metres (0 = no surface or not seen by both imagers), before noise."""
+        h, w = self.intrinsics.height, self.intrinsics.width
+        depth = np.zeros((h, w), dtype=np.float32)
+        geo = _WallGeometry(t_cam_world @ scene.t_world_wall, self.baseline_m)
+        if geo.dn <= 0.0:
+            # The camera is at or behind the wall's front plane: nothing of this scene faces it.
+            return depth
+        nd = (geo.n[0] * self._xn)[None, :] + (geo.n[1] * self._yn + geo.n[2])[:, None]
+        lo, hi = self._wall_columns(scene, geo)
+        on_wall = (self._cols[None, :] >= lo[:, None]) & (self._cols[None, :] <= hi[:, None])
+        np.divide(np.float32(geo.dn), nd, out=depth, where=on_wall)
+        if scene.back_wall_m is not None:
+            beyond = ~on_wall & (nd > _MAX_VIEW_EDGE_ANGLE)
+            np.divide(np.float32(geo.dn + scene.back_wall_m), nd, out=depth, where=beyond)
+        edge_boxes = []
+        for index in range(len(scene.holes)):
+            box = self._hole_box(scene, geo, index)
+            if box is not None:
+                self._cast_hole(scene, geo, index, box, depth)
+                edge_boxes.append(box)
+        for sphere in scene.clutter:
+            box = self._cast_sphere(sphere, t_cam_world, depth)
+            if box is not None:
+                edge_boxes.append(box)
+        if self.artifacts.stereo_occlusion:
+            self._occlude_wall_shadow(scene, geo, lo, hi, depth)
+            self._occlude_left_band(depth)
+        if self.artifacts.flying_pixel_prob > 0.0:
+            for box in edge_boxes:
+                self._fly_pixels(depth[box])
+        return depth
+
+    # -- the scene ------------------------------------------------------------------------------
+    def _wall_columns(self, scene: Scene, geo: _WallGeometry) -> tuple[np.ndarray, np.ndarray]:
+        """Per row, the first and last column (float, inclusive) whose ray hits the wall's front.
+
+        For a ray with n·r > 0 the hit's wall coordinate is a = (g·r)/(n·r), so |a| <= w/2 is two
+        half-planes (g ± w/2·n)·r >= 0, linear in (xn, yn); likewise for b; n·r > 0 is a fifth.
+        """
+        half_w, half_h = scene.width_m / 2.0, scene.height_m / 2.0
+        planes = [
+            geo.n - np.array([0.0, 0.0, _MAX_VIEW_EDGE_ANGLE]),
+            geo.g1 + half_w * geo.n,
+            half_w * geo.n - geo.g1,
+            geo.g2 + half_h * geo.n,
+            half_h * geo.n - geo.g2,
+        ]
+        fx, ppx = self.intrinsics.fx, self.intrinsics.ppx
+        yn = self._yn.astype(np.float64)
+        lo = np.full(yn.shape, -np.inf)
+        hi = np.full(yn.shape, np.inf)
+        for alpha, beta, gamma in planes:
+            # alpha·xn + beta·yn + gamma >= 0  <=>  xn >= or <= -(beta·yn + gamma)/alpha
+            rest = beta * yn + gamma
+            if abs(alpha) < 1e-12:
+                lo[rest < 0.0] = np.inf  # no column of this row qualifies
+                continue
+            bound_u = -rest / alpha * fx + ppx
+            if alpha > 0.0:
+                lo = np.maximum(lo, bound_u)
+            else:
+                hi = np.minimum(hi, bound_u)
+        return lo.astype(np.float32), hi.astype(np.float32)
+
+    def _hole_box(self, scene: Scene, geo: _WallGeometry, index: int) -> tuple[slice, slice] | None:
+        hole = scene.holes[index]
+        rim = _circle(hole, 0.0)
+        if scene.thickness_m > 0.0:
+            rim = np.vstack((rim, _circle(hole, scene.thickness_m)))
+        pts = rim @ geo.r.T + geo.o
+        h, w = self.intrinsics.height, self.intrinsics.width
+        if np.any(pts[:, 2] <= 1e-3):
+            return (slice(0, h), slice(0, w))
+        uv = self.intrinsics.project(pts)
+        # The image of a convex rim lies inside the box of its sampled points up to the sag
+        # between samples (< 0.5 % of the radius for 64 samples), covered by the padding.
+        u0 = max(0, math.floor(uv[:, 0].min()) - _PAD_PX)
+        u1 = min(w, math.ceil(uv[:, 0].max()) + _PAD_PX + 1)
+        v0 = max(0, math.floor(uv[:, 1].min()) - _PAD_PX)
+        v1 = min(h, math.ceil(uv[:, 1].max()) + _PAD_PX + 1)
+        if u0 >= u1 or v0 >= v1:
+            return None
+        return (slice(v0, v1), slice(u0, u1))
+
+    def _cast_hole(
+        self,
+        scene: Scene,
+        geo: _WallGeometry,
+        index: int,
+        box: tuple[slice, slice],
+        depth: np.ndarray,
+    ) -> None:
+        """Rays through hole ``index``'s front disc hit its cylinder wall or what lies behind."""
+        hole = scene.holes[index]
+        xn = self._xn[box[1]].astype(np.float64)[None, :]
+        yn = self._yn[box[0]].astype(np.float64)[:, None]
+        nd = geo.n[0] * xn + geo.n[1] * yn + geo.n[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = (geo.g1[0] * xn + geo.g1[1] * yn + geo.g1[2]) / nd
+            b = (geo.g2[0] * xn + geo.g2[1] * yn + geo.g2[2]) / nd
+        in_disc = (a - hole.x_m) ** 2 + (b - hole.y_m) ** 2 < hole.radius_m**2
+        # Where the disc sticks out of the wall's outline the back wall is already there.
+        on_wall = (np.abs(a) <= scene.width_m / 2.0) & (np.abs(b) <= scene.height_m / 2.0)
+        through = (nd > _MAX_VIEW_EDGE_ANGLE) & in_disc & on_wall
+        sub = depth[box]
+        if not np.any(through):
+            return
+        vv, uu = np.nonzero(through)
+        # Rays in wall coordinates: origin c (the camera centre), direction d per pixel (d·n = nd).
+        rays = np.column_stack((xn[0, uu], yn[vv, 0], np.ones(vv.size)))
+        d = rays @ geo.r
+        c = geo.cam_in_wall
+        ex, ey = c[0] - hole.x_m, c[1] - hole.y_m
+        qa = d[:, 0] ** 2 + d[:, 1] ** 2
+        qb = 2.0 * (d[:, 0] * ex + d[:, 1] * ey)
+        qc = ex * ex + ey * ey - hole.radius_m**2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_exit = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+        z_exit = c[2] + t_exit * d[:, 2]
+        hit_cylinder = (qa > 1e-12) & (z_exit < scene.thickness_m)
+        t_hit = np.where(hit_cylinder, t_exit, np.nan)
+        if scene.back_wall_m is not None:
+            t_back = (scene.back_wall_m - c[2]) / d[:, 2]
+            t_hit = np.where(hit_cylinder, t_hit, t_back)
+        t_hit = np.nan_to_num(t_hit, nan=0.0)
+        if self.artifacts.stereo_occlusion:
+            points_w = c + t_hit[:, None] * d
+            t_hit[~self._right_imager_sees(scene, geo, points_w) & (t_hit > 0.0)] = 0.0
+        sub[vv, uu] = t_hit.astype(np.float32)
+
+    def _cast_sphere(
+        self, sphere, t_cam_world: np.ndarray, depth: np.ndarray
+    ) -> tuple[slice, slice] | None:
+        centre = t_cam_world[:3, :3] @ np.asarray(sphere.centre_m) + t_cam_world[:3, 3]
+        rho = sphere.radius_m
+        if centre[2] - rho <= 1e-3:
+            return None  # reaching behind the camera: not a case this scene needs
+        corners = centre + rho * np.array(
+            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float
+        )
+        uv = self.intrinsics.project(corners)
+        h, w = depth.shape
+        u0, u1 = max(0, math.floor(uv[:, 0].min())), min(w, math.ceil(uv[:, 0].max()) + 1)
+        v0, v1 = max(0, math.floor(uv[:, 1].min())), min(h, math.ceil(uv[:, 1].max()) + 1)
+        if u0 >= u1 or v0 >= v1:
+            return None
+        xn = self._xn[u0:u1].astype(np.float64)[None, :]
+        yn = self._yn[v0:v1].astype(np.float64)[:, None]
+        rr = xn * xn + yn * yn + 1.0
+        rc = xn * centre[0] + yn * centre[1] + centre[2]
+        disc = rc * rc - rr * (centre @ centre - rho * rho)
+        with np.errstate(invalid="ignore"):
+            t = (rc - np.sqrt(disc)) / rr
+        sub = depth[v0:v1, u0:u1]
+        hit = (disc >= 0.0) & (t > 0.0) & ((sub == 0.0) | (t < sub))
+        sub[hit] = t[hit]
+        return (slice(v0, v1), slice(u0, u1))
+
+    # -- what the right imager sees -------------------------------------------------------------
+    def _right_imager_sees(
+        self, scene: Scene, geo: _WallGeometry, points_w: np.ndarray
+    ) -> np.ndarray:
+        """Whether the segment from each wall-frame point to the right imager clears the wall.
+
+        A point behind the front face is seen iff the segment crosses the front face (z = 0) and,
+        if it starts behind the back face, the back face (z = thickness) outside the wall's
+        material; the hole cylinders are convex, so two crossings decide it exactly.
+        """
+        right = geo.right_in_wall
+        seen = np.ones(len(points_w), dtype=bool)
+        for plane_z in (0.0, scene.thickness_m):
+            behind = points_w[:, 2] > plane_z + 1e-9
+            dz = right[2] - points_w[:, 2]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = (plane_z - points_w[:, 2]) / dz
+            q = points_w + s[:, None] * (right - points_w)
+            seen &= ~(behind & _on_material(scene, q[:, 0], q[:, 1]))
+        return seen
+
+    def _occlude_wall_shadow(
+        self, scene: Scene, geo: _WallGeometry, lo: np.ndarray, hi: np.ndarray, depth: np.ndarray
+    ) -> None:
+        """Back-wall pixels just left of the wall's outline that the right imager cannot see."""
+        if scene.back_wall_m is None:
+            return
+        fx = self.intrinsics.fx
+        width_px = math.ceil(fx * self.baseline_m / self.min_range_m) + 1
+        w = depth.shape[1]
+        rows = np.nonzero((lo <= hi) & (lo > 0.0) & (lo < w))[0]
+        if rows.size == 0:
+            return
+        first_wall = np.ceil(lo[rows]).astype(int)
+        start = np.maximum(first_wall - width_px, 0)
+        uu = start[:, None] + np.arange(width_px)[None, :]
+        vv = np.broadcast_to(rows[:, None], uu.shape)
+        keep = uu < first_wall[:, None]
+        uu, vv = uu[keep], vv[keep]
+        z = depth[vv, uu].astype(np.float64)
+        valid = z > 0.0
+        uu, vv, z = uu[valid], vv[valid], z[valid]
+        points_cam = np.column_stack((self._xn[uu] * z, self._yn[vv] * z, z))
+        points_w = (points_cam - geo.o) @ geo.r
+        hidden = ~self._right_imager_sees(scene, geo, points_w)
+        depth[vv[hidden], uu[hidden]] = 0.0
+
+    def _occlude_left_band(self, depth: np.ndarray) -> None:
+        """Pixels whose point falls left of the right imager's image (u − f·B/z < −0.5)."""
+        fb = self.intrinsics.fx * self.baseline_m
+        cols = min(depth.shape[1], math.ceil(fb / self.min_range_m) + 1)
+        band = depth[:, :cols]
+        with np.errstate(divide="ignore"):
+            hidden = self._cols[None, :cols] - fb / band < -0.5
+        band[hidden & (band > 0.0)] = 0.0
+
+    def _rim_visible(self, scene: Scene, t_cam_world: np.ndarray, index: int) -> bool:
+        geo = _WallGeometry(t_cam_world @ scene.t_world_wall, self.baseline_m)
+        pts = _circle(scene.holes[index], 0.0) @ geo.r.T + geo.o
+        z = pts[:, 2]
+        if geo.dn <= 0.0 or np.any(z < self.min_range_m) or np.any(z > self.max_range_m):
+            return False
+        uv = self.intrinsics.project(pts)
+        w, h = self.intrinsics.width, self.intrinsics.height
+        inside = (
+            (uv[:, 0] >= 1.0) & (uv[:, 0] <= w - 2.0) & (uv[:, 1] >= 1.0) & (uv[:, 1] <= h - 2.0)
+        )
+        seen_right = uv[:, 0] - self.intrinsics.fx * self.baseline_m / z >= 1.0
+        return bool(np.all(inside & seen_right))
+
+    # -- the camera's imperfections ---------------------------------------------------------------
+    def _fly_pixels(self, box: np.ndarray) -> None:
+        """Far-side pixels of depth edges take, with some probability, a depth between the sides."""
+        p = self.artifacts.flying_pixel_prob
+        clean = box.copy()
+        for axis in (0, 1):
+            near = np.moveaxis(clean, axis, 0)
+            out = np.moveaxis(box, axis, 0)
+            first, second = near[:-1], near[1:]
+            both = (first > 0.0) & (second > 0.0)
+            jump = both & (np.abs(second - first) > _EDGE_JUMP_M)
+            vv, uu = np.nonzero(jump)
+            if vv.size == 0:
+                continue
+            pick = self._rng.random(vv.size) < p
+            vv, uu = vv[pick], uu[pick]
+            za, zb = first[vv, uu], second[vv, uu]
+            far_is_second = zb > za
+            alpha = self._rng.uniform(0.1, 0.9, vv.size).astype(np.float32)
+            z_near = np.minimum(za, zb)
+            mixed = z_near + alpha * np.abs(zb - za)
+            out[vv + far_is_second, uu] = mixed
+
+    def _apply_noise(self, depth: np.ndarray) -> None:
+        if self._noise_bank is None:
+            return
+        n = depth.size
+        offset = int(self._rng.integers(0, self._noise_bank.size - n + 1))
+        sign = 1.0 if self._rng.random() < 0.5 else -1.0
+        # σ_z = z²·σ_d/(f·B): z + z²·k·N(0,1) with k = ±σ_d/(f·B); 0 (no depth) stays 0.
+        k = np.float32(
+            sign * self.artifacts.subpixel_rms_px / (self.intrinsics.fx * self.baseline_m)
+        )
+        normals = self._noise_bank[offset : offset + n].reshape(depth.shape)
+        depth += depth * depth * (k * normals)
+
+    def _apply_invalid_patches(self, depth: np.ndarray) -> None:
+        """Irregular blobs of no depth (what low texture or a specular spot gives): star-shaped
+        around a centre, radius r0·(1 + Σ a_k·cos(k·θ + φ_k)) for k = 2..4, a_k up to 0.3."""
+        lam = self.artifacts.invalid_patches_per_frame
+        if lam <= 0.0:
+            return
+        h, w = depth.shape
+        r_lo, r_hi = self.artifacts.patch_radius_px
+        for _ in range(int(self._rng.poisson(lam))):
+            cu, cv = self._rng.uniform(0, w), self._rng.uniform(0, h)
+            r0 = self._rng.uniform(r_lo, r_hi)
+            amp = self._rng.uniform(0.0, 0.3, 3)
+            phase = self._rng.uniform(0.0, 2.0 * np.pi, 3)
+            reach = r0 * (1.0 + amp.sum())
+            u0, u1 = max(0, int(cu - reach)), min(w, int(cu + reach) + 1)
+            v0, v1 = max(0, int(cv - reach)), min(h, int(cv + reach) + 1)
+            if u0 >= u1 or v0 >= v1:
+                continue
+            du = np.arange(u0, u1)[None, :] - cu
+            dv = np.arange(v0, v1)[:, None] - cv
+            theta = np.arctan2(dv, du)
+            radius = r0 * (
+                1.0 + sum(a * np.cos(k * theta + ph) for k, a, ph in zip((2, 3, 4), amp, phase))
+            )
+            depth[v0:v1, u0:u1][du * du + dv * dv <= radius * radius] = 0.0
+
+    def _quantise(self, depth: np.ndarray) -> np.ndarray:
+        in_range = (depth >= self.min_range_m) & (depth <= self.max_range_m)
+        scaled = depth * np.float32(1.0 / self.depth_units_m) + np.float32(0.5)
+        scaled[~in_range] = 0.0
+        return scaled.astype(np.uint16)
+
+
+@dataclass(frozen=True, slots=True, init=False)
+class _WallGeometry:
+    """The wall frame seen from the camera, in the forms the casts need."""
+
+    r: np.ndarray  # R_cam_wall
+    o: np.ndarray  # wall origin in the camera frame
+    n: np.ndarray  # wall normal (into the wall) in the camera frame
+    dn: float  # n·o: distance of the camera centre from the front plane (> 0 in front)
+    g1: np.ndarray  # a = (g1·r)/(n·r) is the front-plane hit's wall x for the ray r
+    g2: np.ndarray  # ... and wall y
+    cam_in_wall: np.ndarray
+    right_in_wall: np.ndarray  # the right imager's centre (B, 0, 0)_cam in wall coordinates
+
+    def __init__(self, t_cam_wall: np.ndarray, baseline_m: float) -> None:
+        r = t_cam_wall[:3, :3]
+        o = t_cam_wall[:3, 3]
+        n = r[:, 2]
+        dn = float(n @ o)
+        # hit point p = (dn/(n·r))·r, so a = e1·(p − o) = ((dn·e1 − (e1·o)·n)·r)/(n·r).
+        g1 = dn * r[:, 0] - float(r[:, 0] @ o) * n
+        g2 = dn * r[:, 1] - float(r[:, 1] @ o) * n
+        for name, value in (
+            ("r", r),
+            ("o", o),
+            ("n", n),
+            ("dn", dn),
+            ("g1", g1),
+            ("g2", g2),
+            ("cam_in_wall", -o @ r),
+            ("right_in_wall", (np.array([baseline_m, 0.0, 0.0]) - o) @ r),
+        ):
+            object.__setattr__(self, name, value)
+
+
+def _circle(hole, z_m: float) -> np.ndarray:
+    ang = np.linspace(0.0, 2.0 * np.pi, _RIM_SAMPLES, endpoint=False)
+    return np.column_stack(
+        (
+            hole.x_m + hole.radius_m * np.cos(ang),
+            hole.y_m + hole.radius_m * np.sin(ang),
+            np.full(ang.shape, z_m),
+        )
+    )
+
+
+def _on_material(scene: Scene, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Whether wall-plane points (x, y) fall on the wall's material (inside it, in no hole)."""
+    solid = (np.abs(x) <= scene.width_m / 2.0) & (np.abs(y) <= scene.height_m / 2.0)
+    for hole in scene.holes:
+        solid &= (x - hole.x_m) ** 2 + (y - hole.y_m) ** 2 >= hole.radius_m**2
+    return solid

@@ -1,0 +1,147 @@
+"""`fvs-rsi rsi-config`: the real CLI writes the three robot files, they read back, and bad
+input ends in exit 2 with one line."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fvs_rsi.cli import main
+from fvs_rsi.protocol.ethernet_config import read_ethernet_config
+
+CONFIG = """
+[rsi]
+host = "0.0.0.0"
+port = 49153
+sentype = "FvsSen"
+correction_frame = "tool"
+
+[rsi.poscorr]
+lower_m = [-0.4, -0.3, -0.2]
+upper_m = [0.35, 0.3, 0.2]
+max_rot_deg = 30.0
+"""
+
+
+@pytest.fixture
+def config_file(tmp_path: Path) -> Path:
+    path = tmp_path / "fvs.toml"
+    path.write_text(CONFIG)
+    return path
+
+
+def test_writes_three_files_that_match_the_config(
+    tmp_path: Path, config_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "robot"
+    argv = ["rsi-config", "--config", str(config_file), "--out", str(out)]
+    assert main([*argv, "--sensor-ip", "172.31.1.10"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        "RSI_EthernetConfig.xml", "fvs_rsi.src", "fvs_rsi_robot_notes.txt",
+    ]  # fmt: skip
+    assert str(out / "fvs_rsi.src") in capsys.readouterr().out
+
+    ethernet = read_ethernet_config(out / "RSI_EthernetConfig.xml")
+    assert (ethernet.ip_number, ethernet.port, ethernet.sentype) == ("172.31.1.10", 49153, "FvsSen")
+    assert not ethernet.onlysend
+    assert ethernet.sent_elements == ("RIst", "RSol", "AIPos", "ASPos", "Delay")
+    assert {tag: ethernet.holdon[tag] for tag in ("RKorr.X", "RKorr.C", "Stop")} == {
+        "RKorr.X": 0, "RKorr.C": 0, "Stop": 0,
+    }  # fmt: skip
+
+    krl = (out / "fvs_rsi.src").read_bytes()
+    assert b"RSI_ON(#RELATIVE, #IPO_FAST)\r\n" in krl
+
+    notes = (out / "fvs_rsi_robot_notes.txt").read_text()
+    assert "RefCorrSys  = Tool" in notes
+    assert "LowerLimX = -400.0 mm   UpperLimX = 350.0 mm" in notes
+    assert "LowerLimZ = -200.0 mm   UpperLimZ = 200.0 mm" in notes
+    assert "MaxRotAngle = 30.0 deg" in notes
+    assert "Timeout    = 100" in notes
+    # POSCORRMON must sit above what POSCORR can reach (|(400, 300, 200)| = 538.5 mm).
+    assert "MaxTrans    = 593 mm" in notes
+
+    # The check mode reads the file back and finds nothing wrong with it.
+    check = ["rsi-config", "--config", str(config_file), "--check"]
+    assert main([*check, str(out / "RSI_EthernetConfig.xml")]) == 0
+    assert "reads: EStr, RKorr, Stop" in capsys.readouterr().out
+
+
+def test_host_is_used_when_it_is_a_real_address(tmp_path: Path, config_file: Path) -> None:
+    config_file.write_text(CONFIG.replace('"0.0.0.0"', '"10.1.2.3"'))
+    assert main(["rsi-config", "--config", str(config_file), "--out", str(tmp_path / "o")]) == 0
+    assert read_ethernet_config(tmp_path / "o" / "RSI_EthernetConfig.xml").ip_number == "10.1.2.3"
+
+
+def test_check_reports_a_user_file_that_cannot_work(
+    tmp_path: Path, config_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    user = tmp_path / "RSI_EthernetConfig.xml"
+    user.write_text(
+        "<ROOT><CONFIG><IP_NUMBER>10.0.0.1</IP_NUMBER><PORT>49152</PORT><SENTYPE>ImFree</SENTYPE>"
+        "<ONLYSEND>FALSE</ONLYSEND></CONFIG><SEND><ELEMENTS>"
+        '<ELEMENT TAG="DEF_AIPos" TYPE="DOUBLE" INDX="INTERNAL"/></ELEMENTS></SEND>'
+        '<RECEIVE><ELEMENTS><ELEMENT TAG="RKorr.X" TYPE="DOUBLE" INDX="1" HOLDON="1"/>'
+        "</ELEMENTS></RECEIVE></ROOT>"
+    )
+    assert main(["rsi-config", "--config", str(config_file), "--check", str(user)]) == 1
+    out = capsys.readouterr().out
+    for phrase in [
+        "PORT 49152 but the service listens on [rsi] port 49153",
+        "SENTYPE ImFree but [rsi] sentype is FvsSen",
+        "DEF_RIst is not sent",
+        "RKorr.X HOLDON is not 0",
+        "RKorr.Y is not read",
+        "Stop is not read",
+    ]:
+        assert phrase in out
+
+
+def run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "fvs_rsi", *args], cwd=cwd, capture_output=True, text=True,
+        timeout=60,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--out", "d"], "give the sensor PC's address with --sensor-ip"),
+        (["--out", "d", "--sensor-ip", "robot"], "--sensor-ip 'robot' is not an IP address"),
+        (["--check", "missing.xml"], "missing.xml: file not found"),
+    ],
+)
+def test_user_errors_exit_2_with_one_line(
+    tmp_path: Path, config_file: Path, args: list[str], message: str
+) -> None:
+    result = run_cli("rsi-config", "--config", str(config_file), *args, cwd=tmp_path)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "d").exists()
+
+
+def test_port_zero_is_refused(tmp_path: Path, config_file: Path) -> None:
+    config_file.write_text(CONFIG.replace("port = 49153", "port = 0"))
+    args = ["rsi-config", "--config", str(config_file), "--sensor-ip", "10.0.0.2"]
+    assert main([*args, "--out", str(tmp_path / "o")]) == 2
+    assert not (tmp_path / "o").exists()
+
+
+def test_existing_files_are_not_overwritten_without_force(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["rsi-config", "--out", str(tmp_path / "d"), "--sensor-ip", "10.0.0.2"]
+    assert main(args) == 0
+    (tmp_path / "d" / "fvs_rsi.src").write_text("user's edits")
+    capsys.readouterr()
+    assert main(args) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / "d" / "fvs_rsi.src").read_text() == "user's edits"
+    assert main([*args, "--force"]) == 0
+    assert "RSI_MOVECORR()" in (tmp_path / "d" / "fvs_rsi.src").read_text()

@@ -1,0 +1,127 @@
+"""``fvs-rsi serve`` as a user runs it: a real process, a real socket, real signals."""
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from fvs_rsi.protocol.sen import parse_sen
+
+ROB = (
+    b'<Rob Type="KUKA"><RIst X="1400.0" Y="0.0" Z="1200.0" A="0.0" B="0.0" C="0.0"/>'
+    b'<Delay D="0"/><IPOC>%d</IPOC></Rob>'
+)
+
+
+def start_serve(tmp_path: Path, extra: str = "") -> tuple[subprocess.Popen, tuple[str, int]]:
+    cfg = tmp_path / "cell.toml"
+    cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = 0\n{extra}\n[safety]\nstop_cycles = 5\n')
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fvs_rsi", "serve", "--no-vision", "--config", str(cfg)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        event = json.loads(line)
+        if event["event"] == "serving":
+            host, port = event["address"].rsplit(":", 1)
+            return proc, (host, int(port))
+    proc.kill()
+    raise AssertionError(f"serve did not start: {proc.stderr.read().decode() if proc.stderr else ''}")
+
+
+def test_sigterm_answers_stop_then_exits_zero(tmp_path: Path) -> None:
+    proc, addr = start_serve(tmp_path)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(1.0)
+    try:
+        answers = []
+        for k in range(20):
+            sock.sendto(ROB % (100 + k), addr)
+            answers.append(parse_sen(sock.recv(2048)))
+            time.sleep(0.004)
+        assert [a.ipoc for a in answers] == [str(100 + k) for k in range(20)]
+        assert all(not a.stop and a.rkorr.x_mm == 0.0 for a in answers)  # no camera: no motion
+        proc.send_signal(signal.SIGTERM)
+        stops = []
+        k = 200
+        while proc.poll() is None and k < 400:
+            sock.sendto(ROB % k, addr)
+            try:
+                stops.append(parse_sen(sock.recv(2048)))
+            except TimeoutError:
+                pass
+            k += 1
+            time.sleep(0.004)
+        assert proc.wait(10) == 0
+        stopped = [a for a in stops if a.stop]
+        assert len(stopped) >= 5
+        assert all(a.rkorr.x_mm == 0.0 and a.estr for a in stopped)
+    finally:
+        sock.close()
+        if proc.poll() is None:
+            proc.kill()
+    out = proc.stdout.read().decode() if proc.stdout else ""
+    final = [json.loads(line) for line in out.splitlines() if '"stopped"' in line]
+    assert final and final[-1]["packets"] >= 25
+
+
+def test_packets_from_other_addresses_are_dropped(tmp_path: Path) -> None:
+    proc, addr = start_serve(tmp_path, 'allowed_robots = ["127.0.0.2"]')
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(0.3)
+    try:
+        sock.sendto(ROB % 1, addr)
+        try:
+            sock.recv(2048)
+            raise AssertionError("a packet from 127.0.0.1 was answered")
+        except TimeoutError:
+            pass
+    finally:
+        sock.close()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(10) == 0
+    out = proc.stdout.read().decode() if proc.stdout else ""
+    final = [json.loads(line) for line in out.splitlines() if '"stopped"' in line]
+    assert final[-1]["dropped_not_allowed"] == 1
+
+
+def test_bad_config_exits_2_naming_the_key(tmp_path: Path) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("[control]\nv_max = -1.0\n")
+    r = subprocess.run(
+        [sys.executable, "-m", "fvs_rsi", "serve", "--config", str(cfg)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2
+    assert "control.v_max" in r.stderr and str(cfg) in r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_port_in_use_is_a_clear_error(tmp_path: Path) -> None:
+    busy = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    busy.bind(("127.0.0.1", 0))
+    port = busy.getsockname()[1]
+    cfg = tmp_path / "cell.toml"
+    cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = {port}\n')
+    try:
+        r = subprocess.run(
+            [sys.executable, "-m", "fvs_rsi", "serve", "--no-vision", "--config", str(cfg)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    finally:
+        busy.close()
+    assert r.returncode == 2
+    assert f"127.0.0.1:{port}" in r.stderr and "Traceback" not in r.stderr

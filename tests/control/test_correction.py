@@ -1,0 +1,59 @@
+"""The camera step -> RKorr conversion inverts apply_relative_correction exactly."""
+
+import numpy as np
+import pytest
+
+from fvs_rsi.control.correction import camera_step_to_rkorr
+from fvs_rsi.control.rkorr import apply_relative_correction
+from fvs_rsi.pose import make_transform, pose_to_matrix, rotvec_to_matrix
+
+
+def random_pose(rng: np.random.Generator, b_deg: float) -> np.ndarray:
+    return pose_to_matrix(*rng.uniform(-2.0, 2.0, 3), rng.uniform(-180, 180), b_deg, rng.uniform(-180, 180))
+
+
+B_VALUES = [0.0, 37.0, -62.0, 89.999, 90.0, -89.9999999, -90.0]
+
+
+@pytest.mark.parametrize("frame", ["base", "tool"])
+@pytest.mark.parametrize("tcp_b", B_VALUES)
+def test_applying_the_increment_moves_the_camera_by_the_step(frame: str, tcp_b: float) -> None:
+    rng = np.random.default_rng([B_VALUES.index(tcp_b), frame == "tool"])
+    for _ in range(40):
+        t_base_tcp = random_pose(rng, tcp_b)
+        mount = random_pose(rng, float(rng.choice([rng.uniform(-90, 90), 90.0, -90.0])))
+        mount[:3, 3] *= 0.2
+        # Servo-sized steps (no turn about the optical axis) and large general ones.
+        scale = rng.choice([2e-4, 0.05])
+        dp = rng.normal(size=3) * scale
+        drot = rng.normal(size=3) * scale * 5
+        dxyz_mm, dabc_deg = camera_step_to_rkorr(dp, drot, t_base_tcp, mount, frame)
+        after = apply_relative_correction(t_base_tcp, np.array(dxyz_mm) * 1e-3, dabc_deg, frame)
+        wanted = t_base_tcp @ mount @ make_transform(rotvec_to_matrix(drot), dp)
+        assert np.abs(after @ mount - wanted).max() < 1e-9
+
+
+def test_zero_step_is_a_zero_increment() -> None:
+    t = pose_to_matrix(1.2, -0.3, 0.9, 10.0, 80.0, 5.0)
+    mount = pose_to_matrix(0.08, 0.0, 0.0, 0.0, 90.0, 0.0)
+    for frame in ("base", "tool"):
+        dxyz, dabc = camera_step_to_rkorr(np.zeros(3), np.zeros(3), t, mount, frame)
+        assert dxyz == (0.0, 0.0, 0.0)
+        assert dabc == pytest.approx((0.0, 0.0, 0.0), abs=1e-300)
+
+
+def test_a_turn_of_the_camera_swings_the_tcp_on_the_lever_arm() -> None:
+    # Camera 100 mm ahead of the TCP along tool x (identity rotation); the camera turns +1° about
+    # its own z. In TOOL the TCP must rotate 1° about z and move sideways so the camera stays put.
+    mount = make_transform(np.eye(3), (0.1, 0.0, 0.0))
+    dxyz, dabc = camera_step_to_rkorr(
+        np.zeros(3), np.radians([0.0, 0.0, 1.0]), np.eye(4), mount, "tool"
+    )
+    assert dabc == pytest.approx((1.0, 0.0, 0.0))
+    c, s = np.cos(np.radians(1.0)), np.sin(np.radians(1.0))
+    assert dxyz == pytest.approx((100.0 * (1 - c), -100.0 * s, 0.0))
+
+
+def test_unknown_frame_is_refused() -> None:
+    with pytest.raises(ValueError, match="unknown correction frame"):
+        camera_step_to_rkorr(np.zeros(3), np.zeros(3), np.eye(4), np.eye(4), "world")  # type: ignore[arg-type]

@@ -1,0 +1,78 @@
+"""RsiSession: the IPOC sequence (numeric order, duplicates, stale, restarts) and counters."""
+
+from __future__ import annotations
+
+import pytest
+
+from fvs_rsi.protocol.errors import ProtocolError
+from fvs_rsi.protocol.messages import RobotFrame
+from fvs_rsi.protocol.session import CycleKind, RsiSession, SessionCounters
+
+NEW, DUP, STALE = CycleKind.NEW, CycleKind.DUPLICATE, CycleKind.STALE
+
+
+def kinds(session: RsiSession, ipocs: list[str]) -> list[CycleKind]:
+    return [session.on_frame(RobotFrame(ipoc=i)) for i in ipocs]
+
+
+def test_new_duplicate_stale_and_counters() -> None:
+    session = RsiSession()
+    assert kinds(session, ["100", "104", "104", "100", "108"]) == [NEW, NEW, DUP, STALE, NEW]
+    assert (session.packets, session.duplicates, session.stale) == (5, 1, 1)
+    assert session.last_ipoc == "108"
+
+
+def test_ipocs_compare_as_numbers_not_text() -> None:
+    # As text "10" < "9"; the robot's counter crossing a power of ten is not a stale packet.
+    assert kinds(RsiSession(), ["9", "10", "99", "100"]) == [NEW, NEW, NEW, NEW]
+    # Beyond 32 bits, and with leading zeros (same value = duplicate).
+    assert kinds(RsiSession(), ["4294967295", "4294967296", "04294967296"]) == [NEW, NEW, DUP]
+    assert kinds(RsiSession(), ["999999999999", "1000000000000"]) == [NEW, NEW]
+
+
+def test_a_large_step_back_is_a_restart_not_endless_stale_packets() -> None:
+    session = RsiSession(restart_window=1000)
+    assert kinds(session, ["500000", "499000", "12", "16", "12"]) == [NEW, STALE, NEW, NEW, STALE]
+    assert session.restarts == 1 and session.stale == 2
+
+
+def test_non_digit_ipocs_are_opaque_text() -> None:
+    assert kinds(RsiSession(), ["a1", "a1", "b7", "7", "x"]) == [NEW, DUP, NEW, NEW, NEW]
+
+
+def test_parse_errors_are_counted_and_classified_by_their_ipoc() -> None:
+    session = RsiSession()
+    assert session.on_parse_error(ProtocolError("malformed XML")) is None
+    assert session.on_parse_error(ProtocolError("non-finite value", ipoc="20")) is NEW
+    assert session.on_frame(RobotFrame(ipoc="20")) is DUP
+    assert session.on_parse_error(ProtocolError("non-finite value", ipoc="16")) is STALE
+    assert (session.packets, session.parse_errors, session.duplicates) == (4, 3, 1)
+
+
+def test_delay_tracking() -> None:
+    session = RsiSession()
+    for ipoc, delay in [("1", None), ("2", 3), ("3", 3), ("4", 5), ("5", 2), ("6", 4)]:
+        session.on_frame(RobotFrame(ipoc=ipoc, delay=delay))
+    assert session.last_delay == 4
+    assert session.max_delay == 5
+    assert session.delay_rises == 2  # 3 -> 5 and 2 -> 4
+
+
+def test_counters_snapshot_is_frozen_and_current() -> None:
+    session = RsiSession()
+    session.on_frame(RobotFrame(ipoc="7", delay=1))
+    session.on_answer()
+    snapshot = session.counters
+    assert snapshot == SessionCounters(
+        packets=1, answers=1, duplicates=0, stale=0, parse_errors=0, restarts=0,
+        last_ipoc="7", last_delay=1, max_delay=1, delay_rises=0,
+    )  # fmt: skip
+    session.on_answer()
+    assert snapshot.answers == 1 and session.counters.answers == 2
+    with pytest.raises(AttributeError):
+        snapshot.answers = 5  # type: ignore[misc]
+
+
+def test_restart_window_must_be_positive() -> None:
+    with pytest.raises(ValueError):
+        RsiSession(restart_window=0)
