@@ -15,23 +15,19 @@ import argparse
 import multiprocessing as mp
 import socket
 import statistics
-import sys
 from multiprocessing.connection import Connection
-from pathlib import Path
 
 import uvloop
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from fvs_rsi.protocol import (  # noqa: E402
+from fvs_rsi.protocol import (
     CartesianPose,
     ProtocolError,
     SensorAnswer,
     build_sen,
     parse_rob,
 )
-from sim.emulator import EmulatorConfig, run_emulator  # noqa: E402
-from sim.rsi_robot import RsiSetup  # noqa: E402
+from sim.emulator import EmulatorConfig, run_emulator
+from sim.rsi_robot import RsiSetup
 
 _ZERO = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -58,7 +54,10 @@ def one_run(cycles: int, cycle_s: float, priority: int) -> dict:
     try:
         port = parent.recv()
         cfg = EmulatorConfig(
-            rsi=RsiSetup(cycle_s=cycle_s), cycles=cycles, realtime_priority=priority
+            rsi=RsiSetup(cycle_s=cycle_s),
+            cycles=cycles,
+            realtime_priority=priority,
+            freeze_gc=True,
         )
         return uvloop.run(run_emulator(cfg, ("127.0.0.1", port))).to_dict()
     finally:

@@ -32,7 +32,9 @@ def _matrix(p: PoseConfig) -> np.ndarray:
     return pose_to_matrix(p.x, p.y, p.z, p.a, p.b, p.c)
 
 
-def run_ideal_loop(settings: Settings, t_cam_hole_start: np.ndarray, duration_s: float) -> Trajectory:
+def run_ideal_loop(
+    settings: Settings, t_cam_hole_start: np.ndarray, duration_s: float
+) -> Trajectory:
     """Samples at t = 0, τ, …, duration: the pose seen, e, and the step sent from it."""
     ctl = settings.control
     servo = FeatureServo(ctl, settings.target)

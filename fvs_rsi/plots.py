@@ -48,7 +48,9 @@ def plot_run(out_dir: Path, trajectory: Trajectory, t_des: np.ndarray, title: st
         label = f"{name} (not controlled)" if goal is None else name
         ax.plot(t, trajectory.hole_pose[:, 3 + k], color=_COLOURS[k], label=label)
         if goal is not None:
-            ax.axhline(goal, color=_COLOURS[k], linestyle="--", linewidth=0.9, label=f"{name} desired")
+            ax.axhline(
+                goal, color=_COLOURS[k], linestyle="--", linewidth=0.9, label=f"{name} desired"
+            )
     ax.set_ylabel("angle (deg)")
     paths.append(_save(fig, ax, out_dir / "rotations.png"))
 
@@ -64,7 +66,9 @@ def _convergence(path: Path, trajectory: Trajectory, title: str) -> Path:
     for mm, deg, _ in THRESHOLDS:
         ax.axhline(mm, color=_COLOURS[0], linestyle=":", linewidth=0.9)
         ax.axhline(deg, color=_COLOURS[3], linestyle=":", linewidth=0.9)
-        reached = settling_time_s(t, trajectory.position_error_mm, trajectory.axis_error_deg, mm, deg)
+        reached = settling_time_s(
+            t, trajectory.position_error_mm, trajectory.axis_error_deg, mm, deg
+        )
         if reached is not None:
             ax.axvline(reached, color="grey", linestyle="--", linewidth=0.9)
             ax.annotate(

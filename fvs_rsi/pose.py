@@ -62,11 +62,8 @@ def matrix_to_abc(rot: np.ndarray) -> tuple[float, float, float]:
     # would lose half the digits.
     cb = math.hypot(r[0][0], r[1][0])
     b = math.atan2(-r[2][0], cb)
-    if cb > _GIMBAL_EPS:
-        a = math.atan2(r[1][0], r[0][0])
-    else:
-        # sin B = ±1: R = Rz(A ∓ C)·Ry(±90°) only through A ∓ C; A takes it all.
-        a = math.atan2(-r[0][1], r[1][1])
+    # At gimbal lock (sin B = ±1) R = Rz(A ∓ C)·Ry(±90°) only through A ∓ C: A takes it all.
+    a = math.atan2(r[1][0], r[0][0]) if cb > _GIMBAL_EPS else math.atan2(-r[0][1], r[1][1])
     # C from Rz(A)ᵀ·R = Ry(B)·Rx(C), whose row 1 is (0, cos C, −sin C). Near gimbal lock A rests on
     # the tiny, rounding-dominated first column; taking C from the de-rotated matrix makes C
     # compensate whatever A came out as, so Rz(A)·Ry(B)·Rx(C) reproduces R to rounding. (Reading C
@@ -83,7 +80,9 @@ def make_transform(rot: np.ndarray, trans: Sequence[float] | np.ndarray) -> np.n
     return t
 
 
-def pose_to_matrix(x: float, y: float, z: float, a_deg: float, b_deg: float, c_deg: float) -> np.ndarray:
+def pose_to_matrix(
+    x: float, y: float, z: float, a_deg: float, b_deg: float, c_deg: float
+) -> np.ndarray:
     """Homogeneous transform of a KUKA frame (X Y Z, A B C)."""
     return make_transform(abc_to_matrix(a_deg, b_deg, c_deg), (x, y, z))
 
@@ -166,4 +165,3 @@ def interpolate(t0: np.ndarray, t1: np.ndarray, s: float) -> np.ndarray:
     rel = t0[:3, :3].T @ t1[:3, :3]
     rot = t0[:3, :3] @ rotvec_to_matrix(s * matrix_to_rotvec(rel))
     return make_transform(rot, (1.0 - s) * t0[:3, 3] + s * t1[:3, 3])
-

@@ -130,4 +130,3 @@ def read_trajectory_csv(path: Path) -> Trajectory:
         position_error_mm=table[:, 18],
         axis_error_deg=table[:, 19],
     )
-

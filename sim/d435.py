@@ -15,8 +15,8 @@ or what lies behind), the back wall, spheres. Then, as a D435 gives it:
   frame: drawing 400 k normals costs 4 ms, a slice nothing);
 - flying pixels: at a depth edge inside a hole's or a sphere's image box the far-side pixel takes,
   with some probability, a depth between the two sides;
-- invalid patches: irregular (star-shaped) blobs of 0 (low texture, specular spots), a Poisson
-  number per frame;
+- invalid patches: irregular, ragged blobs of 0 (low texture, specular spots), a Poisson number
+  per frame;
 - range 0.3–3 m (outside -> 0) and Z16 quantisation at 1 mm units.
 
 Deterministic for a given seed and sequence of calls. Every frame carries its ground truth.
@@ -387,7 +387,8 @@ class SyntheticD435:
 
     def _apply_invalid_patches(self, depth: np.ndarray) -> None:
         """Irregular blobs of no depth (what low texture or a specular spot gives): star-shaped
-        around a centre, radius r0·(1 + Σ a_k·cos(k·θ + φ_k)) for k = 2..4, a_k up to 0.3."""
+        around a centre, radius r0·(1 + Σ a_k·cos(k·θ + φ_k)) for k = 2..4, a_k up to 0.3, with
+        a ragged outline as a D435 gives it (stereo matching fails pixel by pixel there)."""
         lam = self.artifacts.invalid_patches_per_frame
         if lam <= 0.0:
             return
@@ -409,7 +410,10 @@ class SyntheticD435:
             radius = r0 * (
                 1.0 + sum(a * np.cos(k * theta + ph) for k, a, ph in zip((2, 3, 4), amp, phase))
             )
-            depth[v0:v1, u0:u1][du * du + dv * dv <= radius * radius] = 0.0
+            dist = np.sqrt(du * du + dv * dv)
+            # A ragged edge: within ±1.5 px of the outline a pixel drops out with probability 1/2.
+            ragged = (dist < radius + 1.5) & (self._rng.random(dist.shape) < 0.5)
+            depth[v0:v1, u0:u1][(dist < radius - 1.5) | ragged] = 0.0
 
     def _quantise(self, depth: np.ndarray) -> np.ndarray:
         in_range = (depth >= self.min_range_m) & (depth <= self.max_range_m)

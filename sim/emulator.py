@@ -57,7 +57,9 @@ class EmulatorConfig:
     coarse_margin_s: float = 0.002  # the loop sleeps until this long before a deadline
     spin_s: float = 0.001  # the last stretch is a busy spin (VM wake-ups run ~0.1-0.7 ms late)
     realtime_priority: int = 0  # SCHED_FIFO priority for the run (0: off)
-    freeze_gc: bool = True  # gc.freeze() before the run: no multi-ms full collections
+    # gc.freeze() before the run: no multi-ms full collections. Process-wide, so only for a
+    # process that is the emulator (the CLI, the benchmark), not a test runner.
+    freeze_gc: bool = False
 
 
 class Emulator:

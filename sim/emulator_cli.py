@@ -312,6 +312,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[EmulatorConfig, tuple[st
         trajectory_path=args.trajectory,
         spin_s=args.spin_us * 1e-6,
         realtime_priority=args.realtime_priority,
+        freeze_gc=True,
     )
     return cfg, sensor
 

@@ -23,8 +23,9 @@ parallel to the root frame. The URDF's tool0 (ROS convention, Z out of the flang
 rotated +90° about Y.
 
 Inverse kinematics: closed form, up to 8 branches (front/back A1 x elbow up/down x wrist
-flip), each turned to the in-range representative (±360°) nearest the seed; the branch
-reachable fastest from the seed (largest axis move / that axis' speed) is chosen. At the wrist
+flip), each axis turned by whole turns to within half a turn of the seed (the arm moves on
+continuously, so a limit is crossed rather than jumped round); the branch reachable fastest
+from the seed (largest axis move / that axis' speed) is chosen. At the wrist
 singularity (A5 = 0: A4 and A6 collinear) A4 keeps the seed's value and A6 takes the rest; at
 the shoulder singularity (wrist centre on the A1 axis) A1 keeps the seed's value.
 """
@@ -98,8 +99,8 @@ class Kr120:
         return make_transform(r_06, p_wc + r_06[:, 0] * self.c4_m)
 
     def inverse_all(self, t_root_flange: np.ndarray, seed_deg: Sequence[float]) -> list[tuple]:
-        """Every IK branch for the flange pose, each axis turned to the in-range representative
-        nearest the seed (degrees). Empty when the pose is out of reach."""
+        """Every IK branch for the flange pose (degrees), each axis within half a turn of the
+        seed's. Empty when the pose is out of reach."""
         rot = t_root_flange[:3, :3]
         p_wc = t_root_flange[:3, 3] - rot[:, 0] * self.c4_m
         seed = [math.radians(v) for v in seed_deg]
@@ -132,7 +133,7 @@ class Kr120:
                 r_36 = (rot_z_deg(-math.degrees(q1)) @ rot_y_deg(math.degrees(q2 + q3))).T @ rot
                 for wrist in self._wrist_branches(r_36, seed[3]):
                     solutions.append((q1, q2, q3, *wrist))
-        return [self._nearest_in_range(sol, seed) for sol in solutions]
+        return [self._nearest_turn(sol, seed) for sol in solutions]
 
     def inverse(self, t_root_flange: np.ndarray, seed_deg: Sequence[float]) -> tuple | None:
         """The IK branch reachable fastest from the seed (degrees), or None out of reach.
@@ -166,14 +167,11 @@ class Kr120:
         # The flipped wrist: b -> -b, a -> a + π, c -> c + π.
         return [(-a, q5, -c), (-(a + math.pi), -q5, -(c + math.pi))]
 
-    def _nearest_in_range(self, sol_rad: tuple, seed_rad: Sequence[float]) -> tuple:
+    def _nearest_turn(self, sol_rad: tuple, seed_rad: Sequence[float]) -> tuple:
+        """Each angle turned by whole turns to lie within half a turn of the seed's: the arm
+        moves on continuously, so a step that crosses a software limit shows as crossing it."""
         out = []
-        for q, s, ax in zip(sol_rad, seed_rad, self.axes, strict=True):
+        for q, s in zip(sol_rad, seed_rad, strict=True):
             q_deg, s_deg = math.degrees(q), math.degrees(s)
-            # Bring q to within half a turn of the seed, then look one turn either side.
-            q_deg += 360.0 * round((s_deg - q_deg) / 360.0)
-            candidates = (q_deg, q_deg - 360.0, q_deg + 360.0)
-            in_range = [c for c in candidates if ax.min_deg <= c <= ax.max_deg]
-            pool = in_range or candidates
-            out.append(min(pool, key=lambda c, s_deg=s_deg: abs(c - s_deg)))
+            out.append(q_deg + 360.0 * round((s_deg - q_deg) / 360.0))
         return tuple(out)

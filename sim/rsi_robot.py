@@ -331,4 +331,5 @@ class RsiRobot:
 def wire_pose(t_base_tcp: np.ndarray) -> CartesianPose:
     """A TCP pose (metres) as RIst/RSol carry it: mm and KUKA A B C degrees."""
     x, y, z, a, b, c = matrix_to_pose(t_base_tcp)
-    return CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
+    # + 0.0 turns a -0.0 from atan2 into 0.0 (it would print as "-0.0000").
+    return CartesianPose(x * 1e3 + 0.0, y * 1e3 + 0.0, z * 1e3 + 0.0, a + 0.0, b + 0.0, c + 0.0)

@@ -3,13 +3,16 @@ problem; env overrides; the example file documents every key with its default.""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
+import typing
 from pathlib import Path
 
 import pytest
 from pydantic import BaseModel
+from pydantic.fields import FieldInfo
 
 from fvs_rsi.config import ConfigError, Settings, load_settings
 
@@ -18,8 +21,6 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "config" / "example.toml"
 
 @pytest.fixture(autouse=True)
 def _clean_environment(monkeypatch: pytest.MonkeyPatch) -> None:
-    import os
-
     for name in list(os.environ):
         if name.upper().startswith("FVS_"):
             monkeypatch.delenv(name)
@@ -148,14 +149,22 @@ def _leaf_keys(model: type[BaseModel], prefix: str = "") -> list[tuple[str, str]
     return keys
 
 
+def _field(table: str, key: str) -> FieldInfo:
+    model: type[BaseModel] = Settings
+    for part in table.split("."):
+        model = model.model_fields[part].annotation  # type: ignore[assignment]
+    return model.model_fields[key]
+
+
 def test_example_file_loads_to_the_defaults_and_documents_every_key() -> None:
     assert load_settings(EXAMPLE) == Settings()
     text = EXAMPLE.read_text()
     tables = re.split(r"^\[([\w.]+)\]", text, flags=re.M)
     body = {tables[i]: tables[i + 1] for i in range(1, len(tables), 2)}
     for table, key in _leaf_keys(Settings):
-        if table == "rsi" and key in ("extra_answer",):
-            assert "[rsi.extra_answer]" in text
+        field = _field(table, key)
+        if typing.get_origin(field.annotation) is dict:  # a free-form table of its own
+            assert f"[{table}.{key}]" in text, f"[{table}.{key}] missing from {EXAMPLE.name}"
             continue
         assert table in body, f"[{table}] missing from {EXAMPLE.name}"
         # Optional keys are documented commented out ("# a_max = 0.5  # unit").

@@ -11,10 +11,12 @@ START = pose_to_matrix(0.11, 0.005, 0.9, 0.0, 8.0, 27.0)
 
 def test_the_camera_moves_exactly_by_the_commanded_step_wherever_the_robot_is() -> None:
     runs = []
-    for frame, mount in (("base", {}), ("tool", {"x": 0.08, "b": 90.0}), ("base", {"z": 0.2, "a": 30.0, "b": -89.9})):
-        settings = load_settings(
-            None, rsi={"correction_frame": frame}, camera={"mount": mount}
-        )
+    for frame, mount in (
+        ("base", {}),
+        ("tool", {"x": 0.08, "b": 90.0}),
+        ("base", {"z": 0.2, "a": 30.0, "b": -89.9}),
+    ):
+        settings = load_settings(None, rsi={"correction_frame": frame}, camera={"mount": mount})
         traj = run_ideal_loop(settings, START, 1.0)
         poses = [pose_to_matrix(*row) for row in traj.hole_pose]
         np.testing.assert_allclose(camera_steps(poses)[:-1], traj.step[:-1], atol=1e-9)
@@ -26,5 +28,5 @@ def test_the_camera_moves_exactly_by_the_commanded_step_wherever_the_robot_is() 
 
 
 def test_a_start_the_servo_refuses_is_reported() -> None:
-    with pytest.raises(ServoRefused, match="at t = 0.000 s: desired axis 85 deg off"):
+    with pytest.raises(ServoRefused, match=r"at t = 0\.000 s: desired axis 85 deg off"):
         run_ideal_loop(load_settings(None), pose_to_matrix(0.0, 0.0, 0.9, 0.0, 85.0, 0.0), 1.0)

@@ -11,11 +11,23 @@ from fvs_rsi.trajectory_io import Trajectory
 def test_plot_run_writes_the_four_figures(tmp_path) -> None:
     t = np.linspace(0.0, 10.0, 200)
     decay = np.exp(-t / 2.0)
-    poses = [pose_to_matrix(0.1 * d, 0.15 - 0.1 * d, 0.6 + 0.3 * d, 0.0, 8 * d, 27 * d) for d in decay]
-    traj = Trajectory.from_poses(t, poses, np.outer(decay, [0.03, 0.04, 0.14, 0.1, 0.3]), np.zeros((200, 6)),
-                                 desired_transform(TargetConfig()))
+    poses = [
+        pose_to_matrix(0.1 * d, 0.15 - 0.1 * d, 0.6 + 0.3 * d, 0.0, 8 * d, 27 * d) for d in decay
+    ]
+    traj = Trajectory.from_poses(
+        t,
+        poses,
+        np.outer(decay, [0.03, 0.04, 0.14, 0.1, 0.3]),
+        np.zeros((200, 6)),
+        desired_transform(TargetConfig()),
+    )
     paths = plot_run(tmp_path, traj, desired_transform(TargetConfig()), "test")
-    assert [p.name for p in paths] == ["errors.png", "translations.png", "rotations.png", "convergence.png"]
+    assert [p.name for p in paths] == [
+        "errors.png",
+        "translations.png",
+        "rotations.png",
+        "convergence.png",
+    ]
     for p in paths:
         with Image.open(p) as img:
             assert img.format == "PNG" and img.size == (880, 495)

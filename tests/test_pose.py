@@ -75,7 +75,11 @@ def test_pose_round_trip_and_invert() -> None:
     rng = np.random.default_rng(3)
     for _ in range(100):
         xyz = rng.uniform(-2.0, 2.0, 3)
-        abc = (rng.uniform(-180, 180), rng.choice([rng.uniform(-90, 90), 90.0, -90.0]), rng.uniform(-180, 180))
+        abc = (
+            rng.uniform(-180, 180),
+            rng.choice([rng.uniform(-90, 90), 90.0, -90.0]),
+            rng.uniform(-180, 180),
+        )
         t = pose_to_matrix(*xyz, *abc)
         assert np.abs(pose_to_matrix(*matrix_to_pose(t)) - t).max() < 1e-14
         assert np.abs(invert(t) @ t - np.eye(4)).max() < 1e-14

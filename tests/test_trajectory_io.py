@@ -17,10 +17,14 @@ T_DES = desired_transform(TargetConfig())
 
 def sample_trajectory() -> Trajectory:
     rng = np.random.default_rng(0)
-    poses = [pose_to_matrix(*rng.uniform(-0.2, 0.2, 2), 0.8, *rng.uniform(-20, 20, 3)) for _ in range(7)]
+    poses = [
+        pose_to_matrix(*rng.uniform(-0.2, 0.2, 2), 0.8, *rng.uniform(-20, 20, 3)) for _ in range(7)
+    ]
     errors = rng.normal(size=(7, 5)) * 1e-3
     errors[3] = np.nan  # a cycle without a pose
-    return Trajectory.from_poses(np.arange(7) * 0.004, poses, errors, rng.normal(size=(7, 6)), T_DES)
+    return Trajectory.from_poses(
+        np.arange(7) * 0.004, poses, errors, rng.normal(size=(7, 6)), T_DES
+    )
 
 
 def test_csv_round_trip(tmp_path) -> None:
@@ -37,7 +41,7 @@ def test_csv_round_trip(tmp_path) -> None:
 def test_reading_something_else_is_a_clear_error(tmp_path) -> None:
     path = tmp_path / "other.csv"
     path.write_text("a,b\n1,2\n")
-    with pytest.raises(ValueError, match="not a trajectory.csv"):
+    with pytest.raises(ValueError, match=r"not a trajectory\.csv"):
         read_trajectory_csv(path)
     path.write_text(",".join(COLUMNS) + "\n" + ",".join(["1"] * (len(COLUMNS) - 1)) + ",x\n")
     with pytest.raises(ValueError, match="bad value"):

@@ -59,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
         "cycles": len(trajectory.t_s),
         "limiter": settings.control.limiter,
         "correction_frame": settings.rsi.correction_frame,
-        "start_hole_in_camera": dict(zip(("x_m", "y_m", "z_m", "a_deg", "b_deg", "c_deg"), start)),
+        "start_hole_in_camera": dict(
+            zip(("x_m", "y_m", "z_m", "a_deg", "b_deg", "c_deg"), start, strict=True)
+        ),
         "target": settings.target.model_dump(),
         **convergence_summary(
             trajectory.t_s,

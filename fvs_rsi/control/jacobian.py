@@ -49,7 +49,7 @@ Step5 = tuple[float, float, float, float, float]
 def jacobian(p1: Vec3, p2: Vec3) -> np.ndarray:
     """J = ∂e/∂[x y z b c] at the points p1, p2 (metres; b, c columns per radian)."""
     p1x, p1y, p1z = p1
-    p2x, p2y, p2z = p2
+    p2z = p2[2]
     return np.array(
         [
             [1.0, 0.0, 0.0, p1z, 0.0],

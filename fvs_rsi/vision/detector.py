@@ -75,7 +75,7 @@ class DetectorParams:
     min_rim_points: int = 12
     # Rejection limits (each also the zero of its factor in the quality score):
     min_rim_fraction: float = 0.6  # share of the rim's angular bins holding rim points
-    min_rim_inlier_share: float = 0.7  # share of the edge points on the fitted circle
+    min_rim_inlier_share: float = 0.85  # share of the edge points on the fitted circle
     max_rim_rms_px: float = 0.9  # RMS distance of rim points from the circle, in pixels
     max_planes: int = 3
     ransac_hypotheses: int = 96
@@ -579,5 +579,5 @@ def _score(
         ramp(rim_fraction, p.min_rim_fraction, 0.9)
         * ramp(-rms_px, -p.max_rim_rms_px, -0.5)
         * ramp(rim_points, p.min_rim_points, 3 * p.min_rim_points)
-        * ramp(inlier_share, p.min_rim_inlier_share, 0.9)
+        * ramp(inlier_share, p.min_rim_inlier_share, 0.95)
     )

@@ -69,7 +69,9 @@ def test_short_run_does_not_converge(tmp_path, capsys) -> None:
         ("gain = 1.0", "control.gain"),
     ],
 )
-def test_out_of_range_control_values_are_config_errors(tmp_path, capsys, line: str, key: str) -> None:
+def test_out_of_range_control_values_are_config_errors(
+    tmp_path, capsys, line: str, key: str
+) -> None:
     cfg = tmp_path / "bad.toml"
     cfg.write_text(f"[control]\n{line}\n")
     assert main(["simulate", "--config", str(cfg), "--out", str(tmp_path / "o")]) == 2

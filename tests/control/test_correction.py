@@ -9,7 +9,9 @@ from fvs_rsi.pose import make_transform, pose_to_matrix, rotvec_to_matrix
 
 
 def random_pose(rng: np.random.Generator, b_deg: float) -> np.ndarray:
-    return pose_to_matrix(*rng.uniform(-2.0, 2.0, 3), rng.uniform(-180, 180), b_deg, rng.uniform(-180, 180))
+    return pose_to_matrix(
+        *rng.uniform(-2.0, 2.0, 3), rng.uniform(-180, 180), b_deg, rng.uniform(-180, 180)
+    )
 
 
 B_VALUES = [0.0, 37.0, -62.0, 89.999, 90.0, -89.9999999, -90.0]

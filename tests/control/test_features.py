@@ -17,8 +17,9 @@ def test_points_are_d_origin_and_axis_in_the_camera_frame() -> None:
     rng = np.random.default_rng(1)
     points = FeaturePoints(T_DES, 0.1)
     for _ in range(50):
-        t_cam_hole = pose_to_matrix(*rng.uniform(-0.3, 0.3, 2), rng.uniform(0.3, 2.0),
-                                    *rng.uniform(-60.0, 60.0, 3))
+        t_cam_hole = pose_to_matrix(
+            *rng.uniform(-0.3, 0.3, 2), rng.uniform(0.3, 2.0), *rng.uniform(-60.0, 60.0, 3)
+        )
         t_cam_d = t_cam_hole @ invert(T_DES)
         p1, p2 = points.points(t_cam_hole)
         assert p1 == pytest.approx(t_cam_d[:3, 3], abs=1e-15)

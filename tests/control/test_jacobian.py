@@ -51,8 +51,9 @@ def test_analytic_jacobian_matches_central_differences() -> None:
     rng = np.random.default_rng(42)
     h = 1e-6
     for _ in range(200):
-        t_des = pose_to_matrix(*rng.uniform(-0.2, 0.2, 2), rng.uniform(0.3, 1.0), 0.0,
-                               *rng.uniform(-30.0, 30.0, 2))
+        t_des = pose_to_matrix(
+            *rng.uniform(-0.2, 0.2, 2), rng.uniform(0.3, 1.0), 0.0, *rng.uniform(-30.0, 30.0, 2)
+        )
         points = FeaturePoints(t_des, rng.uniform(0.02, 0.5))
         t_cam_hole = random_pose(rng)
         numeric = np.empty((5, 5))
@@ -75,7 +76,9 @@ def test_the_printed_column_is_the_z_rotation_derivative() -> None:
     h = 1e-6
 
     def about_z(angle: float) -> np.ndarray:
-        return features(points, make_transform(rotvec_to_matrix((0, 0, angle)), (0, 0, 0)) @ t_cam_hole)
+        return features(
+            points, make_transform(rotvec_to_matrix((0, 0, angle)), (0, 0, 0)) @ t_cam_hole
+        )
 
     numeric = (about_z(h) - about_z(-h)) / (2 * h)
     printed = printed_jacobian(*points.points(t_cam_hole))[:, 4]
@@ -120,7 +123,9 @@ def test_one_newton_step_lands_on_the_goal_to_second_order() -> None:
         direction /= np.linalg.norm(direction)
         residuals = []
         for eps in (1e-2, 1e-3):
-            t_cam_hole = make_transform(rotvec_to_matrix(eps * direction[3:]), eps * direction[:3]) @ T_DES
+            t_cam_hole = (
+                make_transform(rotvec_to_matrix(eps * direction[3:]), eps * direction[:3]) @ T_DES
+            )
             p1, p2 = points.points(t_cam_hole)
             e0 = np.linalg.norm(error_vector(p1, p2))
             after = camera_moved(t_cam_hole, newton_step(p1, p2, error_vector(p1, p2)))

@@ -6,7 +6,14 @@ import pytest
 from fvs_rsi.config import ControlConfig, TargetConfig
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.control.servo import FeatureServo
-from fvs_rsi.pose import invert, make_transform, pose_to_matrix, rot_y_deg, rot_z_deg, rotvec_to_matrix
+from fvs_rsi.pose import (
+    invert,
+    make_transform,
+    pose_to_matrix,
+    rot_y_deg,
+    rot_z_deg,
+    rotvec_to_matrix,
+)
 
 PAPER_START = pose_to_matrix(0.11, 0.005, 0.9, 0.0, 8.0, 27.0)
 T_DES = desired_transform(TargetConfig())
@@ -35,13 +42,15 @@ def test_paper_start_steps_at_the_translation_cap_and_below_the_rotation_cap() -
     assert step.dp_m / np.linalg.norm(step.dp_m) == pytest.approx(
         np.array([x, y, z]) / math.hypot(x, y, z)
     )
-    # The rotation is β'_r times Newton's (≈ 0.03°), far below 0.16°; no turn about the optical axis.
+    # The rotation is β'_r times Newton's (≈ 0.03°), far below 0.16°; none about the optical axis.
     assert step.drot_rad == pytest.approx([0.001 * c, 0.001 * b, 0.0], rel=1e-12)
     assert math.degrees(np.linalg.norm(step.drot_rad)) < 0.16
 
 
 def test_closed_loop_converges_with_a_large_gain() -> None:
-    servo = FeatureServo(ControlConfig(beta_p=0.2, beta_r=0.2, v_max=2.0, w_max=360.0), TargetConfig())
+    servo = FeatureServo(
+        ControlConfig(beta_p=0.2, beta_r=0.2, v_max=2.0, w_max=360.0), TargetConfig()
+    )
     t_cam_hole = pose_to_matrix(0.05, 0.1, 0.7, 10.0, 5.0, -8.0)
     for _ in range(300):
         step = servo.step(t_cam_hole)
