@@ -65,12 +65,20 @@ def measure(cam: SyntheticD435, scene: Scene, t_world_cam: np.ndarray) -> dict:
     det = detect_hole(frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m)
     out = {"time_ms": (time.perf_counter() - t0) * 1e3, "found": det.found}
     out["visible"] = frame.hole_visible
+    out["clear"] = frame.rim_clear
     if det.found and frame.t_cam_hole is not None:
         truth = frame.t_cam_hole
         out["centre_mm"] = float(np.linalg.norm(det.t_cam_hole[:3, 3] - truth[:3, 3])) * 1e3
         out["axis_deg"] = angle_between_deg(det.t_cam_hole[:3, 2], truth[:3, 2])
         out["x_deg"] = angle_between_deg(det.t_cam_hole[:3, 0], truth[:3, 0])
     return out
+
+
+def _rate(views: list[dict]) -> str:
+    if not views:
+        return "-"
+    found = sum(1 for r in views if r["found"])
+    return f"{found}/{len(views)} = {100.0 * found / len(views):.1f} %"
 
 
 def _pct(values: list[float], q: float) -> str:
@@ -98,25 +106,27 @@ def main() -> None:
 
     print(f"random views: {args.views} (seed {args.seed}); hole r = 20 mm, noise and artifacts on")
     print(
-        "| distance m | views | in view | found in view | found not in view | centre mm "
-        "med / p95 | axis deg med / p95 |"
+        "| distance m | views | in view | found: in view, rim clear | found: in view, patch on "
+        "rim | found, not in view: n, max centre err mm | centre err mm med / p95 | axis err "
+        "deg med / p95 |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for band, res in rows.items():
         vis = [r for r in res if r["visible"]]
         found_vis = [r for r in vis if r["found"]]
-        found_hidden = sum(1 for r in res if r["found"] and not r["visible"])
+        hidden = [r["centre_mm"] for r in res if r["found"] and not r["visible"]]
         c = [r["centre_mm"] for r in found_vis]
         a = [r["axis_deg"] for r in found_vis]
-        rate = f"{100.0 * len(found_vis) / len(vis):.1f} %" if vis else "-"
         print(
-            f"| {band[0]:.1f}–{band[1]:.1f} | {len(res)} | {len(vis)} | {rate} | {found_hidden} | "
+            f"| {band[0]:.1f}–{band[1]:.1f} | {len(res)} | {len(vis)} | "
+            f"{_rate([r for r in vis if r['clear']])} | "
+            f"{_rate([r for r in vis if not r['clear']])} | "
+            f"{len(hidden)}, {max(hidden, default=0.0):.2f} | "
             f"{_pct(c, 50)} / {_pct(c, 95)} | {_pct(a, 50)} / {_pct(a, 95)} |"
         )
 
-    head_on = [
-        measure(cam, scene, camera_pose(t_world_hole, 0.6, (0, 0), (0, 0), 0)) for _ in range(50)
-    ]
+    head_on_pose = camera_pose(t_world_hole, 0.6, (0.0, 0.0), (0.0, 0.0), 0.0)
+    head_on = [measure(cam, scene, head_on_pose) for _ in range(50)]
     c = [r["centre_mm"] for r in head_on if r["found"]]
     a = [r["axis_deg"] for r in head_on if r["found"]]
     times += [r["time_ms"] for r in head_on]
@@ -136,8 +146,8 @@ def main() -> None:
     print(f"views of a wall without a hole: {n_blank}, found: {false_found}")
 
     print(
-        f"detection time per 848x480 frame: median {np.median(times):.1f} ms, "
-        f"p95 {np.percentile(times, 95):.1f} ms, max {np.max(times):.1f} ms over {len(times)} frames"
+        f"detection time per 848x480 frame: median {np.median(times):.1f} ms, p95 "
+        f"{np.percentile(times, 95):.1f} ms, max {np.max(times):.1f} ms over {len(times)} frames"
     )
 
 

@@ -65,6 +65,8 @@ class SyntheticFrame:
     # Hole 0's whole rim, with a ring of _VISIBLE_MARGIN_PX around it, is in the image, in range
     # and seen by both imagers: a detector can be expected to find it.
     hole_visible: bool
+    # ... and no invalid patch reaches into the image box of that rim.
+    rim_clear: bool
 
     @property
     def t_cam_hole(self) -> np.ndarray | None:
@@ -110,12 +112,20 @@ class SyntheticD435:
         t_cam_world = invert(np.asarray(t_world_cam, dtype=float))
         depth = self.render_metres(scene, t_cam_world)
         self._apply_noise(depth)
-        self._apply_invalid_patches(depth)
+        patches = self._apply_invalid_patches(depth)
         z16 = self._quantise(depth)
         truth = tuple(t_cam_world @ scene.t_world_hole(i) for i in range(len(scene.holes)))
         visible = bool(scene.holes) and self._rim_visible(scene, t_cam_world, 0)
+        clear = visible
+        if visible and patches:
+            geo = _WallGeometry(t_cam_world @ scene.t_world_wall, self.baseline_m)
+            box = self._hole_box(scene, geo, 0)
+            clear = box is None or not any(
+                box[1].start <= u1 and u0 < box[1].stop and box[0].start <= v1 and v0 < box[0].stop
+                for v0, v1, u0, u1 in patches
+            )
         frame = SyntheticFrame(
-            z16, self.depth_units_m, self.intrinsics, self.frame_number, truth, visible
+            z16, self.depth_units_m, self.intrinsics, self.frame_number, truth, visible, clear
         )
         self.frame_number += 1
         return frame
@@ -385,13 +395,15 @@ class SyntheticD435:
         normals = self._noise_bank[offset : offset + n].reshape(depth.shape)
         depth += depth * depth * (k * normals)
 
-    def _apply_invalid_patches(self, depth: np.ndarray) -> None:
+    def _apply_invalid_patches(self, depth: np.ndarray) -> list[tuple[int, int, int, int]]:
         """Irregular blobs of no depth (what low texture or a specular spot gives): star-shaped
         around a centre, radius r0·(1 + Σ a_k·cos(k·θ + φ_k)) for k = 2..4, a_k up to 0.3, with
-        a ragged outline as a D435 gives it (stereo matching fails pixel by pixel there)."""
+        a ragged outline as a D435 gives it (stereo matching fails pixel by pixel there).
+        Returns the image box (v0, v1, u0, u1) of each."""
         lam = self.artifacts.invalid_patches_per_frame
+        boxes: list[tuple[int, int, int, int]] = []
         if lam <= 0.0:
-            return
+            return boxes
         h, w = depth.shape
         r_lo, r_hi = self.artifacts.patch_radius_px
         for _ in range(int(self._rng.poisson(lam))):
@@ -408,12 +420,18 @@ class SyntheticD435:
             dv = np.arange(v0, v1)[:, None] - cv
             theta = np.arctan2(dv, du)
             radius = r0 * (
-                1.0 + sum(a * np.cos(k * theta + ph) for k, a, ph in zip((2, 3, 4), amp, phase))
+                1.0
+                + sum(
+                    a * np.cos(k * theta + ph)
+                    for k, a, ph in zip((2, 3, 4), amp, phase, strict=True)
+                )
             )
             dist = np.sqrt(du * du + dv * dv)
             # A ragged edge: within ±1.5 px of the outline a pixel drops out with probability 1/2.
             ragged = (dist < radius + 1.5) & (self._rng.random(dist.shape) < 0.5)
             depth[v0:v1, u0:u1][(dist < radius - 1.5) | ragged] = 0.0
+            boxes.append((v0, v1, u0, u1))
+        return boxes
 
     def _quantise(self, depth: np.ndarray) -> np.ndarray:
         in_range = (depth >= self.min_range_m) & (depth <= self.max_range_m)

@@ -41,8 +41,10 @@ import numpy as np
 from fvs_rsi.pose import make_transform, rot_x_deg, rot_y_deg, rot_z_deg
 
 # Below these the wrist (|sin A5|) and shoulder (wrist centre distance from the A1 axis, m)
-# are treated as singular: the free angle is taken from the seed.
-_WRIST_SINGULAR = 1e-9
+# are treated as singular: the free angle is taken from the seed. About sqrt(float eps): just
+# above it A4 and A6 come from atan2 of values this small (error ~eps/|sin A5|), just below it
+# the split between them is lost (error ~|sin A5|); both stay near 1e-8.
+_WRIST_SINGULAR = 1e-8
 _SHOULDER_SINGULAR_M = 1e-9
 # The elbow's law-of-cosines value may leave [-1, 1] by rounding at the workspace boundary.
 _ELBOW_ROUNDING = 1e-12

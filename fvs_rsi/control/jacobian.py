@@ -33,7 +33,7 @@ Rows in e's order (p1x, p2x, p1y, p2y, p1z) and columns (x, y, z, b, c):
     [0 0 1 −p1x   p1y ]
 
 The structure solves in closed form (two 2x2 pairs, then z): a handful of float operations,
-about 30 times faster than numpy.linalg.solve on the 5x5 (benchmarks/bench_servo.py), and
+some 25-30 times faster than numpy.linalg.solve on the 5x5 (benchmarks/bench_servo.py), and
 identical to it to rounding (tested).
 """
 

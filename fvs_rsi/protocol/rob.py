@@ -23,11 +23,10 @@ from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import EMPTY_MAPPING, CartesianPose, RobotFrame
 from fvs_rsi.protocol.xml_read import (
     DEFAULT_MAX_DATAGRAM,
-    parse_root,
+    read_datagram,
     read_int,
     read_ipoc,
     read_numbers,
-    scan_ipoc,
     type_attribute,
 )
 from fvs_rsi.protocol.xml_write import check_finite, check_name, escape, ipoc_text, to_ascii
@@ -69,12 +68,7 @@ _READERS = (
 
 def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFrame:
     """One robot datagram as a RobotFrame; ProtocolError (with .ipoc when readable) if bad."""
-    try:
-        return _frame(parse_root(data, max_datagram))
-    except ProtocolError as err:
-        if err.ipoc is None:
-            err.ipoc = scan_ipoc(data)
-        raise
+    return read_datagram(data, max_datagram, _frame)
 
 
 def _frame(root: etree._Element) -> RobotFrame:

@@ -21,9 +21,8 @@ from fvs_rsi.protocol.messages import EMPTY_MAPPING, CartesianPose, SensorAnswer
 from fvs_rsi.protocol.rob import read_pose
 from fvs_rsi.protocol.xml_read import (
     DEFAULT_MAX_DATAGRAM,
-    parse_root,
+    read_datagram,
     read_ipoc,
-    scan_ipoc,
     type_attribute,
 )
 from fvs_rsi.protocol.xml_write import check_name, escape, ipoc_text, text_elements, to_ascii
@@ -67,12 +66,7 @@ def parse_sen(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> SensorAn
     Other elements land in ``extra``: text by tag, and attributes as "Tag.attr" (RSI's own
     naming, e.g. "Tech.T21"). Raises ProtocolError (with .ipoc when readable).
     """
-    try:
-        return _answer(parse_root(data, max_datagram))
-    except ProtocolError as err:
-        if err.ipoc is None:
-            err.ipoc = scan_ipoc(data)
-        raise
+    return read_datagram(data, max_datagram, _answer)
 
 
 def _answer(root: etree._Element) -> SensorAnswer:

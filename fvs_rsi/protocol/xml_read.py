@@ -16,6 +16,8 @@ Why each guard exists:
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
+from typing import TypeVar
 
 from lxml import etree
 
@@ -61,6 +63,22 @@ def parse_root(data: bytes, max_datagram: int) -> etree._Element:
         return etree.fromstring(data, _PARSER)
     except (etree.LxmlError, ValueError) as exc:
         raise ProtocolError("malformed XML", str(exc)[:120]) from None
+
+
+Message = TypeVar("Message")
+
+
+def read_datagram(
+    data: bytes, max_datagram: int, reader: Callable[[etree._Element], Message]
+) -> Message:
+    """Parse ``data`` and hand its root to ``reader``; any ProtocolError on the way gets the
+    packet's IPOC attached when the bytes still show one."""
+    try:
+        return reader(parse_root(data, max_datagram))
+    except ProtocolError as err:
+        if err.ipoc is None:
+            err.ipoc = scan_ipoc(data)
+        raise
 
 
 def read_number(text: str | None, where: str) -> float:

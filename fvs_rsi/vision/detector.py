@@ -58,6 +58,7 @@ SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous")
 _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
 _RIM_BINS = 24  # angular bins for the seen fraction of the rim
+_MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 
 
@@ -420,9 +421,6 @@ class _Run:
         if hits.size == 0:
             return None
         region = lab_f == np.bincount(hits).argmax()
-        self.last_seen_through = float(np.count_nonzero(region & (w_roi > 0.0))) / max(
-            1, int(np.count_nonzero(region))
-        )
         edge_u, edge_v = _edge_points(region)
         return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0)
 
@@ -473,14 +471,22 @@ class _Run:
         q = np.column_stack(((points - foot) @ e1, (points - foot) @ e2))
         # Pixel footprint on the wall at the candidate, widened by the viewing obliquity.
         mid = points.mean(axis=0)
-        cos_view = abs(float(normal @ mid)) / float(np.linalg.norm(mid))
+        depth_along_n = float(normal @ mid)
+        cos_view = abs(depth_along_n) / float(np.linalg.norm(mid))
         footprint = float(mid[2]) / self.intr.fx / max(cos_view, 0.5)
-        circle, inl = _robust_circle(q, footprint, self.rng)
+        # Seen obliquely, a thick wall shows its bore on the rim's far side (the way the line
+        # of sight runs on along the wall); those first bore pixels lie within the noise of the
+        # wall and pull the rim in there by s·max(0, cos(θ − θ_far)). That term is fitted too.
+        lateral = mid - depth_along_n * normal
+        far = np.array([lateral @ e1, lateral @ e2])
+        tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
+        far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
+        circle, inl = _robust_circle(q, footprint, far_dir, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
         if circle is None:
             return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
-        cx, cy, radius = circle
-        resid = np.hypot(q[inl, 0] - cx, q[inl, 1] - cy) - radius
+        cx, cy, radius, _ = circle
+        resid = _circle_residuals(q[inl], circle, far_dir)
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
         bins = np.unique(((ang + np.pi) / (2 * np.pi) * _RIM_BINS).astype(int) % _RIM_BINS)
@@ -517,10 +523,11 @@ def _edge_points(region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _robust_circle(
-    q: np.ndarray, footprint: float, rng: np.random.Generator
-) -> tuple[tuple[float, float, float] | None, np.ndarray]:
-    """Circle (cx, cy, r) through 2-D points with outliers: RANSAC of 3-point circles, then
-    Levenberg–Marquardt on the inliers (SciPy's MINPACK), inliers re-selected once."""
+    q: np.ndarray, footprint: float, far_dir: np.ndarray | None, rng: np.random.Generator
+) -> tuple[tuple[float, float, float, float] | None, np.ndarray]:
+    """Circle (cx, cy, r, bore s) through 2-D points with outliers: RANSAC of 3-point circles,
+    then Levenberg–Marquardt (SciPy's MINPACK) on the inliers, re-selected once. Without a far
+    direction (a view along the axis) s stays 0."""
     n = len(q)
     none = np.zeros(n, dtype=bool)
     if n < 6:
@@ -542,28 +549,50 @@ def _robust_circle(
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
     dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
     best = int(np.argmax(np.count_nonzero(dist < thr, axis=0)))
-    params = np.array([cxs[best], cys[best], rs[best]])
+    params = np.array([cxs[best], cys[best], rs[best], 0.0])
     inl = dist[:, best] < thr
     for _ in range(2):
-        if np.count_nonzero(inl) < 4:
+        if np.count_nonzero(inl) < 5:
             return None, none
-        params = _lm_circle(q[inl], params)
-        inl = np.abs(np.hypot(q[:, 0] - params[0], q[:, 1] - params[1]) - params[2]) < thr
-    if np.count_nonzero(inl) < 4 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
+        params = _lm_circle(q[inl], params, far_dir)
+        inl = np.abs(_circle_residuals(q, params, far_dir)) < thr
+    if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
         return None, none
-    return (float(params[0]), float(params[1]), float(params[2])), inl
+    return (float(params[0]), float(params[1]), float(params[2]), float(params[3])), inl
 
 
-def _lm_circle(q: np.ndarray, start: np.ndarray) -> np.ndarray:
-    def resid(p: np.ndarray) -> np.ndarray:
-        return np.hypot(q[:, 0] - p[0], q[:, 1] - p[1]) - p[2]
+def _circle_residuals(
+    q: np.ndarray, params: np.ndarray | tuple[float, ...], far_dir: np.ndarray | None
+) -> np.ndarray:
+    """Distance of each point from the rim model: |p − c| − r + s·max(0, cos(θ − θ_far))."""
+    dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
+    d = np.hypot(dx, dy)
+    res = d - params[2]
+    if far_dir is not None:
+        res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / np.maximum(d, 1e-12), 0)
+    return res
 
+
+def _lm_circle(q: np.ndarray, start: np.ndarray, far_dir: np.ndarray | None) -> np.ndarray:
     def jac(p: np.ndarray) -> np.ndarray:
         dx, dy = q[:, 0] - p[0], q[:, 1] - p[1]
         d = np.maximum(np.hypot(dx, dy), 1e-12)
-        return np.column_stack((-dx / d, -dy / d, -np.ones_like(d)))
+        ux, uy = dx / d, dy / d
+        cols = [-ux, -uy, -np.ones_like(d)]
+        if far_dir is not None:
+            cos_far = ux * far_dir[0] + uy * far_dir[1]
+            on = cos_far > 0.0
+            # d cos/dc = −(f − cos·u)/d
+            cols[0] = cols[0] - p[3] * on * (far_dir[0] - cos_far * ux) / d
+            cols[1] = cols[1] - p[3] * on * (far_dir[1] - cos_far * uy) / d
+            cols.append(np.maximum(cos_far, 0.0))
+        return np.column_stack(cols)
 
-    return optimize.least_squares(resid, start, jac=jac, method="lm").x
+    x0 = start if far_dir is not None else start[:3]
+    fit = optimize.least_squares(
+        lambda p: _circle_residuals(q, p, far_dir), x0, jac=jac, method="lm"
+    ).x
+    return fit if far_dir is not None else np.append(fit, 0.0)
 
 
 def _score(

@@ -92,10 +92,21 @@ def test_paper_mode_caps_each_part_alone() -> None:
     assert dr == pytest.approx((1e-5, 0.0, 0.0))  # β'·Δr, far below the 0.16° cap
 
 
-@given(vec3, vec3, st.floats(1e-4, 1.0))
-@settings(max_examples=200, deadline=None)
-def test_coupled_mode_keeps_the_newton_direction(newton_t, newton_r, gain) -> None:
-    control = ControlConfig(limiter="coupled", beta_p=gain, beta_r=gain)
+@given(
+    vec3,
+    vec3,
+    st.floats(1e-4, 1.0),
+    st.one_of(st.none(), st.floats(1e-3, 50.0)),
+    st.one_of(st.none(), st.floats(1e-2, 5000.0)),
+)
+@settings(max_examples=300, deadline=None)
+def test_coupled_mode_keeps_the_newton_direction(
+    newton_t, newton_r, gain, a_max, alpha_max
+) -> None:
+    control = ControlConfig(
+        limiter="coupled", beta_p=gain, beta_r=gain, a_max=a_max, alpha_max=alpha_max
+    )
+    # From rest, so the acceleration limit (one common factor too) must keep the direction.
     dt, dr = StepLimiter(control).limit(newton_t, newton_r)
     newton = (*newton_t, *newton_r)
     out = (*dt, *dr)
