@@ -339,7 +339,10 @@ async def _run(emu: Emulator, quiet: bool) -> EmulatorSummary:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: 2 after printing the problem, 0 after --help
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
         cfg, sensor = config_from_args(args)
         for path in (args.summary, args.trajectory):

@@ -25,11 +25,11 @@ from rich.console import Console
 from fvs_rsi.commands import CommandError
 from fvs_rsi.commands.serve import make_service
 from fvs_rsi.config import Settings, load_settings
+from fvs_rsi.plots import plot_run
 from fvs_rsi.pose import invert, pose_to_matrix
 from fvs_rsi.run_metrics import convergence_summary, pose_errors
 from fvs_rsi.service.runner import Service
 from fvs_rsi.trajectory_io import write_trajectory_csv
-from fvs_rsi.plots import plot_run
 from sim import paper_scenario
 
 
@@ -67,7 +67,9 @@ def demo_settings(args: argparse.Namespace) -> Settings:
     )
 
 
-def emulator_command(port: int, duration_s: float, out: Path, cycle_s: float, frame: str) -> list[str]:
+def emulator_command(
+    port: int, duration_s: float, out: Path, cycle_s: float, frame: str
+) -> list[str]:
     start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
     return [
         sys.executable,
@@ -149,7 +151,9 @@ def run(args: argparse.Namespace) -> int:
     emu_path = args.out / "emulator_summary.json"
     emu = json.loads(emu_path.read_text()) if emu_path.is_file() else {}
     if result["returncode"] not in (0,) or not emu:
-        console.print(f"[red]emulator ended with code {result['returncode']}[/red]\n{result['stderr']}")
+        console.print(
+            f"[red]emulator ended with code {result['returncode']}[/red]\n{result['stderr']}"
+        )
     summary = _write_outputs(settings, service, emu, args)
     console.print_json(json.dumps(summary))
     return 0 if summary["converged"] and result["returncode"] == 0 else 1
@@ -167,7 +171,9 @@ def _write_outputs(
         x, y, z, a, b, c = r.rist
         t_base_tcp = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
         t_cam_holes.append(invert(t_base_tcp @ mount) @ t_base_hole)
-    pos_err_mm, axis_err_deg = pose_errors(t_cam_holes, settings.target, settings.control.axis_length)
+    pos_err_mm, axis_err_deg = pose_errors(
+        t_cam_holes, settings.target, settings.control.axis_length
+    )
     summary = convergence_summary(times, pos_err_mm, axis_err_deg)
     summary.update(
         {

@@ -1,8 +1,8 @@
 """Reproduce the paper's experiment offline: the servo on an ideal robot and ideal camera.
 
 No UDP, no camera, no emulator: the loop is closed in-process (fvs_rsi/ideal_loop.py), the
-camera moving exactly by the commanded step each cycle, for --duration seconds of robot time (a
-second or so of wall time for the paper's 40 s). [control], [target], [camera.mount] and [rsi]
+camera moving exactly by the commanded step each cycle, for --duration seconds of robot time (about
+2 s of wall time for the paper's 40 s). [control], [target], [camera.mount] and [rsi]
 correction_frame come from the config (defaults: the paper's). Writes DIR/trajectory.csv,
 DIR/summary.json and the paper-style PNG plots; exit 0 if the run converged (1 mm / 0.1°), 1 if
 not.

@@ -103,7 +103,13 @@ class Fusion:
         self._estimate_time_s: float | None = None
         self._pending: list[np.ndarray] = []
         self._last_rejection: str | None = None
-        self.counts = {"accepted": 0, "not_found": 0, "low_quality": 0, "no_tcp_pose": 0, "outlier": 0}
+        self.counts = {
+            "accepted": 0,
+            "not_found": 0,
+            "low_quality": 0,
+            "no_tcp_pose": 0,
+            "outlier": 0,
+        }
 
     def reset(self) -> None:
         self.history.clear()

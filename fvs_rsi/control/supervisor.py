@@ -46,7 +46,9 @@ _ZERO3 = np.zeros(3)
 
 
 class Supervisor:
-    def __init__(self, cycle_s: float, decel: float, alpha_decel_deg: float, stop_cycles: int) -> None:
+    def __init__(
+        self, cycle_s: float, decel: float, alpha_decel_deg: float, stop_cycles: int
+    ) -> None:
         self._dv_m = decel * cycle_s * cycle_s
         self._dw_rad = math.radians(alpha_decel_deg) * cycle_s * cycle_s
         self._stop_cycles = stop_cycles
@@ -73,7 +75,9 @@ class Supervisor:
             self._stop_message = message
             self.reason = message
 
-    def decide(self, dp_m: np.ndarray | None, drot_rad: np.ndarray | None, doubt: str | None) -> Decision:
+    def decide(
+        self, dp_m: np.ndarray | None, drot_rad: np.ndarray | None, doubt: str | None
+    ) -> Decision:
         """One cycle. ``dp_m``/``drot_rad``: the servo's step (None when there is no pose at
         all); ``doubt``: why the pose is not trusted this cycle (None = trusted)."""
         if self.state in (State.STOPPING, State.STOPPED):

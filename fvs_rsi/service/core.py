@@ -190,11 +190,15 @@ class ServiceCore:
             )
         return Reply(build_sen(answer, self._sentype), t_base_tcp)
 
-    def _to_wire(self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray) -> CartesianPose:
+    def _to_wire(
+        self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray
+    ) -> CartesianPose:
         """The supervised camera step as the RKorr that is sent, or zero if it fails the check."""
         if not (dp_m.any() or drot_rad.any()):
             return _ZERO_KORR
-        dxyz_mm, dabc_deg = camera_step_to_rkorr(dp_m, drot_rad, t_base_tcp, self._t_tcp_cam, self._frame)
+        dxyz_mm, dabc_deg = camera_step_to_rkorr(
+            dp_m, drot_rad, t_base_tcp, self._t_tcp_cam, self._frame
+        )
         for scale in (1.0, 0.99):
             korr = CartesianPose(*(_to_quantum(scale * v) for v in (*dxyz_mm, *dabc_deg)))
             step_mm, step_deg = self._camera_motion(korr, t_base_tcp)

@@ -203,7 +203,8 @@ class Service:
             vision_frames=p.vision_frames,
             vision_age_s=_round(self.core.last_vision_age_s, 3),
             error_norm_mm=_round(
-                self.core.last_error_norm * 1e3 if self.core.last_error_norm is not None else None, 3
+                self.core.last_error_norm * 1e3 if self.core.last_error_norm is not None else None,
+                3,
             ),
             state=self.core.state.value,
             reason=self.core.supervisor.reason,

@@ -1,5 +1,6 @@
 """``fvs-rsi serve`` as a user runs it: a real process, a real socket, real signals."""
 
+import contextlib
 import json
 import signal
 import socket
@@ -35,7 +36,9 @@ def start_serve(tmp_path: Path, extra: str = "") -> tuple[subprocess.Popen, tupl
             host, port = event["address"].rsplit(":", 1)
             return proc, (host, int(port))
     proc.kill()
-    raise AssertionError(f"serve did not start: {proc.stderr.read().decode() if proc.stderr else ''}")
+    raise AssertionError(
+        f"serve did not start: {proc.stderr.read().decode() if proc.stderr else ''}"
+    )
 
 
 def test_sigterm_answers_stop_then_exits_zero(tmp_path: Path) -> None:
@@ -55,10 +58,8 @@ def test_sigterm_answers_stop_then_exits_zero(tmp_path: Path) -> None:
         k = 200
         while proc.poll() is None and k < 400:
             sock.sendto(ROB % k, addr)
-            try:
+            with contextlib.suppress(TimeoutError):
                 stops.append(parse_sen(sock.recv(2048)))
-            except TimeoutError:
-                pass
             k += 1
             time.sleep(0.004)
         assert proc.wait(10) == 0

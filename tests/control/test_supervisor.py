@@ -1,3 +1,4 @@
+import itertools
 import math
 
 import numpy as np
@@ -34,7 +35,7 @@ def test_start_ramps_up_instead_of_jumping_to_full_speed() -> None:
     sup = make()
     sizes = [norm(sup.decide(FULL, ROT, None).dp_m) for _ in range(40)]
     assert sizes[0] == DV_M  # not 0.2 mm in the first cycle
-    assert all(b - a <= DV_M + 1e-15 for a, b in zip(sizes, sizes[1:], strict=False))
+    assert all(b - a <= DV_M + 1e-15 for a, b in itertools.pairwise(sizes))
     assert sizes[-1] == norm(FULL)
     assert sup.state is State.TRACKING
 

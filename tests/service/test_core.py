@@ -1,5 +1,6 @@
 """The service core as a pure closed loop: packets in, answers out, the robot moved by them."""
 
+import itertools
 import math
 
 import numpy as np
@@ -7,7 +8,13 @@ import pytest
 
 from fvs_rsi.config import PoscorrLimits, Settings
 from fvs_rsi.control.rkorr import apply_relative_correction
-from fvs_rsi.pose import angle_between_deg, invert, matrix_to_pose, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.pose import (
+    angle_between_deg,
+    invert,
+    matrix_to_pose,
+    pose_to_matrix,
+    rotation_angle_deg,
+)
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
 from fvs_rsi.protocol.rob import build_rob
 from fvs_rsi.protocol.sen import parse_sen
@@ -22,7 +29,9 @@ HOLE = paper_scenario.hole_in_base()
 
 def settings(**updates) -> Settings:
     s = Settings()
-    s = s.model_copy(update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})})
+    s = s.model_copy(
+        update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})}
+    )
     for table, values in updates.items():
         s = s.model_copy(update={table: getattr(s, table).model_copy(update=values)})
     return s
@@ -42,7 +51,10 @@ def seen(t_base_tcp: np.ndarray) -> np.ndarray:
 
 def apply(t: np.ndarray, korr: CartesianPose, frame: str) -> np.ndarray:
     return apply_relative_correction(
-        t, (korr.x_mm * 1e-3, korr.y_mm * 1e-3, korr.z_mm * 1e-3), (korr.a_deg, korr.b_deg, korr.c_deg), frame
+        t,
+        (korr.x_mm * 1e-3, korr.y_mm * 1e-3, korr.z_mm * 1e-3),
+        (korr.a_deg, korr.b_deg, korr.c_deg),
+        frame,
     )
 
 
@@ -68,7 +80,9 @@ def run_loop(core: ServiceCore, cycles: int, frame: str = "base", camera_every: 
 
 
 def goal_errors(t_base_tcp: np.ndarray, s: Settings) -> tuple[float, float]:
-    t_cam_d = seen(t_base_tcp) @ invert(pose_to_matrix(s.target.x, s.target.y, s.target.z, 0, s.target.b, s.target.c))
+    t_cam_d = seen(t_base_tcp) @ invert(
+        pose_to_matrix(s.target.x, s.target.y, s.target.z, 0, s.target.b, s.target.c)
+    )
     return float(np.linalg.norm(t_cam_d[:3, 3])) * 1e3, angle_between_deg(t_cam_d[:3, 2], (0, 0, 1))
 
 
@@ -92,7 +106,7 @@ def test_start_is_a_ramp_not_a_jump() -> None:
     sizes = [st[0] for st in steps]
     dv = 0.5 * CYCLE_S**2  # [safety] decel · τ²
     # The wire's 4 decimals (0.1 µm, 1e-4° through the 80 mm mount) move a step by < 0.5 µm.
-    assert all(b - a <= dv + WIRE_M for a, b in zip(sizes, sizes[1:], strict=False))
+    assert all(b - a <= dv + WIRE_M for a, b in itertools.pairwise(sizes))
     assert sizes[0] == 0.0  # no pose before the first frame
     assert max(sizes) > 0.19e-3
 
@@ -139,7 +153,10 @@ def test_duplicate_stale_and_malformed_packets_get_zero_answers() -> None:
     for a in (dup, stale):
         assert a.rkorr == CartesianPose(0, 0, 0, 0, 0, 0)
     assert dup.ipoc == "400" and stale.ipoc == "396"
-    bad = core.on_datagram(b'<Rob Type="KUKA"><RIst X="nan" Y="0" Z="0" A="0" B="0" C="0"/><IPOC>404</IPOC></Rob>', 0.404)
+    bad = core.on_datagram(
+        b'<Rob Type="KUKA"><RIst X="nan" Y="0" Z="0" A="0" B="0" C="0"/><IPOC>404</IPOC></Rob>',
+        0.404,
+    )
     assert parse_sen(bad.payload).ipoc == "404" and parse_sen(bad.payload).rkorr.x_mm == 0.0
     assert core.on_datagram(b"<Rob><RIst/></Rob>", 0.405) is None
     assert core.counters.unanswerable == 1
@@ -148,7 +165,9 @@ def test_duplicate_stale_and_malformed_packets_get_zero_answers() -> None:
 
 def test_ipoc_only_first_packet_is_answered_with_zero() -> None:
     core = ServiceCore(settings())
-    a = parse_sen(core.on_datagram(b"<Rob Type=\"KUKA\"><IPOC>123456789012</IPOC></Rob>", 0.0).payload)
+    a = parse_sen(
+        core.on_datagram(b'<Rob Type="KUKA"><IPOC>123456789012</IPOC></Rob>', 0.0).payload
+    )
     assert a.ipoc == "123456789012" and a.rkorr == CartesianPose(0, 0, 0, 0, 0, 0)
 
 

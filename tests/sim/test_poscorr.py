@@ -35,7 +35,9 @@ def test_relative_base_rotation_turns_about_the_tcp_not_the_base_origin():
 
 def test_relative_tool_moves_along_the_tool_axes():
     out = _run(Poscorr(frame="tool"), [((0.001, 0.0, 0.0), (0.0, 0.0, 0.0))] * 4)
-    np.testing.assert_allclose(out.t_base_tcp[:3, 3], START[:3, 3] + 0.004 * START[:3, 0], atol=1e-15)
+    np.testing.assert_allclose(
+        out.t_base_tcp[:3, 3], START[:3, 3] + 0.004 * START[:3, 0], atol=1e-15
+    )
     np.testing.assert_allclose(out.acc_trans_m, [0.004, 0.0, 0.0], atol=1e-15)
 
 

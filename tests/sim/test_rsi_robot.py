@@ -17,7 +17,9 @@ def make_robot(robot_cfg: RobotConfig | None = None, **setup) -> RsiRobot:
 
 
 def sen(ipoc: str, x_mm: float = 0.0, c_deg: float = 0.0, sentype: str = "ImFree", **kw) -> bytes:
-    return build_sen(SensorAnswer(ipoc, CartesianPose(x_mm, 0.0, 0.0, 0.0, 0.0, c_deg), **kw), sentype)
+    return build_sen(
+        SensorAnswer(ipoc, CartesianPose(x_mm, 0.0, 0.0, 0.0, 0.0, c_deg), **kw), sentype
+    )
 
 
 def cycle(robot: RsiRobot, *answers: bytes):
@@ -95,12 +97,13 @@ def test_timeout_budget_consecutive_or_cumulative(mode, stops_at):
 
 def test_silent_sensor_stops_at_the_budget_with_the_kuka_message():
     robot = make_robot(timeout_budget=100)
-    for k in range(100):
-        result = cycle(robot)
-        if result.halt is not None:
-            break
-    assert k == 99 and robot.late == 100
-    assert "KSS29002 Signal flow (running): Object ETHERNET1 returns error RSITimeout" in result.halt.reason
+    halts = [cycle(robot).halt for _ in range(100)]
+    assert halts[:99] == [None] * 99 and robot.late == 100
+    assert halts[99].kind == "rsi_timeout"
+    assert (
+        "KSS29002 Signal flow (running): Object ETHERNET1 returns error RSITimeout"
+        in halts[99].reason
+    )
 
 
 @pytest.mark.parametrize("holdon, expected_mm", [(False, 0.5), (True, 1.5)])

@@ -1,0 +1,288 @@
+"""The vision worker: camera -> detector -> latest-value handoff, in a process of its own.
+
+Why a process: detection is CPU-bound numpy/SciPy work of several milliseconds a frame; in a
+thread of the service it would hold the GIL and stall the 4 ms RSI loop (design.md: a CPU thread
+pushes a 4 ms echo to ~10 ms). The worker is started with the *spawn* method (a fresh
+interpreter: forking a process that runs uvloop and threads is unsafe).
+
+The service side (this class, in the service process) never blocks: ``poll`` and
+``publish_tcp_pose`` are a few microseconds of shared-memory access (handoff.py).
+
+In the worker, for each frame:
+- the camera pose: synthetic frames are rendered from the newest TCP pose the service
+  published (T_base_cam = T_base_tcp·T_tcp_cam, the mount), and that pose's time is the capture
+  time; for a real camera or a recording the pose at the capture time is interpolated from the
+  ring of recent TCP poses;
+- the reference direction (the hole frame's x axis): base −Z seen from the camera at capture
+  time; before any TCP pose has come, camera +y (the image's down) stands in;
+- the detector, told the previous estimate (if under 1 s old) so it keeps to the same hole.
+
+A crash (an exception in the camera or the detector, or the process killed) ends the process:
+``alive`` turns False and ``error`` tells why; the service decides what to do (``restart``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from fvs_rsi.config import PoseConfig, VisionConfig
+from fvs_rsi.logs import LogFormat, configure_logging, get_logger
+from fvs_rsi.pose import interpolate, pose_to_matrix
+from fvs_rsi.vision.detector import detect_hole
+from fvs_rsi.vision.frames import CameraPose, FrameSource
+from fvs_rsi.vision.handoff import Handoff
+from fvs_rsi.vision.observation import HoleObservation
+
+SourceFactory = Callable[[], FrameSource]
+
+_BASE_DOWN = np.array([0.0, 0.0, -1.0])
+_CAMERA_DOWN = np.array([0.0, 1.0, 0.0])
+_PREVIOUS_MAX_AGE_S = 1.0
+_POSE_MAX_GAP_S = 0.1  # a TCP pose further than this from the capture time is not used
+_SUMMARY_PERIOD_S = 5.0
+
+
+class RealSenseFactory:
+    """The live camera per ``[vision]`` (picklable: built again in the worker)."""
+
+    def __init__(self, vision: VisionConfig) -> None:
+        self.width, self.height, self.fps = vision.width, vision.height, vision.fps
+        self.filters = tuple(vision.filters)
+
+    def __call__(self) -> FrameSource:
+        from fvs_rsi.vision.realsense import RealSenseSource
+
+        return RealSenseSource(self.width, self.height, self.fps, self.filters)
+
+
+class PlaybackFactory:
+    """A recording per ``[vision] playback_file``, played at its recorded pace."""
+
+    def __init__(self, vision: VisionConfig) -> None:
+        self.path = vision.playback_file
+
+    def __call__(self) -> FrameSource:
+        from fvs_rsi.vision.playback import PlaybackSource
+
+        return PlaybackSource(self.path, real_time=True)
+
+
+class VisionWorker:
+    def __init__(
+        self,
+        vision: VisionConfig,
+        mount: PoseConfig,
+        source_factory: SourceFactory | None = None,
+        log_format: LogFormat = "json",
+        log_level: str = "info",
+    ) -> None:
+        """``source_factory`` builds the frame source inside the worker (it must pickle). For
+        "realsense" and "playback" it defaults to the camera or the file of ``vision``; the
+        synthetic camera lives in ``sim`` and is passed in by the composition root:
+        ``sim.synthetic_camera.SyntheticSourceFactory(vision)``."""
+        if source_factory is None:
+            if vision.source == "realsense":
+                source_factory = RealSenseFactory(vision)
+            elif vision.source == "playback":
+                source_factory = PlaybackFactory(vision)
+            else:
+                raise ValueError(
+                    "[vision] source = 'synthetic' needs the synthetic camera from sim: pass "
+                    "source_factory=sim.synthetic_camera.SyntheticSourceFactory(vision)"
+                )
+        self.vision = vision
+        self.t_tcp_cam = pose_to_matrix(mount.x, mount.y, mount.z, mount.a, mount.b, mount.c)
+        self._factory = source_factory
+        self._log = (log_format, log_level)
+        self._ctx = mp.get_context("spawn")
+        self._handoff = Handoff(self._ctx.RawArray("B", Handoff.size()))
+        self._stop_event = self._ctx.Event()
+        self._proc: Any = None
+        self._last_version = 0
+        self._last_seq = 0
+
+    # -- lifecycle ---------------------------------------------------------------------------------
+    def start(self) -> None:
+        if self._proc is not None and self._proc.is_alive():
+            return
+        self._stop_event.clear()
+        self._proc = self._ctx.Process(
+            target=_worker_main,
+            args=(
+                self._handoff,
+                self._stop_event,
+                self._factory,
+                self.t_tcp_cam,
+                self.vision.min_quality,
+                self._log,
+            ),
+            name="fvs-vision",
+            daemon=True,
+        )
+        self._proc.start()
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        proc = self._proc
+        if proc is None:
+            return
+        self._stop_event.set()
+        proc.join(timeout_s)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join(1.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
+        self._proc = None
+
+    def restart(self) -> None:
+        self.stop()
+        self.start()
+
+    @property
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.is_alive()
+
+    @property
+    def pid(self) -> int | None:
+        return self._proc.pid if self._proc is not None else None
+
+    @property
+    def error(self) -> str | None:
+        """Why the worker died (its last exception), if it did."""
+        text = self._handoff.status()[2]
+        return text or None
+
+    # -- the service's side of the handoff (non-blocking, microseconds) ---------------------------
+    def poll(self) -> HoleObservation | None:
+        """The newest observation not returned yet, or None."""
+        version = self._handoff.observation_version()
+        if version == self._last_version:
+            return None
+        obs = self._handoff.latest_observation()
+        if obs is None:  # a write in progress: next time
+            return None
+        self._last_version = version
+        if obs.seq <= self._last_seq:
+            return None
+        self._last_seq = obs.seq
+        return obs
+
+    def publish_tcp_pose(self, time_s: float, t_base_tcp: np.ndarray) -> None:
+        self._handoff.publish_tcp_pose(time_s, t_base_tcp)
+
+
+def pose_at(samples: list[tuple[float, np.ndarray]], time_s: float) -> np.ndarray | None:
+    """T_base_tcp at ``time_s`` from time-sorted samples: interpolated between the two around it,
+    else the nearest one if within _POSE_MAX_GAP_S, else None."""
+    if not samples:
+        return None
+    times = np.array([s[0] for s in samples])
+    k = int(np.searchsorted(times, time_s))
+    if 0 < k < len(samples):
+        (t0, p0), (t1, p1) = samples[k - 1], samples[k]
+        return interpolate(p0, p1, (time_s - t0) / (t1 - t0)) if t1 > t0 else p1
+    t_near, p_near = samples[0] if k == 0 else samples[-1]
+    return p_near if abs(t_near - time_s) <= _POSE_MAX_GAP_S else None
+
+
+def _worker_main(
+    handoff: Handoff,
+    stop_event: Any,
+    factory: SourceFactory,
+    t_tcp_cam: np.ndarray,
+    min_quality: float,
+    log: tuple[LogFormat, str],
+) -> None:
+    configure_logging(*log)
+    logger = get_logger("fvs_rsi.vision.worker")
+    try:
+        _run(handoff, stop_event, factory, t_tcp_cam, min_quality, logger)
+    except BaseException as exc:  # noqa: BLE001 - report any death, then die
+        text = f"{type(exc).__name__}: {exc}"
+        handoff.beat(time.monotonic(), text)
+        logger.error("vision worker failed", error=text, traceback=traceback.format_exc())
+        raise SystemExit(1) from None
+
+
+def _run(
+    handoff: Handoff,
+    stop_event: Any,
+    factory: SourceFactory,
+    t_tcp_cam: np.ndarray,
+    min_quality: float,
+    logger: Any,
+) -> None:
+    source = factory()
+    source.start()
+    logger.info("vision worker started", source=type(source).__name__)
+    seq = handoff.last_observation_seq()  # continue the count across restarts
+    previous: tuple[float, np.ndarray] | None = None
+    frames = found = 0
+    detect_s: list[float] = []
+    last_summary = time.monotonic()
+    ended = False
+    try:
+        while not stop_event.is_set():
+            handoff.beat(time.monotonic())
+            tcp = handoff.latest_tcp_pose()
+            pose = CameraPose(tcp[0], tcp[1] @ t_tcp_cam) if tcp is not None else None
+            frame = source.next_frame(pose)
+            if frame is None:
+                if source.finished and not ended:
+                    ended = True
+                    logger.info("recording ended; no more observations")
+                if source.finished:
+                    stop_event.wait(0.05)
+                continue
+            t_base_tcp = pose_at(handoff.tcp_poses(), frame.capture_time_s)
+            if t_base_tcp is not None:
+                ref = (t_base_tcp @ t_tcp_cam)[:3, :3].T @ _BASE_DOWN
+            else:
+                ref = _CAMERA_DOWN
+            prior = None
+            if previous is not None and frame.capture_time_s - previous[0] < _PREVIOUS_MAX_AGE_S:
+                prior = previous[1]
+            t0 = time.perf_counter()
+            det = detect_hole(
+                frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m,
+                previous=prior,
+            )  # fmt: skip
+            detect_s.append(time.perf_counter() - t0)
+            seq += 1
+            handoff.publish_observation(
+                HoleObservation(
+                    seq=seq,
+                    capture_time_s=frame.capture_time_s,
+                    found=det.found,
+                    reason=det.reason,
+                    t_cam_hole=det.t_cam_hole,
+                    radius_m=det.radius_m,
+                    quality=det.score,
+                )
+            )
+            frames += 1
+            if det.found and det.score >= min_quality:
+                found += 1
+                previous = (frame.capture_time_s, det.t_cam_hole)
+            now = time.monotonic()
+            if now - last_summary >= _SUMMARY_PERIOD_S:
+                logger.info(
+                    "vision",
+                    frames=frames,
+                    found=found,
+                    detect_ms_median=round(float(np.median(detect_s)) * 1e3, 2),
+                    detect_ms_max=round(max(detect_s) * 1e3, 2),
+                )
+                frames = found = 0
+                detect_s.clear()
+                last_summary = now
+    finally:
+        source.stop()
+        logger.info("vision worker stopped")
