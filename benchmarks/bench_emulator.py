@@ -4,7 +4,9 @@ A minimal sensor in another process answers every <Rob> at once with a zero corr
 (parse_rob + build_sen, blocking socket); the emulator runs in this process on uvloop for
 --cycles cycles (default 15,000 = 60 s at 4 ms), --runs times (default 3). Printed per run and
 as medians: send-clock jitter (actual send - absolute deadline) p50/p99/max, late cycles,
-round-trip time p50/p99/max. The goal: jitter p99 <= 200 us and 0 late cycles.
+round-trip time p50/p99/max. The goal: jitter p99 <= 200 us and 0 late cycles. Late cycles
+measure the sensor process's scheduling as much as the emulator: on a shared machine a sensor
+that gets no CPU for 4 ms makes its cycle late.
 
     python benchmarks/bench_emulator.py [--cycles 15000] [--runs 3] [--realtime-priority 0]
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import os
 import socket
 import statistics
 from multiprocessing.connection import Connection
@@ -32,8 +35,10 @@ from sim.rsi_robot import RsiSetup
 _ZERO = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def zero_sensor(conn: Connection) -> None:
+def zero_sensor(conn: Connection, priority: int) -> None:
     """Answer each datagram at once with a zero RKorr; runs until terminated."""
+    if priority > 0:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     conn.send(sock.getsockname()[1])
@@ -49,7 +54,7 @@ def zero_sensor(conn: Connection) -> None:
 def one_run(cycles: int, cycle_s: float, priority: int) -> dict:
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
-    proc = ctx.Process(target=zero_sensor, args=(child,), daemon=True)
+    proc = ctx.Process(target=zero_sensor, args=(child, priority), daemon=True)
     proc.start()
     try:
         port = parent.recv()
@@ -70,7 +75,12 @@ def main() -> None:
     ap.add_argument("--cycles", type=int, default=15_000)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--cycle-ms", type=float, default=4.0, choices=(4.0, 12.0))
-    ap.add_argument("--realtime-priority", type=int, default=0)
+    ap.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority for the emulator and the sensor process (root; 0 = off)",
+    )
     args = ap.parse_args()
     rows = []
     for i in range(args.runs):

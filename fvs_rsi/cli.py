@@ -16,7 +16,9 @@ from fvs_rsi.logs import configure_logging
 COMMANDS: dict[str, str] = {
     "rsi-config": "rsi_config",
     "serve": "serve",
+    "demo": "demo",
     "simulate": "simulate",
+    "detect": "detect",
 }
 
 

@@ -153,6 +153,9 @@ class VisionConfig(_Model):
     width: Annotated[int, Field(ge=64, le=1280)] = 848
     height: Annotated[int, Field(ge=48, le=720)] = 480
     playback_file: Path | None = None
+    playback_real_time: bool = True  # False: as fast as the worker reads
+    # librealsense post-processing before the detector (live camera); no hole filling, on purpose
+    filters: tuple[Literal["decimation", "spatial", "temporal"], ...] = ()
     min_quality: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
     max_jump_m: PositiveFloat = 0.02
     max_jump_deg: PositiveFloat = 3.0

@@ -57,8 +57,8 @@ class EmulatorConfig:
     coarse_margin_s: float = 0.002  # the loop sleeps until this long before a deadline
     spin_s: float = 0.001  # the last stretch is a busy spin (VM wake-ups run ~0.1-0.7 ms late)
     realtime_priority: int = 0  # SCHED_FIFO priority for the run (0: off)
-    # gc.freeze() before the run: no multi-ms full collections. Process-wide, so only for a
-    # process that is the emulator (the CLI, the benchmark), not a test runner.
+    # gc.freeze() for the run (gc.unfreeze() after): no multi-ms full collections. It is
+    # process-wide, so it is for a process that is the emulator (the CLI, the benchmark).
     freeze_gc: bool = False
 
 
@@ -125,6 +125,8 @@ class Emulator:
         finally:
             loop.remove_reader(fd)
             self._sock.close()
+            if self.cfg.freeze_gc:
+                gc.unfreeze()
             if writer is not None:
                 writer.close()
         return self._summary(halt)

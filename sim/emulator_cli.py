@@ -117,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=4.0,
         choices=(4.0, 12.0),
+        metavar="4|12",
         help="#IPO_FAST (4) or #IPO (12)",
     )
     net.add_argument("--ipoc-step", type=_positive_int, default=4)

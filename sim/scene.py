@@ -79,6 +79,7 @@ def single_hole_scene(
     height_m: float = 2.0,
     back_wall_m: float | None = 0.5,
     thickness_m: float = 0.01,
+    reference_dir_world: tuple[float, float, float] = BASE_DOWN,
 ) -> Scene:
     """A wall centred on one hole whose frame (z into the wall) is ``t_world_hole``."""
     return Scene(
@@ -88,6 +89,7 @@ def single_hole_scene(
         holes=(Hole(0.0, 0.0, radius_m),),
         thickness_m=thickness_m,
         back_wall_m=back_wall_m,
+        reference_dir_world=reference_dir_world,
     )
 
 

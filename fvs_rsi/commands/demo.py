@@ -25,11 +25,12 @@ from rich.console import Console
 from fvs_rsi.commands import CommandError
 from fvs_rsi.commands.serve import make_service
 from fvs_rsi.config import Settings, load_settings
+from fvs_rsi.control.features import desired_transform
 from fvs_rsi.plots import plot_run
 from fvs_rsi.pose import invert, pose_to_matrix
-from fvs_rsi.run_metrics import convergence_summary, pose_errors
+from fvs_rsi.run_metrics import convergence_summary
 from fvs_rsi.service.runner import Service
-from fvs_rsi.trajectory_io import write_trajectory_csv
+from fvs_rsi.trajectory_io import Trajectory, camera_steps, write_trajectory_csv
 from sim import paper_scenario
 
 
@@ -92,7 +93,7 @@ def emulator_command(
 
 
 async def _run(settings: Settings, args: argparse.Namespace, console: Console) -> dict[str, Any]:
-    service = make_service(settings, record=None)
+    service = make_service(settings, None, True, args.log_format)
     n_cycles = int(args.duration / settings.control.cycle_s) + 2000
     service.core.records = collections.deque(maxlen=n_cycles)
     serve_task = asyncio.create_task(service.run())
@@ -162,19 +163,24 @@ def run(args: argparse.Namespace) -> int:
 def _write_outputs(
     settings: Settings, service: Service, emu: dict[str, Any], args: argparse.Namespace
 ) -> dict[str, Any]:
+    """Judge the run against the simulator's ground truth: the hole where the scene put it, the
+    camera where the robot's reported RIst and the mount put it, every cycle."""
     records = list(service.core.records or ())
     t_base_hole = paper_scenario.hole_in_base()
     mount = paper_scenario.mount_matrix()
-    times = np.array([r.t_s for r in records]) - (records[0].t_s if records else 0.0)
+    t0 = records[0].t_s if records else 0.0
+    times = np.array([r.t_s - t0 for r in records])
     t_cam_holes = []
     for r in records:
         x, y, z, a, b, c = r.rist
         t_base_tcp = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
         t_cam_holes.append(invert(t_base_tcp @ mount) @ t_base_hole)
-    pos_err_mm, axis_err_deg = pose_errors(
-        t_cam_holes, settings.target, settings.control.axis_length
+    errors = np.array([r.error if r.error else (np.nan,) * 5 for r in records]).reshape(-1, 5)
+    t_des = desired_transform(settings.target)
+    traj = Trajectory.from_poses(times, t_cam_holes, errors, camera_steps(t_cam_holes), t_des)
+    summary = convergence_summary(
+        traj.t_s, traj.position_error_mm, traj.axis_error_deg, traj.step_mm, traj.step_deg
     )
-    summary = convergence_summary(times, pos_err_mm, axis_err_deg)
     summary.update(
         {
             "cycles": emu.get("cycles"),
@@ -188,7 +194,7 @@ def _write_outputs(
         }
     )
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    write_trajectory_csv(args.out / "trajectory.csv", times, t_cam_holes, records)
+    write_trajectory_csv(args.out / "trajectory.csv", traj)
     if not args.no_plots:
-        plot_run(args.out, times, t_cam_holes, settings)
+        plot_run(args.out, traj, t_des, "demo: KR 120 emulator + synthetic D435")
     return summary

@@ -10,7 +10,10 @@ import uvloop
 
 from fvs_rsi.commands import CommandError
 from fvs_rsi.config import Settings, load_settings
+from fvs_rsi.logs import LogFormat
 from fvs_rsi.service.runner import Service
+from fvs_rsi.vision.worker import VisionWorker
+from sim.synthetic_camera import SyntheticSourceFactory
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,16 +24,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def make_vision(settings: Settings):
-    """The camera worker process for ``[vision] source`` (not started yet)."""
-    from fvs_rsi.vision.worker import VisionWorker
+def make_vision(settings: Settings, log_format: LogFormat = "json") -> VisionWorker:
+    """The camera worker process for ``[vision] source`` (not started yet). The synthetic D435
+    lives in sim (the world outside the service): this composition root hands it in."""
+    factory = None
+    if settings.vision.source == "synthetic":
+        factory = SyntheticSourceFactory(settings.vision)
+    return VisionWorker(
+        settings.vision, settings.camera.mount, source_factory=factory, log_format=log_format
+    )
 
-    return VisionWorker(settings.vision, settings.camera.mount)
 
-
-def make_service(settings: Settings, record: Path | None, with_vision: bool = True) -> Service:
+def make_service(
+    settings: Settings,
+    record: Path | None,
+    with_vision: bool = True,
+    log_format: LogFormat = "json",
+) -> Service:
     try:
-        vision = make_vision(settings) if with_vision else None
+        vision = make_vision(settings, log_format) if with_vision else None
         return Service(settings, vision=vision, record_path=record)
     except (OSError, ValueError) as exc:
         raise CommandError(str(exc)) from None
@@ -38,7 +50,7 @@ def make_service(settings: Settings, record: Path | None, with_vision: bool = Tr
 
 def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
-    service = make_service(settings, args.record, with_vision=not args.no_vision)
+    service = make_service(settings, args.record, not args.no_vision, args.log_format)
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
             return runner.run(service.run())

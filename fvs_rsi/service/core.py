@@ -27,7 +27,7 @@ from fvs_rsi.control.fusion import Fusion
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.control.supervisor import State, Supervisor
-from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.pose import abc_to_matrix, pose_to_matrix, rotation_angle_deg
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob
@@ -86,6 +86,7 @@ class ServiceCore:
         self._frame = settings.rsi.correction_frame
         m = settings.camera.mount
         self._t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+        self._lever_tcp = self._t_tcp_cam[:3, 3].copy()  # camera origin in the TCP frame, m
         self._max_step_m = ctl.v_max * ctl.cycle_s
         self._max_step_deg = ctl.w_max * ctl.cycle_s
         lim = settings.rsi.poscorr
@@ -160,13 +161,15 @@ class ServiceCore:
         korr = _ZERO_KORR
         if not decision.stop:
             korr = self._to_wire(decision.dp_m, decision.drot_rad, t_base_tcp)
-            if korr is not _ZERO_KORR and not self._inside_envelope(korr):
+        if korr is not _ZERO_KORR:
+            acc_t = self._applied(self._acc_t, korr)
+            if self._inside_envelope(acc_t):
+                self._acc_t = acc_t
+            else:
                 self.counters.envelope_stops += 1
                 self.supervisor.request_stop("POSCORR envelope reached: correction stopped")
                 decision = self.supervisor.decide(None, None, None)
                 korr = _ZERO_KORR
-        if korr is not _ZERO_KORR:
-            self._acc_t = self._applied(self._acc_t, korr)
         self.counters.cycles += 1
         answer = SensorAnswer(
             ipoc=frame.ipoc,
@@ -212,14 +215,21 @@ class ServiceCore:
         return _ZERO_KORR
 
     def _camera_motion(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> tuple[float, float]:
-        """How far (mm) and how much (deg) the camera moves if the robot applies ``korr``."""
+        """How far (mm) and how much (deg) the camera moves if the robot applies ``korr``.
+
+        Straight from the robot's correction semantics (rkorr.py), not from the conversion that
+        produced ``korr``: the camera sits at lever ℓ from the TCP (ℓ = R_tcp·t_M in BASE, t_M in
+        TOOL, both in the correction frame); the TCP moves by Δp and turns by R_Δ about itself,
+        so the camera moves by Δp + (R_Δ − I)·ℓ and turns by the angle of R_Δ (a rotation's
+        angle is the same seen from any frame).
+        """
         values = (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg)
         if not all(math.isfinite(v) for v in values):
             return math.inf, math.inf
-        before = t_base_tcp @ self._t_tcp_cam
-        after = self._applied(t_base_tcp, korr) @ self._t_tcp_cam
-        rel = invert(before) @ after
-        return float(np.linalg.norm(rel[:3, 3])) * 1e3, rotation_angle_deg(rel[:3, :3])
+        r_delta = abc_to_matrix(korr.a_deg, korr.b_deg, korr.c_deg)
+        lever = t_base_tcp[:3, :3] @ self._lever_tcp if self._frame == "base" else self._lever_tcp
+        moved = np.array((korr.x_mm, korr.y_mm, korr.z_mm)) * 1e-3 + r_delta @ lever - lever
+        return math.sqrt(float(moved @ moved)) * 1e3, rotation_angle_deg(r_delta)
 
     def _applied(self, t: np.ndarray, korr: CartesianPose) -> np.ndarray:
         return apply_relative_correction(
@@ -229,8 +239,7 @@ class ServiceCore:
             self._frame,
         )
 
-    def _inside_envelope(self, korr: CartesianPose) -> bool:
-        acc = self._applied(self._acc_t, korr)
+    def _inside_envelope(self, acc: np.ndarray) -> bool:
         for i in range(3):
             if not self._lower_m[i] <= acc[i, 3] <= self._upper_m[i]:
                 return False

@@ -14,6 +14,7 @@ frame's arrival time stands in for it.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -43,15 +44,18 @@ class CameraPose:
     t_base_cam: np.ndarray
 
 
+PoseGetter = Callable[[], CameraPose | None]
+
+
 class FrameSource(Protocol):
     """What the vision worker reads frames from."""
 
     def start(self) -> None: ...
 
-    def next_frame(self, camera_pose: CameraPose | None) -> DepthFrame | None:
+    def next_frame(self, camera_pose: PoseGetter) -> DepthFrame | None:
         """The next frame, or None if none came in time (or the recording has ended).
-        ``camera_pose`` is the newest pose the service published (only a synthetic camera
-        uses it: it renders from there)."""
+        ``camera_pose()`` gives the newest camera pose from the service's TCP poses (only a
+        synthetic camera calls it: it renders from there, at the moment it renders)."""
         ...
 
     @property

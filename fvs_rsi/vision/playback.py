@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pyrealsense2 as rs
 
-from fvs_rsi.vision.frames import CameraPose, DepthFrame, depth_frame_to_array
+from fvs_rsi.vision.frames import DepthFrame, PoseGetter, depth_frame_to_array
 
 RECORDING_SUFFIXES = (".db3", ".bag")
 _WAIT_MS = 100  # short, so the end of a recording is noticed soon
@@ -49,7 +49,7 @@ class PlaybackSource:
     def finished(self) -> bool:
         return self._finished
 
-    def next_frame(self, camera_pose: CameraPose | None = None) -> DepthFrame | None:
+    def next_frame(self, camera_pose: PoseGetter | None = None) -> DepthFrame | None:
         if self._pipeline is None or self._finished:
             return None
         ok, frames = self._pipeline.try_wait_for_frames(_WAIT_MS)

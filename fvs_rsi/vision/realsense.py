@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import pyrealsense2 as rs
 
-from fvs_rsi.vision.frames import CameraPose, DepthFrame, depth_frame_to_array
+from fvs_rsi.vision.frames import DepthFrame, PoseGetter, depth_frame_to_array
 
 FILTERS = {
     "decimation": rs.decimation_filter,
@@ -55,7 +55,7 @@ class RealSenseSource:
     def finished(self) -> bool:
         return False
 
-    def next_frame(self, camera_pose: CameraPose | None = None) -> DepthFrame | None:
+    def next_frame(self, camera_pose: PoseGetter | None = None) -> DepthFrame | None:
         if self._pipeline is None:
             return None
         # Releases the GIL while it waits (recent wrappers).

@@ -62,15 +62,16 @@ class RealSenseFactory:
 
 
 class PlaybackFactory:
-    """A recording per ``[vision] playback_file``, played at its recorded pace."""
+    """A recording per ``[vision] playback_file`` (at its recorded pace, or as fast as read)."""
 
     def __init__(self, vision: VisionConfig) -> None:
         self.path = vision.playback_file
+        self.real_time = vision.playback_real_time
 
     def __call__(self) -> FrameSource:
         from fvs_rsi.vision.playback import PlaybackSource
 
-        return PlaybackSource(self.path, real_time=True)
+        return PlaybackSource(self.path, real_time=self.real_time)
 
 
 class VisionWorker:
@@ -204,7 +205,7 @@ def _worker_main(
     logger = get_logger("fvs_rsi.vision.worker")
     try:
         _run(handoff, stop_event, factory, t_tcp_cam, min_quality, logger)
-    except BaseException as exc:  # noqa: BLE001 - report any death, then die
+    except Exception as exc:  # whatever it was: report it, then die
         text = f"{type(exc).__name__}: {exc}"
         handoff.beat(time.monotonic(), text)
         logger.error("vision worker failed", error=text, traceback=traceback.format_exc())
@@ -231,9 +232,12 @@ def _run(
     try:
         while not stop_event.is_set():
             handoff.beat(time.monotonic())
-            tcp = handoff.latest_tcp_pose()
-            pose = CameraPose(tcp[0], tcp[1] @ t_tcp_cam) if tcp is not None else None
-            frame = source.next_frame(pose)
+
+            def camera_pose() -> CameraPose | None:
+                tcp = handoff.latest_tcp_pose()
+                return CameraPose(tcp[0], tcp[1] @ t_tcp_cam) if tcp is not None else None
+
+            frame = source.next_frame(camera_pose)
             if frame is None:
                 if source.finished and not ended:
                     ended = True

@@ -69,7 +69,7 @@ def test_short_run_writes_summary_and_trajectory(tmp_path: Path, capsys):
     out = capsys.readouterr().out
     assert "LowerLim X,Y,Z = -500, -500, -500 mm" in out and "MaxRotAngle = 45 deg" in out
     summary = json.loads(summary_path.read_text())
-    assert SUMMARY_KEYS <= set(summary)
+    assert set(summary) >= SUMMARY_KEYS
     assert (
         summary["cycles"] == 50 and summary["stopped"] is False and summary["stop_reason"] is None
     )
