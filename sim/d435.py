@@ -306,7 +306,7 @@ class SyntheticD435:
             dz = right[2] - points_w[:, 2]
             with np.errstate(divide="ignore", invalid="ignore"):
                 s = (plane_z - points_w[:, 2]) / dz
-            q = points_w + s[:, None] * (right - points_w)
+                q = points_w + s[:, None] * (right - points_w)
             seen &= ~(behind & _on_material(scene, q[:, 0], q[:, 1]))
         return seen
 

@@ -12,9 +12,10 @@ import argparse
 import asyncio
 import collections
 import json
-import subprocess
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ from fvs_rsi.commands import CommandError
 from fvs_rsi.commands.serve import make_service
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.control.features import desired_transform
+from fvs_rsi.logs import LogFormat
 from fvs_rsi.plots import plot_run
 from fvs_rsi.pose import invert, pose_to_matrix
 from fvs_rsi.run_metrics import convergence_summary
@@ -45,13 +47,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
 
-def demo_settings(args: argparse.Namespace) -> Settings:
-    base = load_settings(args.config)
+def demo_settings(
+    config: Path | None = None, fusion: str | None = None, fps: int | None = None
+) -> Settings:
+    """The config (``[control]``, ``[target]``, ``[safety]``, ``[vision]`` tuning apply) placed in
+    the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera."""
+    base = load_settings(config)
     vision = base.vision.model_copy(
         update={
             "source": "synthetic",
-            **({"fusion": args.fusion} if args.fusion else {}),
-            **({"fps": args.fps} if args.fps else {}),
+            **({"fusion": fusion} if fusion else {}),
+            **({"fps": fps} if fps else {}),
             "synthetic": base.vision.synthetic.model_copy(
                 update={"hole": paper_scenario.hole_pose_config()}
             ),
@@ -92,54 +98,75 @@ def emulator_command(
     ]
 
 
-async def _run(settings: Settings, args: argparse.Namespace, console: Console) -> dict[str, Any]:
-    service = make_service(settings, None, True, args.log_format)
-    n_cycles = int(args.duration / settings.control.cycle_s) + 2000
-    service.core.records = collections.deque(maxlen=n_cycles)
+@dataclass
+class DemoRun:
+    service: Service
+    emulator_exit_code: int | None
+    emulator_summary: dict[str, Any]
+
+
+async def run_demo(
+    settings: Settings,
+    duration_s: float,
+    out: Path,
+    log_format: LogFormat = "json",
+    on_progress: Callable[[Service, float], None] | None = None,
+) -> DemoRun:
+    """Serve the bundled emulator (a subprocess) for ``duration_s`` of robot time, in this
+    process's running event loop, with the synthetic camera in its worker process."""
+    service = make_service(settings, None, True, log_format)
+    service.core.records = collections.deque(
+        maxlen=int(duration_s / settings.control.cycle_s) + 2000
+    )
     serve_task = asyncio.create_task(service.run())
     await service.ready.wait()
     assert service.local_addr is not None
-    # Give the camera worker its first frame's worth of time before the robot starts moving.
-    await asyncio.sleep(0.2)
     cmd = emulator_command(
         service.local_addr[1],
-        args.duration,
-        args.out,
+        duration_s,
+        out,
         settings.control.cycle_s,
         settings.rsi.correction_frame,
     )
-    emulator = await asyncio.create_subprocess_exec(
-        *cmd, stdout=subprocess.DEVNULL, stderr=asyncio.subprocess.PIPE
-    )
-    t0 = time.monotonic()
-    try:
-        while emulator.returncode is None:
-            try:
-                await asyncio.wait_for(emulator.wait(), 1.0)
-            except TimeoutError:
-                _progress(console, service, time.monotonic() - t0, args.duration)
-        stderr = (await emulator.stderr.read()).decode(errors="replace") if emulator.stderr else ""
-    finally:
-        service.stop()
-        await serve_task
-    return {"returncode": emulator.returncode, "stderr": stderr, "service": service}
+    with (out / "emulator.log").open("wb") as log_file:
+        emulator = await asyncio.create_subprocess_exec(*cmd, stdout=log_file, stderr=log_file)
+        t0 = time.monotonic()
+        try:
+            while emulator.returncode is None:
+                try:
+                    await asyncio.wait_for(emulator.wait(), 1.0)
+                except TimeoutError:
+                    if on_progress is not None:
+                        on_progress(service, time.monotonic() - t0)
+        finally:
+            if emulator.returncode is None:
+                emulator.kill()
+                await emulator.wait()
+            service.stop()
+            await serve_task
+    summary_path = out / "emulator_summary.json"
+    emu = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    return DemoRun(service, emulator.returncode, emu)
 
 
-def _progress(console: Console, service: Service, elapsed_s: float, duration_s: float) -> None:
-    err = service.core.last_error_norm
-    delay = service.core.session.last_delay
-    console.print(
-        f"t = {elapsed_s:5.1f} / {duration_s:g} s   |e| = "
-        f"{'   -   ' if err is None else f'{err * 1e3:7.2f}'} mm   robot late count = "
-        f"{delay if delay is not None else '-'}   state = {service.core.state.value}",
-        highlight=False,
-    )
+def _progress(console: Console, duration_s: float) -> Callable[[Service, float], None]:
+    def show(service: Service, elapsed_s: float) -> None:
+        err = service.core.last_error_norm
+        delay = service.core.session.last_delay
+        console.print(
+            f"t = {elapsed_s:5.1f} / {duration_s:g} s   |e| = "
+            f"{'   -   ' if err is None else f'{err * 1e3:7.2f}'} mm   robot late count = "
+            f"{delay if delay is not None else '-'}   state = {service.core.state.value}",
+            highlight=False,
+        )
+
+    return show
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.duration <= 0:
-        raise CommandError("--duration must be > 0")
-    settings = demo_settings(args)
+    if not 0.0 < args.duration <= 3600.0:
+        raise CommandError("--duration must be > 0 and <= 3600 s")
+    settings = demo_settings(args.config, args.fusion, args.fps)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -147,25 +174,40 @@ def run(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     console.print(f"fvs-rsi demo: the paper's experiment for {args.duration:g} s of robot time")
     with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
-        result = runner.run(_run(settings, args, console))
-    service: Service = result["service"]
-    emu_path = args.out / "emulator_summary.json"
-    emu = json.loads(emu_path.read_text()) if emu_path.is_file() else {}
-    if result["returncode"] not in (0,) or not emu:
-        console.print(
-            f"[red]emulator ended with code {result['returncode']}[/red]\n{result['stderr']}"
+        demo = runner.run(
+            run_demo(
+                settings,
+                args.duration,
+                args.out,
+                args.log_format,
+                _progress(console, args.duration),
+            )
         )
-    summary = _write_outputs(settings, service, emu, args)
+    if demo.emulator_exit_code != 0 or not demo.emulator_summary:
+        console.print(
+            f"[red]the emulator ended with code {demo.emulator_exit_code}: see "
+            f"{args.out / 'emulator.log'}[/red]"
+        )
+    summary, traj = judge(settings, demo)
+    t_des = desired_transform(settings.target)
+    try:
+        (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_trajectory_csv(args.out / "trajectory.csv", traj)
+        if not args.no_plots:
+            plot_run(args.out, traj, t_des, "demo: KR 120 emulator + synthetic D435")
+    except OSError as exc:
+        raise CommandError(f"cannot write to {args.out}: {exc.strerror}") from None
     console.print_json(json.dumps(summary))
-    return 0 if summary["converged"] and result["returncode"] == 0 else 1
+    return 0 if summary["converged"] and demo.emulator_exit_code == 0 else 1
 
 
-def _write_outputs(
-    settings: Settings, service: Service, emu: dict[str, Any], args: argparse.Namespace
-) -> dict[str, Any]:
-    """Judge the run against the simulator's ground truth: the hole where the scene put it, the
-    camera where the robot's reported RIst and the mount put it, every cycle."""
-    records = list(service.core.records or ())
+def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory]:
+    """The run against the simulator's ground truth: the hole where the scene put it, the camera
+    where the robot's reported RIst and the mount put it, every cycle from the first one the
+    servo tracked (the time axis starts there, as the paper's does when its VS starts)."""
+    records = list(demo.service.core.records or ())
+    start = next((i for i, r in enumerate(records) if r.state == "tracking"), len(records))
+    records = records[start:]
     t_base_hole = paper_scenario.hole_in_base()
     mount = paper_scenario.mount_matrix()
     t0 = records[0].t_s if records else 0.0
@@ -181,20 +223,20 @@ def _write_outputs(
     summary = convergence_summary(
         traj.t_s, traj.position_error_mm, traj.axis_error_deg, traj.step_mm, traj.step_deg
     )
+    emu = demo.emulator_summary
     summary.update(
         {
             "cycles": emu.get("cycles"),
             "late_packets": emu.get("late"),
             "rtt_us": emu.get("rtt_us"),
-            "emulator_stopped": emu.get("stopped"),
+            "emulator_exit_code": demo.emulator_exit_code,
             "emulator_stop_reason": emu.get("stop_reason"),
-            "service": service.totals(),
+            "emulator_max_flange_step_mm": emu.get("max_step_mm"),
+            "emulator_max_flange_step_deg": emu.get("max_step_deg"),
+            "servo_started_after_s": round(start * settings.control.cycle_s, 3),
             "fusion": settings.vision.fusion,
             "camera_fps": settings.vision.fps,
+            "service": demo.service.totals(),
         }
     )
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    write_trajectory_csv(args.out / "trajectory.csv", traj)
-    if not args.no_plots:
-        plot_run(args.out, traj, t_des, "demo: KR 120 emulator + synthetic D435")
-    return summary
+    return summary, traj

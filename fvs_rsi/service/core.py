@@ -196,21 +196,34 @@ class ServiceCore:
     def _to_wire(
         self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray
     ) -> CartesianPose:
-        """The supervised camera step as the RKorr that is sent, or zero if it fails the check."""
+        """The supervised camera step as the RKorr that is sent, or zero if it fails the check.
+
+        Both the camera (the frame the servo and its limiter work in) and the TCP that RIst
+        reports (the flange, unless the robot has the camera as its tool) must stay within
+        v_max·τ and w_max·τ. With a camera mounted off the TCP a rotation swings one of them
+        further than the other; then the whole step is scaled down (direction kept) until both
+        fit, as sent on the wire.
+        """
         if not (dp_m.any() or drot_rad.any()):
             return _ZERO_KORR
-        dxyz_mm, dabc_deg = camera_step_to_rkorr(
-            dp_m, drot_rad, t_base_tcp, self._t_tcp_cam, self._frame
-        )
-        for scale in (1.0, 0.99):
-            korr = CartesianPose(*(_to_quantum(scale * v) for v in (*dxyz_mm, *dabc_deg)))
-            step_mm, step_deg = self._camera_motion(korr, t_base_tcp)
-            if step_mm <= self._max_step_m * 1e3 and step_deg <= self._max_step_deg:
-                self.counters.max_step_mm = max(self.counters.max_step_mm, step_mm)
-                self.counters.max_step_deg = max(self.counters.max_step_deg, step_deg)
+        limit_mm = self._max_step_m * 1e3
+        scale = 1.0
+        for _ in range(3):
+            dxyz_mm, dabc_deg = camera_step_to_rkorr(
+                dp_m * scale, drot_rad * scale, t_base_tcp, self._t_tcp_cam, self._frame
+            )
+            korr = CartesianPose(*(_to_quantum(v) for v in (*dxyz_mm, *dabc_deg)))
+            camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
+            tcp_mm = math.hypot(korr.x_mm, korr.y_mm, korr.z_mm)
+            worst = max(camera_mm / limit_mm, tcp_mm / limit_mm, step_deg / self._max_step_deg)
+            if worst <= 1.0:
+                c = self.counters
+                c.max_step_mm = max(c.max_step_mm, camera_mm, tcp_mm)
+                c.max_step_deg = max(c.max_step_deg, step_deg)
                 return korr
-            if not (math.isfinite(step_mm) and math.isfinite(step_deg)):
+            if not math.isfinite(worst):
                 break
+            scale *= 0.999 / worst  # 0.1 % under the limit leaves room for the wire's rounding
         self.counters.vetoed += 1
         return _ZERO_KORR
 

@@ -10,8 +10,9 @@ never near the wall.
 
 Steps:
 1. Planes: RANSAC of w = a·xn + b·yn + c on a 16-px grid (hypotheses from nearby triplets, so a
-   second plane does not spoil them), least-squares refit on the inliers; up to three planes,
-   biggest first, each tried until one holds a hole.
+   second plane does not spoil them), least-squares refit on the inliers, which must form a
+   coherent patch (not points that fit by chance); up to three planes, biggest first, each tried
+   until one holds a hole.
 2. Candidates at half resolution: pixels off the plane (invalid, deeper, or in front of it)
    form connected regions; a hole is one surrounded by wall (not touching the image border),
    of plausible size at that depth, mostly not *in front* of the wall (that would be clutter).
@@ -58,6 +59,7 @@ SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous")
 _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
 _RIM_BINS = 24  # angular bins for the seen fraction of the rim
+_MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered points
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 
@@ -257,7 +259,7 @@ class _Run:
         cell = np.full(wg.shape, -1, dtype=np.int64)
         cell[gy, gx] = np.arange(gy.size)
         remaining = np.ones(gy.size, dtype=bool)
-        min_support = max(30, int(0.04 * gy.size))
+        min_support = max(20, int(0.02 * gy.size))
         for _ in range(self.p.max_planes):
             coef = self._ransac(pts, wv, tol2, cell, gy, gx, remaining)
             if coef is None:
@@ -271,6 +273,8 @@ class _Run:
             support = int(np.count_nonzero(inl))
             if support < min_support or not np.all(np.isfinite(coef)):
                 return
+            if _coherence(gy[inl], gx[inl], wg.shape) < _MIN_COHERENCE:
+                return  # points that agree with a plane only by chance: no surface
             yield _Plane(coef, support)
             remaining &= ~inl
 
@@ -506,6 +510,19 @@ class _Run:
         elif rms_m >= self.p.max_rim_rms_px * footprint or share <= self.p.min_rim_inlier_share:
             reason = "rim_not_circular"
         return _Candidate(centre, normal, radius, quality, reason)
+
+
+def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
+    """Share of a plane's grid inliers with at least two inlier 4-neighbours: about 1 for a
+    surface (all but its outline), about 0 for points scattered over the image by chance."""
+    m = np.zeros(shape, dtype=bool)
+    m[gy, gx] = True
+    nbrs = np.zeros(shape, dtype=np.int8)
+    nbrs[1:, :] += m[:-1, :]
+    nbrs[:-1, :] += m[1:, :]
+    nbrs[:, 1:] += m[:, :-1]
+    nbrs[:, :-1] += m[:, 1:]
+    return float(np.count_nonzero(m & (nbrs >= 2))) / max(1, gy.size)
 
 
 def _edge_points(region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

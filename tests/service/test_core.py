@@ -74,7 +74,8 @@ def run_loop(core: ServiceCore, cycles: int, frame: str = "base", camera_every: 
         assert answer.ipoc == str(1000 + 4 * k)
         t_next = apply(t, answer.rkorr, frame)
         rel = invert(t @ MOUNT) @ (t_next @ MOUNT)
-        steps.append((np.linalg.norm(rel[:3, 3]), rotation_angle_deg(rel[:3, :3]), answer))
+        tcp_m = np.linalg.norm(t_next[:3, 3] - t[:3, 3])
+        steps.append((np.linalg.norm(rel[:3, 3]), rotation_angle_deg(rel[:3, :3]), answer, tcp_m))
         t = t_next
     return t, steps
 
@@ -96,7 +97,9 @@ def test_closed_loop_reaches_the_goal_within_the_limits(frame: str) -> None:
     max_mm = max(st[0] for st in steps) * 1e3
     max_deg = max(st[1] for st in steps)
     assert max_mm <= 0.2 + 1e-9 and max_deg <= 0.16 + 1e-9
-    assert max_mm > 0.19  # it did run at the cap
+    # The flange too: the 80 mm mount swings it further than the camera when both turn.
+    assert max(st[3] for st in steps) * 1e3 <= 0.2 + 1e-9
+    assert max(max(st[0], st[3]) for st in steps) * 1e3 > 0.199  # it did run at the cap
     assert core.counters.vetoed == 0
 
 
@@ -108,7 +111,7 @@ def test_start_is_a_ramp_not_a_jump() -> None:
     # The wire's 4 decimals (0.1 µm, 1e-4° through the 80 mm mount) move a step by < 0.5 µm.
     assert all(b - a <= dv + WIRE_M for a, b in itertools.pairwise(sizes))
     assert sizes[0] == 0.0  # no pose before the first frame
-    assert max(sizes) > 0.19e-3
+    assert max(max(st[0], st[3]) for st in steps) > 0.199e-3
 
 
 def test_losing_the_camera_ramps_down_and_resumes() -> None:
@@ -117,13 +120,14 @@ def test_losing_the_camera_ramps_down_and_resumes() -> None:
     _, steps = run_loop(core, 1300, blind=blind)
     sizes = np.array([st[0] for st in steps])
     states = [st[2] for st in steps]
-    assert sizes[490] > 1.9e-4
+    fastest = np.array([max(st[0], st[3]) for st in steps])
+    assert fastest[490] > 1.99e-4
     # 0.2 s max_age after the last frame, then a ramp of v/decel = 0.1 s: zero by ~cycle 580.
     assert np.all(sizes[600:900] == 0.0)
     assert sizes[540] > 0.0  # ... and not an instant stop either
     dv = 0.5 * CYCLE_S**2
     assert np.all(np.abs(np.diff(sizes[490:600])) <= dv + WIRE_M)
-    assert sizes[1200] > 1.5e-4  # back at (the tail of) full speed
+    assert fastest[1200] > 1.99e-4  # back at full speed
     assert all(not a.stop for a in states)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import itertools
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -43,11 +44,13 @@ class Sensor(asyncio.DatagramProtocol):
         self.policy = policy
         self.frames: list[RobotFrame] = []
         self.sources: set[tuple[str, int]] = set()
+        self.arrivals: list[float] = []
 
-    def connection_made(self, transport: asyncio.DatagramTransport) -> None:  # type: ignore[override]
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = transport
 
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self.arrivals.append(time.perf_counter())
         frame = parse_rob(data)
         self.frames.append(frame)
         self.sources.add(addr)

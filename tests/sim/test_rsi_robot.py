@@ -4,6 +4,8 @@ ETHERNET Timeout, HOLDON, Stop, and rejected answers by kind. No sockets, no clo
 import dataclasses
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fvs_rsi.protocol import CartesianPose, SensorAnswer, build_sen, parse_rob
 from sim.poscorr import Poscorr
@@ -175,3 +177,28 @@ def test_setup_is_checked():
         RsiSetup(send=("RIst", "Bogus"))
     with pytest.raises(ValueError):
         dataclasses.replace(RsiSetup(), timeout_budget=0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.binary(max_size=600))
+def test_arbitrary_bytes_are_counted_never_raised(data):
+    robot = make_robot()
+    robot.on_datagram(data, 0.0)
+    assert sum(robot.invalid.values()) == 1
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.tuples(*(finite,) * 6), min_size=1, max_size=5), st.sampled_from(["base", "tool"])
+)
+def test_any_finite_answers_give_a_state_or_a_clean_halt(rkorrs, frame):
+    robot = make_robot(RobotConfig(poscorr=Poscorr(frame=frame)))
+    for values in rkorrs:
+        result = cycle(robot, build_sen(SensorAnswer(robot.ipoc, CartesianPose(*values)), "ImFree"))
+        if result.halt is not None:
+            assert result.halt.kind == "motion_fault" and result.packet is None
+            break
+        assert parse_rob(result.packet).ipoc == robot.ipoc

@@ -1,0 +1,237 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fvs_rsi.pose import abc_to_matrix, angle_between_deg, make_transform
+from fvs_rsi.vision.detector import REASONS, SELECTIONS, detect_hole
+from fvs_rsi.vision.intrinsics import D435_848X480
+from sim.d435 import IDEAL, DepthArtifacts
+from sim.scene import Hole, Sphere
+from tests.vision.scenes import CAMERA_DOWN, shot, wall_ahead
+
+NO_PATCHES = DepthArtifacts(invalid_patches_per_frame=0.0)
+
+
+def errors(det, truth: np.ndarray) -> tuple[float, float]:
+    centre_mm = float(np.linalg.norm(det.t_cam_hole[:3, 3] - truth[:3, 3])) * 1e3
+    return centre_mm, angle_between_deg(det.t_cam_hole[:3, 2], truth[:3, 2])
+
+
+def detect(frame, **kwargs):
+    return detect_hole(frame.depth, frame.intrinsics, CAMERA_DOWN, **kwargs)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_accuracy_at_0_6_m_head_on(seed):
+    # Benchmark (bench_vision.py): median 0.19 mm, p95 0.20 mm, axis p95 0.03°.
+    frame = shot(wall_ahead(0.6), seed=seed)
+    det = detect(frame)
+    assert det.found and det.reason is None
+    centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+    assert centre_mm < 0.5 and axis_deg < 0.2
+    assert det.radius_m == pytest.approx(0.02, abs=0.001)
+    assert det.score > 0.8
+
+
+@pytest.mark.parametrize(
+    ("x", "y", "b", "c"), [(0.1, 0.05, 10.0, -5.0), (-0.15, -0.08, -8.0, 10.0), (0.2, 0.1, 5, 5)]
+)
+def test_accuracy_at_0_6_m_oblique(x, y, b, c):
+    # Benchmark at 0.5-0.7 m over the scan ranges: median 0.22 mm, p95 0.55 mm, axis p95 0.03°.
+    frame = shot(wall_ahead(0.6, holes=(Hole(x, y, 0.02),), b_deg=b, c_deg=c), seed=7)
+    det = detect(frame)
+    assert det.found
+    centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+    assert centre_mm < 1.0 and axis_deg < 0.3
+
+
+def test_x_axis_follows_the_reference_direction():
+    frame = shot(wall_ahead(0.7, b_deg=8.0), seed=1)
+    ref = abc_to_matrix(30.0, 0.0, 0.0) @ np.array([0.0, 1.0, 0.0])
+    det = detect_hole(frame.depth, frame.intrinsics, ref)
+    n = det.t_cam_hole[:3, 2]
+    expected_x = ref - (ref @ n) * n
+    assert angle_between_deg(det.t_cam_hole[:3, 0], expected_x) < 0.2
+    r = det.t_cam_hole[:3, :3]
+    np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-9)
+    assert np.linalg.det(r) == pytest.approx(1.0)
+    assert n[2] > 0.9  # the axis points into the wall, away from the camera
+
+
+def test_float_metres_and_z16_give_the_same_hole():
+    frame = shot(wall_ahead(0.8, holes=(Hole(0.05, 0.0, 0.02),)), seed=2)
+    a = detect(frame)
+    b = detect_hole(frame.depth * 0.001, frame.intrinsics, CAMERA_DOWN)
+    assert a.found and b.found
+    np.testing.assert_allclose(a.t_cam_hole, b.t_cam_hole, atol=2e-4)
+
+
+def test_noise_grows_with_distance_and_the_plane_rms_follows_it():
+    near = detect(shot(wall_ahead(0.4), seed=3, artifacts=NO_PATCHES))
+    far = detect(shot(wall_ahead(1.2), seed=3, artifacts=NO_PATCHES))
+    assert near.found and far.found
+    # σ_z = z²·0.08/(425·0.05): 0.6 mm at 0.4 m, 5.4 mm at 1.2 m.
+    assert near.quality.plane_rms_m == pytest.approx(0.0006, rel=0.3)
+    assert far.quality.plane_rms_m == pytest.approx(0.0054, rel=0.3)
+
+
+def test_nothing_behind_the_hole():
+    frame = shot(wall_ahead(0.6, holes=(Hole(0.05, 0.03, 0.02),), back_wall_m=None), seed=4)
+    det = detect(frame)
+    assert det.found
+    assert errors(det, frame.t_cam_hole)[0] < 1.0
+
+
+def test_flying_pixels_everywhere_on_the_rim():
+    arts = DepthArtifacts(flying_pixel_prob=1.0, invalid_patches_per_frame=0.0)
+    frame = shot(wall_ahead(0.6, holes=(Hole(0.1, 0.0, 0.02),), b_deg=10.0), artifacts=arts)
+    det = detect(frame)
+    assert det.found
+    assert errors(det, frame.t_cam_hole)[0] < 1.0
+
+
+@pytest.mark.parametrize("hole_x", [0.482, 0.49, 0.505, 0.515])
+def test_hole_cut_by_the_image_border_is_never_a_confident_wrong_pose(hole_x):
+    # At 0.5 m the image's right edge (column 847) is at x = (847 − 423.5)/425·0.5 = 0.498 m:
+    # each of these rims (hole_x ± 0.02 m) crosses it.
+    frame = shot(wall_ahead(0.5, holes=(Hole(hole_x, 0.0, 0.02),)), artifacts=NO_PATCHES)
+    assert not frame.hole_visible
+    det = detect(frame)
+    if det.found:
+        assert errors(det, frame.t_cam_hole)[0] < 2.0
+    else:
+        assert det.reason in ("hole_cut_by_border", "no_hole")
+
+
+def test_hole_half_outside_the_image_is_reported_as_cut():
+    frame = shot(wall_ahead(0.5, holes=(Hole(0.498, 0.0, 0.02),)), artifacts=NO_PATCHES)
+    det = detect(frame)
+    assert not det.found and det.reason == "hole_cut_by_border"
+    assert det.t_cam_hole is None and det.score == 0.0
+
+
+def test_two_holes_nearest_the_image_centre_or_the_previous_estimate():
+    holes = (Hole(0.12, 0.05, 0.02), Hole(-0.05, -0.02, 0.02))
+    frame = shot(wall_ahead(0.7, holes=holes), seed=5, artifacts=NO_PATCHES)
+    det = detect(frame)
+    assert det.found and det.candidates == 2 and det.selection == "image_centre"
+    assert errors(det, frame.t_cam_holes[1])[0] < 1.0
+    followed = detect(frame, previous=frame.t_cam_holes[0])
+    assert followed.selection == "previous"
+    assert errors(followed, frame.t_cam_holes[0])[0] < 1.0
+
+
+def test_clutter_in_front_of_the_wall_is_not_a_hole():
+    clutter = (Sphere((0.1, 0.0, 0.55), 0.03), Sphere((-0.12, 0.06, 0.5), 0.02))
+    frame = shot(wall_ahead(0.7, clutter=clutter), seed=6, artifacts=NO_PATCHES)
+    det = detect(frame)
+    assert det.found and det.candidates == 1
+    assert errors(det, frame.t_cam_hole)[0] < 1.0
+
+
+def test_the_wall_is_found_when_the_back_wall_fills_most_of_the_image():
+    # A 0.3 x 0.3 m plate 1.1 m away covers a small part of the view; the back wall the rest.
+    frame = shot(wall_ahead(1.1, width_m=0.3, height_m=0.3, back_wall_m=0.4), seed=8)
+    det = detect(frame)
+    assert det.found
+    assert errors(det, frame.t_cam_hole)[0] < 2.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_no_hole_in_a_wall_with_invalid_patches(seed):
+    arts = DepthArtifacts(invalid_patches_per_frame=6.0)
+    frame = shot(
+        wall_ahead(0.4 + 0.15 * seed, holes=(), b_deg=3.0 * seed), seed=seed, artifacts=arts
+    )
+    det = detect(frame)
+    assert not det.found and det.t_cam_hole is None
+
+
+def test_an_invalid_patch_over_the_rim_gives_no_confident_wrong_pose():
+    frame = shot(wall_ahead(0.6), seed=1, artifacts=NO_PATCHES)
+    depth = frame.depth.copy()
+    u, v = np.meshgrid(np.arange(848), np.arange(480))
+    depth[(u - 435) ** 2 + (v - 235) ** 2 < 12**2] = 0  # covers the rim's right part
+    det = detect_hole(depth, frame.intrinsics, CAMERA_DOWN)
+    if det.found:
+        assert errors(det, frame.t_cam_hole)[0] < 2.0
+    else:
+        assert det.reason in REASONS
+
+
+def test_no_valid_depth_and_no_plane():
+    intr = D435_848X480
+    assert detect_hole(np.zeros((480, 848), np.uint16), intr).reason == "no_valid_depth"
+    beyond = np.full((480, 848), 5.0)  # all beyond the detector's range
+    assert detect_hole(beyond, intr).reason == "no_valid_depth"
+    rng = np.random.default_rng(0)
+    scatter = rng.uniform(0.5, 3.0, (480, 848)).astype(np.float32)
+    assert detect_hole(scatter, intr).reason == "no_plane"
+
+
+def test_non_finite_float_depth_is_no_depth():
+    frame = shot(wall_ahead(0.6), seed=2, artifacts=NO_PATCHES)
+    metres = frame.depth * 0.001
+    metres[:, :100] = np.nan
+    metres[:40, :] = np.inf
+    det = detect_hole(metres, frame.intrinsics, CAMERA_DOWN)
+    assert det.found and errors(det, frame.t_cam_hole)[0] < 1.0
+
+
+def test_reference_parallel_to_the_axis():
+    frame = shot(wall_ahead(0.6), seed=2, artifacts=NO_PATCHES)
+    det = detect_hole(frame.depth, frame.intrinsics, (0.0, 0.0, 1.0))
+    assert not det.found and det.reason == "reference_parallel_to_axis"
+
+
+def test_bad_inputs_raise():
+    intr = D435_848X480
+    with pytest.raises(ValueError, match="848x480"):
+        detect_hole(np.zeros((480, 640), np.uint16), intr)
+    with pytest.raises(ValueError, match="reference"):
+        detect_hole(np.zeros((480, 848), np.uint16), intr, (0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="reference"):
+        detect_hole(np.zeros((480, 848), np.uint16), intr, (np.nan, 1.0, 0.0))
+    assert set(SELECTIONS) == {"only", "image_centre", "previous"}
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    dist=st.floats(0.35, 1.2),
+    x=st.floats(-0.3, 0.3),
+    y=st.floats(-0.15, 0.15),
+    b=st.floats(-20.0, 20.0),
+    c=st.floats(-20.0, 20.0),
+    seed=st.integers(0, 1000),
+)
+def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
+    scene = wall_ahead(dist, holes=(Hole(x * dist, y * dist, 0.02),), b_deg=b, c_deg=c)
+    frame = shot(scene, seed=seed, artifacts=NO_PATCHES)
+    det = detect(frame)
+    if frame.hole_visible:
+        assert det.found
+    if det.found:
+        centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+        assert centre_mm < 2.0 and axis_deg < 1.0
+
+
+def test_ideal_image_is_near_exact():
+    frame = shot(
+        wall_ahead(0.6, holes=(Hole(0.04, -0.03, 0.02),), thickness_m=0.0), artifacts=IDEAL
+    )
+    det = detect(frame)
+    centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+    assert centre_mm < 0.3 and axis_deg < 0.02
+
+
+def test_camera_moved_not_the_wall():
+    # The same geometry seen from a moved camera gives the same relative pose.
+    scene = wall_ahead(0.6)
+    t_world_cam = make_transform(abc_to_matrix(0.0, 6.0, 0.0), (0.05, 0.0, 0.0))
+    frame = shot(scene, seed=3, artifacts=NO_PATCHES, t_world_cam=t_world_cam)
+    ref = t_world_cam[:3, :3].T @ np.array(CAMERA_DOWN)
+    det = detect_hole(frame.depth, frame.intrinsics, ref)
+    assert det.found
+    assert errors(det, frame.t_cam_hole)[0] < 1.0
+    assert angle_between_deg(det.t_cam_hole[:3, 0], frame.t_cam_hole[:3, 0]) < 0.3

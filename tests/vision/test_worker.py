@@ -1,0 +1,118 @@
+"""The worker process: start, observations from the synthetic camera, crash, restart, stop."""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from fvs_rsi.config import PoseConfig, VisionConfig
+from fvs_rsi.pose import angle_between_deg, invert, make_transform, pose_to_matrix
+from fvs_rsi.vision.worker import VisionWorker, pose_at
+from sim.synthetic_camera import SyntheticSourceFactory
+
+# Camera looking along base +x (the default [vision.synthetic] hole is at x = 2.4 m, z = 1.1 m,
+# axis +x), image down = base −z; mounted on the flange with the optical axis along tool x.
+R_BASE_CAM = np.column_stack(([0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]))
+MOUNT = PoseConfig(x=0.05, b=90.0)
+
+
+class FailingFactory:
+    """A camera that breaks at once (as a missing device would)."""
+
+    def __call__(self):
+        raise RuntimeError("no RealSense device connected")
+
+
+def tcp_for_camera(worker: VisionWorker, cam_pos: tuple[float, float, float]) -> np.ndarray:
+    return make_transform(R_BASE_CAM, cam_pos) @ invert(worker.t_tcp_cam)
+
+
+def run_for(worker: VisionWorker, t_base_tcp: np.ndarray, seconds: float) -> tuple[list, set]:
+    got, published = [], set()
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        now = time.monotonic()
+        worker.publish_tcp_pose(now, t_base_tcp)
+        published.add(now)
+        obs = worker.poll()
+        if obs is not None:
+            got.append((time.monotonic(), obs))
+        time.sleep(0.004)
+    return got, published
+
+
+def wait_for(predicate, timeout_s: float = 10.0) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_synthetic_worker_observes_the_hole_and_survives_a_kill():
+    vision = VisionConfig(fps=30)
+    worker = VisionWorker(vision, MOUNT, source_factory=SyntheticSourceFactory(vision))
+    try:
+        assert worker.poll() is None and not worker.alive
+        worker.start()
+        assert worker.alive
+        t_tcp = tcp_for_camera(worker, (1.8, 0.05, 1.12))  # hole 0.6 m ahead, a bit off-axis
+        assert wait_for(lambda: run_for(worker, t_tcp, 0.1)[0] != [], 20.0)
+        got, published = run_for(worker, t_tcp, 1.5)
+        assert 25 <= len(got) <= 60  # 30 fps for 1.5 s
+        seqs = [o.seq for _, o in got]
+        assert seqs == sorted(set(seqs))  # each observation once, in order
+        for polled_at, obs in got:
+            assert obs.capture_time_s in published  # rendered from a published TCP pose
+            assert 0.0 < polled_at - obs.capture_time_s < 0.5
+            assert obs.found and obs.quality > 0.8
+            # Truth: hole at base (2.4, 0, 1.1), camera at (1.8, 0.05, 1.12): in the camera
+            # frame x = −Δy_base, y = −Δz_base, z = Δx_base.
+            np.testing.assert_allclose(obs.t_cam_hole[:3, 3], [0.05, 0.02, 0.6], atol=2e-3)
+            assert angle_between_deg(obs.t_cam_hole[:3, 2], [0, 0, 1]) < 1.0
+            # x axis = base −Z seen from the camera = image down.
+            assert angle_between_deg(obs.t_cam_hole[:3, 0], [0, 1, 0]) < 1.0
+        assert worker.error is None
+
+        os.kill(worker.pid, signal.SIGKILL)
+        assert wait_for(lambda: not worker.alive, 5.0)
+        last_seq = seqs[-1]
+        worker.restart()
+        assert worker.alive
+        assert wait_for(lambda: run_for(worker, t_tcp, 0.1)[0] != [], 20.0)
+        got, _ = run_for(worker, t_tcp, 0.3)
+        assert got and got[0][1].seq > last_seq  # the count goes on across restarts
+    finally:
+        worker.stop()
+    assert not worker.alive
+
+
+def test_a_failing_camera_ends_the_worker_with_its_error():
+    worker = VisionWorker(VisionConfig(), MOUNT, source_factory=FailingFactory())
+    worker.start()
+    try:
+        assert wait_for(lambda: not worker.alive, 20.0)
+        assert "no RealSense device connected" in worker.error
+        assert worker.poll() is None
+    finally:
+        worker.stop(timeout_s=0.5)
+
+
+def test_synthetic_source_needs_the_sim_factory():
+    with pytest.raises(ValueError, match="SyntheticSourceFactory"):
+        VisionWorker(VisionConfig(source="synthetic"), MOUNT)
+
+
+def test_pose_at_interpolates_and_refuses_stale_poses():
+    p0 = pose_to_matrix(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    p1 = pose_to_matrix(0.1, 0.0, 0.0, 10.0, 0.0, 0.0)
+    samples = [(1.0, p0), (1.1, p1)]
+    mid = pose_at(samples, 1.05)
+    assert mid[0, 3] == pytest.approx(0.05)
+    np.testing.assert_allclose(mid[:3, :3], pose_to_matrix(0, 0, 0, 5.0, 0, 0)[:3, :3], atol=1e-12)
+    assert pose_at(samples, 1.15) is p1  # just after the newest: the newest
+    assert pose_at(samples, 1.5) is None  # too far from any sample
+    assert pose_at([], 1.0) is None
