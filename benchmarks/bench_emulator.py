@@ -9,6 +9,7 @@ measure the sensor process's scheduling as much as the emulator: on a shared mac
 that gets no CPU for 4 ms makes its cycle late.
 
     python benchmarks/bench_emulator.py [--cycles 15000] [--runs 3] [--realtime-priority 0]
+        [--spin-us 1000]
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def zero_sensor(conn: Connection, priority: int) -> None:
         sock.sendto(build_sen(SensorAnswer(ipoc, _ZERO), "ImFree"), addr)
 
 
-def one_run(cycles: int, cycle_s: float, priority: int) -> dict:
+def one_run(cycles: int, cycle_s: float, priority: int, spin_s: float) -> dict:
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
     proc = ctx.Process(target=zero_sensor, args=(child, priority), daemon=True)
@@ -62,6 +63,7 @@ def one_run(cycles: int, cycle_s: float, priority: int) -> dict:
             rsi=RsiSetup(cycle_s=cycle_s),
             cycles=cycles,
             realtime_priority=priority,
+            spin_s=spin_s,
             freeze_gc=True,
         )
         return uvloop.run(run_emulator(cfg, ("127.0.0.1", port))).to_dict()
@@ -81,10 +83,11 @@ def main() -> None:
         default=0,
         help="SCHED_FIFO priority for the emulator and the sensor process (root; 0 = off)",
     )
+    ap.add_argument("--spin-us", type=float, default=1000.0, help="busy-wait before each send")
     args = ap.parse_args()
     rows = []
     for i in range(args.runs):
-        s = one_run(args.cycles, args.cycle_ms / 1e3, args.realtime_priority)
+        s = one_run(args.cycles, args.cycle_ms / 1e3, args.realtime_priority, args.spin_us * 1e-6)
         j, r = s["send_jitter_us"], s["rtt_us"]
         rows.append((j["p50"], j["p99"], j["max"], s["late"], r["p50"], r["p99"], r["max"]))
         notes = "; ".join(s["setup"]["notes"])

@@ -1,5 +1,8 @@
 """Accuracy and speed of the hole detector on synthetic D435 frames (prints a table).
 
+"Found" counts what the service would use: found with quality >= [vision] min_quality (0.5);
+the table also gives the low-quality finds the service would drop.
+
 Views over the paper's scan ranges: the camera 0.3–1.2 m from the wall along the hole axis,
 0–0.45 m off it, tilted θ, φ in [−10°, 10°] (and rolled ±20° about its optical axis), noise and
 artifacts on (sim.d435.DepthArtifacts defaults), hole radius 20 mm in a 10 mm thick 2 x 2 m wall,
@@ -18,13 +21,14 @@ import time
 
 import numpy as np
 
-from fvs_rsi.config import SyntheticVisionConfig
+from fvs_rsi.config import SyntheticVisionConfig, VisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, invert
 from fvs_rsi.vision.detector import detect_hole
 from sim.d435 import SyntheticD435
 from sim.scene import BASE_DOWN, Scene, scene_from_config
 
 BANDS_M = ((0.3, 0.5), (0.5, 0.7), (0.7, 0.9), (0.9, 1.2))
+MIN_QUALITY = VisionConfig().min_quality
 
 
 def camera_pose(
@@ -63,10 +67,13 @@ def measure(cam: SyntheticD435, scene: Scene, t_world_cam: np.ndarray) -> dict:
     ref = invert(t_world_cam)[:3, :3] @ np.array(BASE_DOWN)
     t0 = time.perf_counter()
     det = detect_hole(frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m)
-    out = {"time_ms": (time.perf_counter() - t0) * 1e3, "found": det.found}
+    out = {"time_ms": (time.perf_counter() - t0) * 1e3, "any": det.found}
+    # What the service would use: found with quality at or above [vision] min_quality.
+    out["found"] = det.found and det.score >= MIN_QUALITY
     out["visible"] = frame.hole_visible
     out["clear"] = frame.rim_clear
     if det.found and frame.t_cam_hole is not None:
+        out["score"] = det.score
         truth = frame.t_cam_hole
         out["centre_mm"] = float(np.linalg.norm(det.t_cam_hole[:3, 3] - truth[:3, 3])) * 1e3
         out["axis_deg"] = angle_between_deg(det.t_cam_hole[:3, 2], truth[:3, 2])
@@ -115,13 +122,14 @@ def main() -> None:
         vis = [r for r in res if r["visible"]]
         found_vis = [r for r in vis if r["found"]]
         hidden = [r["centre_mm"] for r in res if r["found"] and not r["visible"]]
+        hidden_any = sum(1 for r in res if r["any"] and not r["visible"])
         c = [r["centre_mm"] for r in found_vis]
         a = [r["axis_deg"] for r in found_vis]
         print(
             f"| {band[0]:.1f}–{band[1]:.1f} | {len(res)} | {len(vis)} | "
             f"{_rate([r for r in vis if r['clear']])} | "
             f"{_rate([r for r in vis if not r['clear']])} | "
-            f"{len(hidden)}, {max(hidden, default=0.0):.2f} | "
+            f"{len(hidden)}, {max(hidden, default=0.0):.2f} ({hidden_any} at any quality) | "
             f"{_pct(c, 50)} / {_pct(c, 95)} | {_pct(a, 50)} / {_pct(a, 95)} |"
         )
 
@@ -137,13 +145,17 @@ def main() -> None:
 
     blank = Scene(t_world_wall=scene.t_world_wall, holes=(), back_wall_m=scene.back_wall_m)
     n_blank = max(args.views // 2, 50)
-    false_found = 0
+    false_found = false_any = 0
     for _ in range(n_blank):
         _, pose = random_view(rng, t_world_hole)
         res = measure(cam, blank, pose)
         false_found += res["found"]
+        false_any += res["any"]
         times.append(res["time_ms"])
-    print(f"views of a wall without a hole: {n_blank}, found: {false_found}")
+    print(
+        f"views of a wall without a hole: {n_blank}, found with quality >= {MIN_QUALITY}: "
+        f"{false_found} (at any quality: {false_any})"
+    )
 
     print(
         f"detection time per 848x480 frame: median {np.median(times):.1f} ms, p95 "

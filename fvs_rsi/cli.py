@@ -18,6 +18,7 @@ COMMANDS: dict[str, str] = {
     "serve": "serve",
     "demo": "demo",
     "simulate": "simulate",
+    "scan": "scan",
     "detect": "detect",
 }
 

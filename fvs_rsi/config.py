@@ -176,6 +176,35 @@ class SafetyConfig(_Model):
     stop_cycles: Annotated[int, Field(ge=1, le=1000)] = 10
 
 
+# [min, max, step]: every value min, min + step, ... up to max (inclusive).
+RangeTriple = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+
+
+class ScanConfig(_Model):
+    """``fvs-rsi scan``: the viewpoints around the hole (the paper's section III.B) and how each
+    is judged. Defaults = the paper's example grid (4·4·3·3 = 144 viewpoints)."""
+
+    d_m: RangeTriple = (0.3, 1.2, 0.3)  # m, camera distance from the hole along its axis
+    l_m: RangeTriple = (0.0, 0.45, 0.15)  # m, camera offset along the hole's x axis
+    theta_deg: RangeTriple = (-10.0, 10.0, 10.0)  # deg, camera rotation about its y axis
+    phi_deg: RangeTriple = (-10.0, 10.0, 10.0)  # deg, camera rotation about its x axis
+    frames: Annotated[int, Field(ge=1, le=1000)] = 10  # detection attempts per viewpoint
+    min_success: Annotated[float, Field(gt=0.0, le=1.0)] = 0.9  # success rate to recommend
+    # --through-rsi: the camera is at a viewpoint when the servo's |e| is below settle_m
+    settle_m: Annotated[float, Field(gt=0.0, le=0.05)] = 0.002
+    settle_timeout_s: Annotated[float, Field(gt=0.0, le=3600.0)] = 120.0
+
+    @field_validator("d_m", "l_m", "theta_deg", "phi_deg")
+    @classmethod
+    def _range_is_a_grid(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        lo, hi, step = v
+        if not step > 0.0:
+            raise ValueError(f"step must be > 0 (got [{lo:g}, {hi:g}, {step:g}])")
+        if lo > hi:
+            raise ValueError(f"empty range: min {lo:g} > max {hi:g}")
+        return v
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(
         env_prefix="FVS_",
@@ -190,6 +219,7 @@ class Settings(BaseSettings):
     camera: CameraConfig = CameraConfig()
     vision: VisionConfig = VisionConfig()
     safety: SafetyConfig = SafetyConfig()
+    scan: ScanConfig = ScanConfig()
 
     @classmethod
     def settings_customise_sources(

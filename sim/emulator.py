@@ -72,6 +72,7 @@ class Emulator:
         self._faults = FaultPlan(cfg.faults)
         self._sock: socket.socket | None = None
         self._stop_reason: str | None = None
+        self._ran = False
         self._delayed: list[tuple[float, int, bytes]] = []
         self._delayed_seq = 0
         self._held: bytes | None = None  # a packet held back by the reorder fault
@@ -107,17 +108,23 @@ class Emulator:
             self._stop_reason = reason
 
     async def run(self) -> EmulatorSummary:
+        """Run the cycles until cfg.cycles, a halt or stop(). An Emulator runs once."""
+        if self._ran:
+            raise RuntimeError("an Emulator runs once; make a new one")
+        self._ran = True
         self.bind()
         assert self._sock is not None
         loop = asyncio.get_running_loop()
         fd = self._sock.fileno()
-        if self.cfg.freeze_gc:
-            gc.collect()
-            gc.freeze()
-        writer = TrajectoryWriter(self.cfg.trajectory_path) if self.cfg.trajectory_path else None
-        loop.add_reader(fd, self._drain)
         halt: Halt | None = None
+        writer: TrajectoryWriter | None = None
         try:
+            if self.cfg.trajectory_path is not None:
+                writer = TrajectoryWriter(self.cfg.trajectory_path)
+            if self.cfg.freeze_gc:
+                gc.collect()
+                gc.freeze()
+            loop.add_reader(fd, self._drain)
             with realtime_priority(self.cfg.realtime_priority) as refused:
                 if refused:
                     self.notes.append(refused)

@@ -220,9 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _matrix_mm_deg(values: Sequence[float] | None) -> np.ndarray | None:
-    if values is None:
-        return None
+def _matrix_mm_deg(values: Sequence[float]) -> np.ndarray:
+    """A KUKA frame given in mm/deg as a 4x4 transform in metres."""
     x, y, z, a, b, c = values
     return pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
 
@@ -280,20 +279,18 @@ def config_from_args(args: argparse.Namespace) -> tuple[EmulatorConfig, tuple[st
         raise UsageError(_one_line(exc)) from None
     if not args.tcp_speed_mm_s > 0.0:
         raise UsageError("--tcp-speed-mm-s must be > 0")
+    frames = {}  # absent flags keep RobotConfig's identity defaults
+    if args.tool is not None:
+        frames["t_flange_tool"] = _matrix_mm_deg(args.tool)
+    if args.base is not None:
+        frames["t_root_base"] = _matrix_mm_deg(args.base)
     robot = RobotConfig(
         start_axes_deg=args.axes or DEFAULT_START_AXES_DEG,
-        start_pose=_matrix_mm_deg(args.start),
+        start_pose=None if args.start is None else _matrix_mm_deg(args.start),
         poscorr=poscorr,
         lag=lag,
         max_tcp_speed_m_s=args.tcp_speed_mm_s * 1e-3,
-        **{
-            key: matrix
-            for key, matrix in (
-                ("t_flange_tool", _matrix_mm_deg(args.tool)),
-                ("t_root_base", _matrix_mm_deg(args.base)),
-            )
-            if matrix is not None
-        },
+        **frames,
     )
     if args.bind is not None:
         bind = args.bind
@@ -322,12 +319,7 @@ def _one_line(exc: Exception) -> str:
     return " ".join(str(exc).split())
 
 
-def _say(quiet: bool, text: str) -> None:
-    if not quiet:
-        print(text, flush=True)
-
-
-async def _run(emu: Emulator, quiet: bool) -> EmulatorSummary:
+async def _run(emu: Emulator) -> EmulatorSummary:
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, emu.stop, f"interrupted by {sig.name}")
@@ -336,6 +328,38 @@ async def _run(emu: Emulator, quiet: bool) -> EmulatorSummary:
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
+
+
+def _start_lines(emu: Emulator, sensor: tuple[str, int]) -> list[str]:
+    cfg, state = emu.cfg, emu.robot.state
+    host, port = emu.local_address
+    length = f"{cfg.cycles} cycles" if cfg.cycles else "until stopped (Ctrl-C)"
+    start_pose = ", ".join(f"{v:.2f}" for v in wire_pose(state.t_cmd).as_tuple())
+    start_axes = ", ".join(f"{v:.2f}" for v in state.axes_cmd_deg)
+    return [
+        f"{PROG}: KR 120 R2500 pro on {host}:{port} -> sensor {sensor[0]}:{sensor[1]}, "
+        f"{cfg.rsi.cycle_s * 1e3:g} ms cycle, IPOC step {cfg.rsi.ipoc_step}, ETHERNET Timeout "
+        f"{cfg.rsi.timeout_budget} ({cfg.rsi.timeout_mode}), SENTYPE {cfg.rsi.sentype}, {length}",
+        emu.robot.model.describe(),
+        cfg.faults.describe(),
+        f"start: RSol {start_pose} (mm, deg in BASE); ASPos {start_axes} (deg)",
+    ]
+
+
+def _end_line(summary: EmulatorSummary) -> str:
+    jitter, rtt = summary.send_jitter_us, summary.rtt_us
+    tail = f", stopped: {summary.stop_reason}" if summary.stopped else ""
+    clamped = summary.poscorr_clamped_cycles
+    if any(clamped.values()):
+        tail += (
+            f", POSCORR limits clamped the correction in {clamped['translation']} cycles "
+            f"(translation) / {clamped['rotation']} (rotation)"
+        )
+    return (
+        f"{PROG}: {summary.cycles} cycles, {summary.answered} answered, {summary.late} late "
+        f"(max {summary.max_consecutive_late} in a row), invalid {summary.invalid or 0}, "
+        f"send jitter p99 {jitter['p99']} us, rtt p50 {rtt['p50']} us{tail}"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -350,53 +374,31 @@ def main(argv: Sequence[str] | None = None) -> int:
             if path is not None and not path.parent.is_dir():
                 raise UsageError(f"cannot write {path}: no directory {path.parent}")
         emu = Emulator(cfg, sensor)
+        emu.bind()
     except (UsageError, StartError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    try:
-        host, port = emu.bind()
+        return _error(str(exc))
     except OSError as exc:
-        where = f"{cfg.bind[0]}:{cfg.bind[1]}"
-        print(f"{PROG}: error: cannot bind {where}: {exc.strerror}", file=sys.stderr)
-        return EXIT_USAGE
-    quiet = args.quiet
-    state = emu.robot.state
-    length = f"{cfg.cycles} cycles" if cfg.cycles else "until stopped (Ctrl-C)"
-    _say(
-        quiet,
-        f"{PROG}: KR 120 R2500 pro on {host}:{port} -> sensor {sensor[0]}:{sensor[1]}, "
-        f"{cfg.rsi.cycle_s * 1e3:g} ms cycle, IPOC step {cfg.rsi.ipoc_step}, ETHERNET Timeout "
-        f"{cfg.rsi.timeout_budget} ({cfg.rsi.timeout_mode}), SENTYPE {cfg.rsi.sentype}, "
-        f"{length}",
-    )
-    _say(quiet, emu.robot.model.describe())
-    _say(quiet, cfg.faults.describe())
-    start_pose = ", ".join(f"{v:.2f}" for v in wire_pose(state.t_cmd).as_tuple())
-    start_axes = ", ".join(f"{v:.2f}" for v in state.axes_cmd_deg)
-    _say(quiet, f"start: RSol {start_pose} (mm, deg in BASE); ASPos {start_axes} (deg)")
+        return _error(f"cannot bind {cfg.bind[0]}:{cfg.bind[1]}: {exc.strerror}")
+    if not args.quiet:
+        print("\n".join(_start_lines(emu, sensor)), flush=True)
     try:
-        summary = uvloop.run(_run(emu, quiet))
+        summary = uvloop.run(_run(emu))
     except OSError as exc:  # the trajectory file could not be opened
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return _error(str(exc))
     if summary.stop_kind in ("rsi_timeout", "motion_fault"):
         print(f"{PROG}: {summary.stop_reason}", file=sys.stderr)
     for note in summary.setup.get("notes", []):
         print(f"{PROG}: {note}", file=sys.stderr)
     if args.summary is not None:
         try:
-            args.summary.write_bytes(
-                orjson.dumps(summary.to_dict(), option=orjson.OPT_INDENT_2) + b"\n"
-            )
+            data = orjson.dumps(summary.to_dict(), option=orjson.OPT_INDENT_2) + b"\n"
+            args.summary.write_bytes(data)
         except OSError as exc:
-            print(f"{PROG}: error: cannot write {args.summary}: {exc.strerror}", file=sys.stderr)
-            return EXIT_USAGE
-    jitter, rtt = summary.send_jitter_us, summary.rtt_us
-    reason = f", stopped: {summary.stop_reason}" if summary.stopped else ""
-    print(
-        f"{PROG}: {summary.cycles} cycles, {summary.answered} answered, {summary.late} late "
-        f"(max {summary.max_consecutive_late} in a row), invalid {summary.invalid or 0}, "
-        f"send jitter p99 {jitter['p99']} us, rtt p50 {rtt['p50']} us{reason}",
-        flush=True,
-    )
+            return _error(f"cannot write {args.summary}: {exc.strerror}")
+    print(_end_line(summary), flush=True)
     return summary.exit_code
+
+
+def _error(message: str) -> int:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+    return EXIT_USAGE

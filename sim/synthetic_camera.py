@@ -4,8 +4,8 @@ Each frame is rendered from the camera pose the worker hands in (the newest TCP 
 published, times the camera mount), pushed through rs.software_device, and read back with the
 same code as a real camera's frames (fvs_rsi.vision.frames): intrinsics, depth units and the
 timestamp come out of librealsense. The frame is stamped with the pose's time (mapped to the
-wall clock with one fixed offset, so it maps back exactly): capture time = the time of the TCP
-pose it was rendered from. Frames are paced at the configured rate.
+wall clock with one fixed offset, so it maps back to within a microsecond); its capture time is
+exactly the time of the TCP pose it was rendered from. Frames are paced at the configured rate.
 
 The composition root passes ``SyntheticSourceFactory(settings.vision)`` to
 ``VisionWorker(..., source_factory=...)``; it pickles, and builds the source in the worker.
@@ -14,7 +14,7 @@ The composition root passes ``SyntheticSourceFactory(settings.vision)`` to
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from fvs_rsi.config import VisionConfig
@@ -82,7 +82,10 @@ class SyntheticSource:
         synthetic = self.camera.render(self.scene, camera_pose.t_base_cam)
         stamp_ms = (camera_pose.time_s + self._offset_s) * 1000.0
         rs_frame = self._device.push(synthetic.depth, stamp_ms, synthetic.frame_number)
-        return depth_frame_to_array(rs_frame, wall_offset_s=self._offset_s)
+        frame = depth_frame_to_array(rs_frame, wall_offset_s=self._offset_s)
+        # The stamp's round trip (a double in ms, ~1e12) is good to a fraction of a µs; the pose
+        # time itself is the exact capture time.
+        return replace(frame, capture_time_s=camera_pose.time_s)
 
     def stop(self) -> None:
         if self._device is not None:

@@ -21,13 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fvs_rsi.config import Settings
+from fvs_rsi.config import Settings, TargetConfig
 from fvs_rsi.control.correction import camera_step_to_rkorr
-from fvs_rsi.control.fusion import Fusion
+from fvs_rsi.control.fusion import FusedPose, Fusion
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.control.supervisor import State, Supervisor
-from fvs_rsi.pose import abc_to_matrix, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.pose import abc_to_matrix, invert, pose_to_matrix, rotation_angle_deg
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob
@@ -108,6 +108,8 @@ class ServiceCore:
         self.last_error_norm: float | None = None
         self.last_vision_age_s: float | None = None
         self.records: deque[CycleRecord] | None = None
+        # T_base_hole the servo drives on instead of the camera's estimate (see hold_hole).
+        self._held_hole: np.ndarray | None = None
 
     # -- inputs -------------------------------------------------------------------------------
     def on_observation(
@@ -117,6 +119,21 @@ class ServiceCore:
 
     def request_stop(self, message: str) -> None:
         self.supervisor.request_stop(message)
+
+    def set_target(self, target: TargetConfig) -> None:
+        """Drive to a new desired hole pose from the next cycle on (``fvs-rsi scan`` moves the
+        camera from viewpoint to viewpoint this way); the supervisor's ramps still apply."""
+        self.servo = FeatureServo(self._settings.control, target)
+
+    def hold_hole(self, t_base_hole: np.ndarray | None) -> None:
+        """Servo on this fixed hole pose in BASE instead of the camera's estimate (None: the
+        camera's again). For a scan: the hole is localised once, then the camera visits
+        viewpoints from which it may not see it. ValueError for a non-finite pose."""
+        if t_base_hole is not None:
+            t_base_hole = np.array(t_base_hole, dtype=float)
+            if t_base_hole.shape != (4, 4) or not np.all(np.isfinite(t_base_hole)):
+                raise ValueError("the held hole pose must be a finite 4x4 transform")
+        self._held_hole = t_base_hole
 
     def on_datagram(self, data: bytes, now_s: float) -> Reply | None:
         if self._last_packet_s is not None and now_s - self._last_packet_s > SESSION_GAP_S:
@@ -146,6 +163,8 @@ class ServiceCore:
         )
         self.fusion.history.add(now_s, t_base_tcp)
         fused = self.fusion.current(now_s, t_base_tcp)
+        if self._held_hole is not None:
+            fused = FusedPose(invert(t_base_tcp @ self._t_tcp_cam) @ self._held_hole, None, None)
         self.last_vision_age_s = fused.age_s
         error: tuple[float, ...] = ()
         dp = drot = None

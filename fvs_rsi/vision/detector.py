@@ -60,6 +60,7 @@ _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
 _RIM_BINS = 24  # angular bins for the seen fraction of the rim
 _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered points
+_MIN_RANSAC_SHARE = 0.6  # below this share on the best RANSAC circle a candidate is dropped early
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 
@@ -324,7 +325,7 @@ class _Run:
         a, b, c = (np.float32(v) for v in coef)
         return (a * xn)[None, :] + (b * yn + c)[:, None]
 
-    def ws_plane(self, plane: _Plane, row: int, col: int) -> float:
+    def _plane_w_at(self, plane: _Plane, row: int, col: int) -> float:
         """The plane's w at one half-resolution pixel."""
         return float(plane.coef @ (float(self.xs[col]), float(self.ys[row]), 1.0))
 
@@ -390,7 +391,7 @@ class _Run:
         # _LOCAL_PLANE_M, beyond the candidate (the normal's error falls with the window's size).
         cy = (box[0].start + box[0].stop - 1) // 2
         cx = (box[1].start + box[1].stop - 1) // 2
-        reach = int(_LOCAL_PLANE_M * self.intr.fx * float(self.ws_plane(plane, cy, cx)) / s)
+        reach = int(_LOCAL_PLANE_M * self.intr.fx * float(self._plane_w_at(plane, cy, cx)) / s)
         my, mx = max(bh * 3 // 2, reach, 4), max(bw * 3 // 2, reach, 4)
         win = (
             slice(max(box[0].start - my, 0), min(box[0].stop + my, hs)),
@@ -565,7 +566,10 @@ def _robust_circle(
         return None, none
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
     dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
-    best = int(np.argmax(np.count_nonzero(dist < thr, axis=0)))
+    counts = np.count_nonzero(dist < thr, axis=0)
+    best = int(np.argmax(counts))
+    if counts[best] < _MIN_RANSAC_SHARE * n:
+        return None, none  # no circle carries most of these edge points: not a round hole
     params = np.array([cxs[best], cys[best], rs[best], 0.0])
     inl = dist[:, best] < thr
     for _ in range(2):

@@ -31,10 +31,10 @@ from fvs_rsi.vision.observation import HoleObservation
 RING_SLOTS = 64  # 256 ms of TCP poses at one per 4 ms cycle
 
 _LOCK = struct.Struct("<Q")
-# observation: seq, capture time, found, reason index (-1: none), R (9, row-major), t (3),
-# radius (NaN: none), quality; then its CRC-32
+# observation: seq, capture time, found, reason index (-1: none), the pose's top 3x4 block (R | t)
+# row-major, radius (NaN: none), quality; then its CRC-32
 _OBS = struct.Struct("<QdBb6x12ddd")
-# TCP pose: time, R (9, row-major), t (3)
+# TCP pose: time, top 3x4 block (R | t) row-major
 _POSE = struct.Struct("<d12d")
 _CRC = struct.Struct("<I4x")
 # status: heartbeat count, heartbeat time, last error (UTF-8, NUL padded)
@@ -49,14 +49,17 @@ _STATUS_AT = _RING_AT + RING_SLOTS * _POSE_SLOT
 _SIZE = _STATUS_AT + _STATUS.size
 
 
-def _pack_pose(t: np.ndarray) -> tuple[float, ...]:
-    return (*t[:3, :3].ravel().tolist(), *t[:3, 3].tolist())
+_NAN_POSE = np.full((4, 4), math.nan)
 
 
-def _unpack_pose(values: tuple[float, ...]) -> np.ndarray:
+def _pack_pose(t: np.ndarray) -> list[float]:
+    """The top 3x4 block (R | t), row-major: one numpy call."""
+    return t[:3].ravel().tolist()
+
+
+def _unpack_pose(values: tuple[float, ...] | list[float]) -> np.ndarray:
     t = np.eye(4)
-    t[:3, :3] = np.reshape(values[:9], (3, 3))
-    t[:3, 3] = values[9:12]
+    t[:3] = np.reshape(values, (3, 4))
     return t
 
 
@@ -120,7 +123,7 @@ class Handoff:
 
     # -- observations (worker writes, service reads) ----------------------------------------------
     def publish_observation(self, obs: HoleObservation) -> None:
-        t = obs.t_cam_hole if obs.t_cam_hole is not None else np.full((4, 4), math.nan)
+        t = obs.t_cam_hole if obs.t_cam_hole is not None else _NAN_POSE
         reason = REASONS.index(obs.reason) if obs.reason is not None else -1
         radius = obs.radius_m if obs.radius_m is not None else math.nan
         self._obs.write(

@@ -123,3 +123,19 @@ def test_rsi_config_gives_the_sensor_address(tmp_path: Path):
 def test_bad_flags_and_unreachable_start_exit_2_with_one_clear_line(argv, message, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_tool_and_base_flags_set_the_reported_tcp(tmp_path: Path):
+    # Home puts the flange at X 1565, Z 1784 (root), frame parallel to the root. A tool 100 mm
+    # along flange Z turned B = 90°, in a base shifted 100 mm along root X: X 1465, Z 1884, B 90.
+    summary_path = tmp_path / "s.json"
+    with ThreadSensor() as sensor:
+        rc = main([
+            "--sensor", f"127.0.0.1:{sensor.port}", "--axes=0,-90,90,0,0,0", "--cycles", "10",
+            "--tool=0,0,100,0,90,0", "--base=100,0,0,0,0,0", "--summary", str(summary_path),
+            "--quiet",
+        ])  # fmt: skip
+    assert rc == 0
+    final = json.loads(summary_path.read_text())["final_pose"]
+    assert final[:3] == pytest.approx([1465.0, 0.0, 1884.0], abs=1e-4)
+    assert final[4] == pytest.approx(90.0, abs=1e-4)

@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fvs_rsi.pose import angle_between_deg
-from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
+from fvs_rsi.vision.hole_frame import MIN_REFERENCE_IN_PLANE, ReferenceParallelError, hole_frame
 from fvs_rsi.vision.intrinsics import D435_848X480, Intrinsics, nominal_d435
 
 unit = st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda v: np.linalg.norm(v) > 0.1)
@@ -16,7 +16,10 @@ def test_hole_frame_is_right_handed_with_x_from_the_reference(axis, ref):
     a, r = np.array(axis), np.array(ref)
     z = a / np.linalg.norm(a)
     in_plane = r / np.linalg.norm(r) - (r / np.linalg.norm(r) @ z) * z
-    if np.linalg.norm(in_plane) < 0.06:
+    length = np.linalg.norm(in_plane)
+    if abs(length - MIN_REFERENCE_IN_PLANE) < 1e-9:
+        return  # on the limit itself either answer is right
+    if length < MIN_REFERENCE_IN_PLANE:
         with pytest.raises(ReferenceParallelError):
             hole_frame(np.zeros(3), a, r)
         return

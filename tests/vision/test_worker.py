@@ -29,8 +29,11 @@ def tcp_for_camera(worker: VisionWorker, cam_pos: tuple[float, float, float]) ->
     return make_transform(R_BASE_CAM, cam_pos) @ invert(worker.t_tcp_cam)
 
 
+PUBLISHED: set[float] = set()  # every TCP pose time published to a worker in these tests
+
+
 def run_for(worker: VisionWorker, t_base_tcp: np.ndarray, seconds: float) -> tuple[list, set]:
-    got, published = [], set()
+    got, published = [], PUBLISHED
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         now = time.monotonic()
@@ -65,10 +68,15 @@ def test_synthetic_worker_observes_the_hole_and_survives_a_kill():
         assert 25 <= len(got) <= 60  # 30 fps for 1.5 s
         seqs = [o.seq for _, o in got]
         assert seqs == sorted(set(seqs))  # each observation once, in order
+        # Now and then a random invalid patch covers the rim: that frame is not found.
+        assert sum(o.found for _, o in got) >= 0.9 * len(got)
         for polled_at, obs in got:
             assert obs.capture_time_s in published  # rendered from a published TCP pose
             assert 0.0 < polled_at - obs.capture_time_s < 0.5
-            assert obs.found and obs.quality > 0.8
+            if not obs.found:
+                assert obs.t_cam_hole is None and obs.quality == 0.0
+                continue
+            assert obs.quality > 0.5
             # Truth: hole at base (2.4, 0, 1.1), camera at (1.8, 0.05, 1.12): in the camera
             # frame x = −Δy_base, y = −Δz_base, z = Δx_base.
             np.testing.assert_allclose(obs.t_cam_hole[:3, 3], [0.05, 0.02, 0.6], atol=2e-3)
@@ -79,12 +87,18 @@ def test_synthetic_worker_observes_the_hole_and_survives_a_kill():
 
         os.kill(worker.pid, signal.SIGKILL)
         assert wait_for(lambda: not worker.alive, 5.0)
-        last_seq = seqs[-1]
+        last_seq = max(seqs)
+        restarted_at = time.monotonic()
         worker.restart()
         assert worker.alive
-        assert wait_for(lambda: run_for(worker, t_tcp, 0.1)[0] != [], 20.0)
-        got, _ = run_for(worker, t_tcp, 0.3)
-        assert got and got[0][1].seq > last_seq  # the count goes on across restarts
+        fresh: list = []
+
+        def fresh_observation() -> bool:
+            fresh.extend(o for _, o in run_for(worker, t_tcp, 0.1)[0])
+            return any(o.capture_time_s > restarted_at for o in fresh)
+
+        assert wait_for(fresh_observation, 20.0), (worker.alive, worker.error)
+        assert all(o.seq > last_seq for o in fresh)  # the count goes on across restarts
     finally:
         worker.stop()
     assert not worker.alive

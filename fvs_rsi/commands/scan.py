@@ -1,0 +1,356 @@
+"""Scan the viewpoints around the hole: from where does the camera identify it, how reliably?
+
+The paper's section III.B, with its future work (the success rate per viewpoint): a grid of
+camera poses relative to the hole ([scan]: distance d along the hole axis, offset l along its x
+axis, rotations θ about the camera's y axis and φ about its x axis), N detection attempts at
+each. Offline (the default): the synthetic D435 of [vision.synthetic] put at every viewpoint, no
+robot. --through-rsi: a robot moves the camera there over RSI with the servo's limited
+corrections: the bundled KR 120 emulator in the paper's scenario, or with --robot-external the
+robot that connects to [rsi] host:port (the real cell, its camera per [vision]). Writes
+DIR/scan.csv, DIR/summary.json, DIR/viewpoints.png and DIR/success_rate.png. Exit 0 with a
+recommendation, 1 without one or when a through-RSI scan ended early, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import uvloop
+from pydantic import ValidationError
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from fvs_rsi.commands import CommandError
+from fvs_rsi.commands.demo import demo_settings, emulator_command
+from fvs_rsi.commands.serve import make_vision
+from fvs_rsi.config import ScanConfig, Settings, load_settings
+from fvs_rsi.logs import LogFormat
+from fvs_rsi.pose import matrix_to_pose, pose_to_matrix
+from fvs_rsi.scan.attempts import ViewpointResult
+from fvs_rsi.scan.grid import Grid, GridError, build_grid
+from fvs_rsi.scan.offline import run_offline
+from fvs_rsi.scan.plots import plot_scan
+from fvs_rsi.scan.recommend import recommend
+from fvs_rsi.scan.report import summary_dict, target_toml, write_csv, write_summary
+from fvs_rsi.scan.through_rsi import ObservationTap, RsiScanner, RsiScanResult
+from fvs_rsi.scan.workspace import check_workspace
+from fvs_rsi.service.runner import Service
+from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
+
+# flag -> [scan] key it overrides
+_RANGE_FLAGS = {"d": "d_m", "l": "l_m", "theta": "theta_deg", "phi": "phi_deg"}
+# The detector is CPU-bound: one process per core, at most two (the machine this targets).
+MAX_PROCESSES = max(1, min(2, os.cpu_count() or 1))
+_EMULATOR_EXIT_WAIT_S = 5.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="TOML config ([scan], [vision], ... apply)")
+    parser.add_argument("--out", type=Path, default=Path("scan-out"), help="output folder")
+    parser.add_argument("--frames", type=int, help="detection attempts per viewpoint ([scan])")
+    for flag, key in _RANGE_FLAGS.items():
+        unit = "m" if key.endswith("_m") else "deg"
+        parser.add_argument(
+            f"--{flag}", metavar="MIN,MAX,STEP", help=f"range of {flag}, {unit} ([scan] {key})"
+        )
+    parser.add_argument("--min-success", type=float, help="success rate to recommend, 0..1")
+    parser.add_argument(
+        "--processes",
+        type=int,
+        default=MAX_PROCESSES,
+        help=f"offline: worker processes, 1..{MAX_PROCESSES} (default {MAX_PROCESSES})",
+    )
+    parser.add_argument(
+        "--through-rsi", action="store_true", help="move a robot over RSI to each viewpoint"
+    )
+    parser.add_argument(
+        "--robot-external",
+        action="store_true",
+        help="--through-rsi: serve [rsi] host:port for a real robot instead of the emulator",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=60.0,
+        help="--through-rsi: how long to wait for the robot's first packet, s",
+    )
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+
+
+def scan_config(base: ScanConfig, args: argparse.Namespace) -> ScanConfig:
+    """``[scan]`` with the command line's overrides, validated as the config file is."""
+    values = base.model_dump()
+    flag_of = {}
+    for flag, key in _RANGE_FLAGS.items():
+        text = getattr(args, flag)
+        if text is None:
+            continue
+        parts = text.split(",")
+        try:
+            triple = tuple(float(p) for p in parts)
+        except ValueError:
+            raise CommandError(f"--{flag}: not numbers: {text!r} (want MIN,MAX,STEP)") from None
+        if len(triple) != 3 or not all(math.isfinite(v) for v in triple):
+            raise CommandError(f"--{flag}: need three finite values MIN,MAX,STEP, got {text!r}")
+        values[key] = triple
+        flag_of[key] = f"--{flag}"
+    for flag, key in (("frames", "frames"), ("min_success", "min_success")):
+        if getattr(args, flag) is not None:
+            values[key] = getattr(args, flag)
+            flag_of[key] = "--" + flag.replace("_", "-")
+    try:
+        return ScanConfig.model_validate(values)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        key = str(err["loc"][0]) if err["loc"] else ""
+        msg = err["msg"].removeprefix("Value error, ")
+        raise CommandError(f"{flag_of.get(key, 'scan.' + key)}: {msg}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    if not 1 <= args.processes <= MAX_PROCESSES:
+        raise CommandError(f"--processes must be 1..{MAX_PROCESSES}")
+    if args.robot_external and not args.through_rsi:
+        raise CommandError("--robot-external goes with --through-rsi")
+    if not (math.isfinite(args.connect_timeout) and args.connect_timeout > 0.0):
+        raise CommandError("--connect-timeout must be > 0")
+    bundled = args.through_rsi and not args.robot_external
+    settings = demo_settings(args.config) if bundled else load_settings(args.config)
+    scan = scan_config(settings.scan, args)
+    try:
+        grid = build_grid(scan)
+    except GridError as exc:
+        raise CommandError(str(exc)) from None
+    console = Console(stderr=True)
+    n = int(np.prod(grid.shape))
+    mode = ("through RSI, " + ("bundled emulator" if bundled else "external robot")) if (
+        args.through_rsi
+    ) else "offline, synthetic D435"  # fmt: skip
+    if not args.through_rsi:
+        _check_offline_workspace(settings, grid)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CommandError(f"cannot create {args.out}: {exc.strerror}") from None
+    console.print(
+        f"fvs-rsi scan: {n} viewpoints ({' x '.join(map(str, grid.shape))}), "
+        f"{scan.frames} attempts each, {mode}"
+    )
+    t0 = time.perf_counter()
+    if args.through_rsi:
+        results, info = _scan_through_rsi(settings, scan, grid, args, bundled, console)
+    else:
+        results = _scan_offline(settings, scan, grid, args.processes, console)
+        info = {"processes": args.processes}
+    wall_s = time.perf_counter() - t0
+    complete = len(results) == n
+    ordered = [results[i] for i in sorted(results)]
+    rec = recommend(grid, ordered, scan.min_success) if complete else None
+    summary = summary_dict(
+        ordered,
+        rec,
+        scan.min_success,
+        mode="through-rsi" if args.through_rsi else "offline",
+        completed=complete,
+        frames=scan.frames,
+        min_quality=settings.vision.min_quality,
+        grid={key: list(getattr(scan, key)) for key in _RANGE_FLAGS.values()},
+        wall_time_s=round(wall_s, 2),
+        **info,
+    )
+    try:
+        write_csv(args.out / "scan.csv", ordered)
+        write_summary(args.out / "summary.json", summary)
+        if complete and not args.no_plots:
+            title = "scan (through RSI)" if args.through_rsi else "scan (synthetic D435)"
+            plot_scan(args.out, grid, ordered, rec, scan.min_success, title)
+    except OSError as exc:
+        raise CommandError(f"cannot write to {args.out}: {exc.strerror}") from None
+    console.print_json(json.dumps(summary))
+    snippet = target_toml(summary)
+    if snippet is not None:
+        console.print("To servo to the middle of the recommended ranges, put in the config:")
+        console.print(snippet, highlight=False, markup=False, soft_wrap=True)
+    return 0 if rec is not None else 1
+
+
+# -- offline ------------------------------------------------------------------------------------
+def _check_offline_workspace(settings: Settings, grid: Grid) -> None:
+    """The synthetic cell's KR 120 (BASE = its root) must reach every viewpoint's TCP pose."""
+    m = settings.camera.mount
+    camera = SyntheticViewpointCamera(settings.vision)
+    try:
+        check_workspace(
+            grid.viewpoints(),
+            camera.t_base_hole(),
+            pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c),
+            [kr120_reach],
+        )
+    except GridError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def _progress_bar(console: Console) -> Progress:
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+    )
+
+
+def _scan_offline(
+    settings: Settings, scan: ScanConfig, grid: Grid, processes: int, console: Console
+) -> dict[int, ViewpointResult]:
+    camera = SyntheticViewpointCamera(settings.vision)
+    with _progress_bar(console) as progress:
+        task = progress.add_task("viewpoints", total=int(np.prod(grid.shape)))
+        results = run_offline(
+            grid,
+            camera,
+            camera.t_base_hole(),
+            scan.frames,
+            settings.vision.min_quality,
+            seed=settings.vision.synthetic.seed,
+            processes=processes,
+            on_result=lambda _i, _r: progress.advance(task),
+        )
+    return dict(enumerate(results))
+
+
+# -- through RSI --------------------------------------------------------------------------------
+def _scan_through_rsi(
+    settings: Settings,
+    scan: ScanConfig,
+    grid: Grid,
+    args: argparse.Namespace,
+    bundled: bool,
+    console: Console,
+) -> tuple[dict[int, ViewpointResult], dict[str, Any]]:
+    truth = None
+    if settings.vision.source == "synthetic":  # the synthetic camera renders this scene
+        truth = SyntheticViewpointCamera(settings.vision).t_base_hole()
+    checks = [kr120_reach] if bundled else []  # the emulator: BASE = root, no tool
+    with _progress_bar(console) as progress:
+        task = progress.add_task("starting", total=int(np.prod(grid.shape)))
+
+        def show(done: int, total: int, text: str) -> None:
+            progress.update(task, completed=done, total=total, description=text)
+
+        try:
+            with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
+                outcome = runner.run(
+                    serve_scan(
+                        settings, grid, scan, args.out, bundled, args.log_format, show,
+                        args.connect_timeout, checks, truth,
+                    )
+                )  # fmt: skip
+        except OSError as exc:  # e.g. the port is taken
+            raise CommandError(
+                f"cannot serve on {settings.rsi.host}:{settings.rsi.port}: {exc}"
+            ) from None
+    result, service, emulator_code = outcome
+    totals = service.totals()
+    info: dict[str, Any] = {
+        "problem": result.problem,
+        "robot": "bundled emulator" if bundled else "external",
+        "settle_s": _spread(result.settle_s),
+        "max_camera_step_mm": totals["max_step_mm"],
+        "max_camera_step_deg": totals["max_step_deg"],
+        "v_max_step_mm": settings.control.v_max * settings.control.cycle_s * 1e3,
+        "w_max_step_deg": settings.control.w_max * settings.control.cycle_s,
+        "vetoed": totals["vetoed"],
+        "envelope_stops": totals["envelope_stops"],
+    }
+    if result.t_base_hole is not None:
+        pose = map(_r4, matrix_to_pose(result.t_base_hole))
+        info["hole_in_base"] = dict(zip(("x", "y", "z", "a", "b", "c"), pose, strict=True))
+        if truth is not None:
+            error_m = float(np.linalg.norm(result.t_base_hole[:3, 3] - truth[:3, 3]))
+            info["hole_localisation_error_mm"] = round(error_m * 1e3, 2)
+    if bundled:
+        info["emulator_exit_code"] = emulator_code
+        path = args.out / "emulator_summary.json"
+        if path.is_file():
+            emu = json.loads(path.read_text())
+            info["emulator_max_flange_step_mm"] = emu.get("max_step_mm")
+            info["emulator_max_flange_step_deg"] = emu.get("max_step_deg")
+            info["emulator_late_packets"] = emu.get("late")
+    if result.problem is not None:
+        console.print(f"[red]the scan ended early: {result.problem}[/red]")
+    return result.results, info
+
+
+async def serve_scan(
+    settings: Settings,
+    grid: Grid,
+    scan: ScanConfig,
+    out: Path,
+    bundled: bool,
+    log_format: LogFormat,
+    on_progress: Any,
+    connect_timeout_s: float,
+    checks: list,
+    truth: np.ndarray | None,
+) -> tuple[RsiScanResult, Service, int | None]:
+    """Serve RSI with the scan driving the service (and the bundled emulator as a subprocess)."""
+    tap = ObservationTap(make_vision(settings, log_format))
+    service = Service(settings, vision=tap)
+    scanner = RsiScanner(
+        service, tap, grid, scan, checks, truth, connect_timeout_s, on_progress=on_progress
+    )
+    serve_task = asyncio.create_task(service.run())
+    ready = asyncio.create_task(service.ready.wait())
+    await asyncio.wait({serve_task, ready}, return_when=asyncio.FIRST_COMPLETED)
+    if serve_task.done():  # it could not start (the port is taken, ...): raise why
+        ready.cancel()
+        await serve_task
+        raise OSError("the service ended before it was ready")
+    emulator = None
+    log_file = None
+    try:
+        if bundled:
+            assert service.local_addr is not None
+            n = int(np.prod(grid.shape))
+            budget_s = connect_timeout_s + 60.0 + n * (scan.settle_timeout_s + 10.0)
+            cmd = emulator_command(
+                service.local_addr[1],
+                budget_s,
+                out,
+                settings.control.cycle_s,
+                settings.rsi.correction_frame,
+            )
+            log_file = (out / "emulator.log").open("wb")
+            emulator = await asyncio.create_subprocess_exec(*cmd, stdout=log_file, stderr=log_file)
+        result = await scanner.run()
+    finally:
+        service.stop()  # Stop = 1 to the robot for [safety] stop_cycles, then close
+        await serve_task
+        if emulator is not None:
+            try:
+                await asyncio.wait_for(emulator.wait(), _EMULATOR_EXIT_WAIT_S)
+            except TimeoutError:
+                emulator.kill()
+                await emulator.wait()
+        if log_file is not None:
+            log_file.close()
+    return result, service, (emulator.returncode if emulator is not None else None)
+
+
+def _spread(values: list[float]) -> dict[str, float] | None:
+    if not values:
+        return None
+    return {"median": round(float(np.median(values)), 2), "max": round(max(values), 2)}
+
+
+def _r4(v: float) -> float:
+    return round(v, 4) + 0.0

@@ -1,0 +1,282 @@
+"""The scan through RSI: the robot moves the camera from viewpoint to viewpoint with the servo
+(the same v_max / w_max-limited, supervised corrections as ``fvs-rsi serve``), and the camera's
+detections are counted at each. This is the mode a user runs on the real cell.
+
+It runs in the service's event loop, next to ``Service.run()``, and drives the service through
+two ServiceCore hooks: ``hold_hole`` (servo on a fixed hole pose in BASE) and ``set_target``.
+
+1. Wait for the robot's packets. Meanwhile the service answers zero corrections: the camera's
+   observations reach the scan, not the servo (``ObservationTap``), so it has no hole pose.
+2. Localise the hole: the first ``LOCALISE_FRAMES`` good detections, each moved into BASE with
+   the RIst at its capture time, averaged (centre: the mean; axis: the normalised mean).
+3. Check the workspace from there: every viewpoint's TCP pose inside the POSCORR envelope
+   around the start, and whatever else the caller checks (the arm's reach). A refusal ends
+   the scan here, before anything has moved.
+4. Hold that hole pose in the core; then for each viewpoint, in a serpentine order that keeps
+   the moves short: set it as the target, wait until the servo's |e| stays below ``settle_m``
+   for ``SETTLE_HOLD_S``, and take the next ``frames`` observations captured after that as the
+   attempts. The hole is held, not re-measured: the camera goes to viewpoints from which it may
+   well not see it.
+
+Robot-side trouble (the packets stop, a new RSI session, the supervisor stopping, e.g. at the
+POSCORR envelope, a viewpoint not reached within ``settle_timeout_s``) ends the scan with the
+results so far and the reason; the caller then stops the service (Stop = 1).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fvs_rsi.config import ScanConfig
+from fvs_rsi.control.supervisor import State
+from fvs_rsi.pose import invert, pose_to_matrix
+from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
+from fvs_rsi.scan.grid import Grid, GridError, Viewpoint
+from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
+from fvs_rsi.service.runner import Service
+from fvs_rsi.vision.hole_frame import hole_frame
+from fvs_rsi.vision.observation import HoleObservation
+
+LOCALISE_FRAMES = 10
+SETTLE_HOLD_S = 0.1  # |e| below settle_m this long: the camera has arrived
+POLL_S = 0.02  # how often the scan looks at the service (it runs in the service's loop)
+ROBOT_SILENT_S = 1.0  # no packet for this long: the robot has left RSI
+_HISTORY_TOLERANCE_S = 0.012  # a capture time this far outside the RIst history is not used
+_BASE_DOWN = np.array([0.0, 0.0, -1.0])  # the hole frame's x reference (paper-notes.md)
+
+ProgressCallback = Callable[[int, int, str], None]  # done, total, status text
+
+
+class ScanAborted(Exception):
+    """The scan cannot go on; the message says why, in one line."""
+
+
+class ObservationTap:
+    """Stands between the Service and the vision worker: the worker's observations go to the
+    scan, not to the servo (which drives on the held hole); TCP poses go to the worker as
+    usual. The lifecycle calls the Service makes are passed on."""
+
+    def __init__(self, worker: Any) -> None:
+        self._worker = worker
+        self._pending: deque[HoleObservation] = deque()
+
+    def start(self) -> None:
+        self._worker.start()
+
+    def stop(self) -> None:
+        self._worker.stop()
+
+    def restart(self) -> None:
+        self._worker.restart()
+
+    @property
+    def alive(self) -> bool:
+        return self._worker.alive
+
+    def poll(self) -> None:
+        """The Service's per-packet poll: keeps the observation for the scan, gives nothing."""
+        obs = self._worker.poll()
+        if obs is not None:
+            self._pending.append(obs)
+
+    def publish_tcp_pose(self, time_s: float, t_base_tcp: np.ndarray) -> None:
+        self._worker.publish_tcp_pose(time_s, t_base_tcp)
+
+    def take(self) -> list[HoleObservation]:
+        """The observations that came since the last call, oldest first."""
+        out = list(self._pending)
+        self._pending.clear()
+        return out
+
+
+@dataclass
+class RsiScanResult:
+    results: dict[int, ViewpointResult]  # by index into grid.viewpoints()
+    t_base_hole: np.ndarray | None  # the localised hole
+    problem: str | None  # why the scan ended early (None: every viewpoint measured)
+    settle_s: list[float]  # time from a viewpoint's target to its arrival
+
+
+class RsiScanner:
+    def __init__(
+        self,
+        service: Service,
+        tap: ObservationTap,
+        grid: Grid,
+        scan: ScanConfig,
+        extra_checks: Sequence[TcpCheck] = (),
+        true_t_base_hole: np.ndarray | None = None,
+        connect_timeout_s: float = 60.0,
+        on_progress: ProgressCallback | None = None,
+    ) -> None:
+        self.service = service
+        self.core = service.core
+        self.tap = tap
+        self.grid = grid
+        self.scan = scan
+        self.extra_checks = tuple(extra_checks)
+        self.truth = true_t_base_hole
+        self.connect_timeout_s = connect_timeout_s
+        self.on_progress = on_progress
+        s = service.settings
+        m = s.camera.mount
+        self.t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+        self.min_quality = s.vision.min_quality
+        self.fps = s.vision.fps
+        self._sessions = 0
+
+    async def run(self) -> RsiScanResult:
+        out = RsiScanResult({}, None, None, [])
+        try:
+            await self._wait_for_robot()
+            out.t_base_hole, t_base_tcp_start = await self._localise()
+            self._check_workspace(out.t_base_hole, t_base_tcp_start)
+            self.core.hold_hole(out.t_base_hole)
+            viewpoints = self.grid.viewpoints()
+            order = self.grid.visiting_order()
+            for done, index in enumerate(order):
+                vp = viewpoints[index]
+                where = f"d {vp.d_m:g} l {vp.l_m:g} θ {vp.theta_deg:g} φ {vp.phi_deg:g}"
+                self._progress(done, f"moving to {where}")
+                out.settle_s.append(await self._go_to(vp))
+                out.results[index] = await self._measure(vp)
+                self._progress(done + 1, "measured")
+        except (ScanAborted, GridError) as exc:
+            out.problem = str(exc)
+        finally:
+            self.core.hold_hole(None)
+        return out
+
+    # -- steps ----------------------------------------------------------------------------------
+    async def _wait_for_robot(self) -> None:
+        deadline = time.monotonic() + self.connect_timeout_s
+        self._progress(0, "waiting for the robot's RSI packets")
+        while self.core.counters.cycles == 0:
+            if time.monotonic() > deadline:
+                raise ScanAborted(
+                    f"no RSI packets from the robot within {self.connect_timeout_s:g} s"
+                )
+            await asyncio.sleep(POLL_S)
+        self._sessions = self.core.counters.sessions
+
+    async def _localise(self) -> tuple[np.ndarray, np.ndarray]:
+        """T_base_hole from the first good detections, and the TCP pose at the start."""
+        self._progress(0, "localising the hole")
+        deadline = time.monotonic() + 5.0 + 3.0 * LOCALISE_FRAMES / self.fps
+        centres, axes = [], []
+        seen = 0
+        while len(centres) < LOCALISE_FRAMES:
+            self._robot_problem()
+            if time.monotonic() > deadline:
+                raise ScanAborted(
+                    f"the camera does not see the hole from the start pose ({seen} frames, "
+                    f"{len(centres)} good detections; need {LOCALISE_FRAMES})"
+                )
+            for obs in self.tap.take():
+                seen += 1
+                t_base_tcp = self._tcp_at(obs.capture_time_s)
+                if not (obs.found and obs.quality >= self.min_quality) or t_base_tcp is None:
+                    continue
+                t_base_hole = t_base_tcp @ self.t_tcp_cam @ obs.t_cam_hole
+                centres.append(t_base_hole[:3, 3])
+                axes.append(t_base_hole[:3, 2])
+            await asyncio.sleep(POLL_S)
+        start = self._tcp_at(time.monotonic(), tolerance_s=0.1)
+        if start is None:
+            raise ScanAborted("no current TCP pose from the robot")
+        axis = np.mean(axes, axis=0)
+        return hole_frame(np.mean(centres, axis=0), axis / np.linalg.norm(axis), _BASE_DOWN), start
+
+    def _check_workspace(self, t_base_hole: np.ndarray, t_base_tcp_start: np.ndarray) -> None:
+        rsi = self.service.settings.rsi
+        checks = (envelope_check(t_base_tcp_start, rsi.poscorr, rsi.correction_frame),)
+        check_workspace(
+            self.grid.viewpoints(),
+            t_base_hole,
+            self.t_tcp_cam,
+            checks + self.extra_checks,
+            (t_base_tcp_start @ self.t_tcp_cam)[:3, :3],
+        )
+
+    async def _go_to(self, vp: Viewpoint) -> float:
+        """Servo to the viewpoint; the seconds it took to arrive."""
+        self.core.set_target(vp.target())
+        t0 = time.monotonic()
+        first_cycle = self.core.counters.cycles + 2  # |e| of the new target from here on
+        settled_since: float | None = None
+        while True:
+            self._robot_problem()
+            now = time.monotonic()
+            err = self.core.last_error_norm
+            if (
+                self.core.counters.cycles >= first_cycle
+                and self.core.state is State.TRACKING
+                and err is not None
+                and err <= self.scan.settle_m
+            ):
+                settled_since = settled_since or now
+                if now - settled_since >= SETTLE_HOLD_S:
+                    return now - t0
+            else:
+                settled_since = None
+            if now - t0 > self.scan.settle_timeout_s:
+                shown = "-" if err is None else f"{err * 1e3:.1f} mm"
+                raise ScanAborted(
+                    f"viewpoint d = {vp.d_m:g} m, l = {vp.l_m:g} m, theta = {vp.theta_deg:g}, "
+                    f"phi = {vp.phi_deg:g} deg not reached within {self.scan.settle_timeout_s:g} "
+                    f"s (|e| = {shown}, state {self.core.state.value})"
+                )
+            await asyncio.sleep(POLL_S)
+
+    async def _measure(self, vp: Viewpoint) -> ViewpointResult:
+        """The next ``frames`` observations captured from the viewpoint, judged."""
+        since = time.monotonic()
+        self.tap.take()  # frames captured on the way here do not count
+        frames = self.scan.frames
+        deadline = since + 5.0 + 3.0 * frames / self.fps
+        attempts = []
+        while len(attempts) < frames and time.monotonic() < deadline:
+            await asyncio.sleep(POLL_S)
+            self._robot_problem()
+            for obs in self.tap.take():
+                if obs.capture_time_s < since or len(attempts) >= frames:
+                    continue
+                truth = None
+                if self.truth is not None:
+                    t_base_tcp = self._tcp_at(obs.capture_time_s)
+                    if t_base_tcp is not None:
+                        truth = invert(t_base_tcp @ self.t_tcp_cam) @ self.truth
+                attempts.append(
+                    judge_attempt(obs.found, obs.quality, obs.t_cam_hole, self.min_quality, truth)
+                )
+        return summarise(vp, attempts)
+
+    # -- helpers --------------------------------------------------------------------------------
+    def _tcp_at(
+        self, time_s: float, tolerance_s: float = _HISTORY_TOLERANCE_S
+    ) -> np.ndarray | None:
+        return self.core.fusion.history.at(time_s, tolerance_s)
+
+    def _robot_problem(self) -> None:
+        """ScanAborted if the robot has gone or the service has stopped it."""
+        protocol = self.service.protocol
+        last = protocol.last_packet_s if protocol is not None else None
+        if last is None or time.monotonic() - last > ROBOT_SILENT_S:
+            raise ScanAborted(
+                f"the robot stopped sending RSI packets (none for {ROBOT_SILENT_S:g} s)"
+            )
+        if self.core.counters.sessions != self._sessions:
+            raise ScanAborted("the robot started a new RSI session during the scan")
+        if self.core.state in (State.STOPPING, State.STOPPED):
+            raise ScanAborted(f"the service stopped the robot: {self.core.supervisor.reason}")
+
+    def _progress(self, done: int, text: str) -> None:
+        if self.on_progress is not None:
+            self.on_progress(done, int(np.prod(self.grid.shape)), text)
