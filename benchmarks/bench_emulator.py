@@ -15,6 +15,7 @@ that gets no CPU for 4 ms makes its cycle late.
 from __future__ import annotations
 
 import argparse
+import gc
 import multiprocessing as mp
 import os
 import socket
@@ -40,6 +41,10 @@ def zero_sensor(conn: Connection, priority: int) -> None:
     """Answer each datagram at once with a zero RKorr; runs until terminated."""
     if priority > 0:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    # This process imported numpy & co. with the benchmark module: a full collection would cost
+    # milliseconds, i.e. a late answer now and then. Frozen, the answers come from nothing else.
+    gc.collect()
+    gc.freeze()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     conn.send(sock.getsockname()[1])

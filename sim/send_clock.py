@@ -19,10 +19,10 @@ from time import perf_counter
 
 
 async def coarse_wait(target_s: float, margin_s: float) -> None:
-    """Sleep on the loop until about margin_s before target_s (perf_counter seconds)."""
-    delay = target_s - margin_s - perf_counter()
-    if delay > 0.0:
-        await asyncio.sleep(delay)
+    """Sleep on the loop until about margin_s before target_s (perf_counter seconds). Yields to
+    the loop even when already past that point, so that a robot catching up after a stall
+    still lets the loop's other callbacks (an in-process sensor) run between its sends."""
+    await asyncio.sleep(max(0.0, target_s - margin_s - perf_counter()))
 
 
 def fine_wait(target_s: float, fd: int, poll: Callable[[], None], spin_s: float) -> float:

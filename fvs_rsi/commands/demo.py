@@ -14,7 +14,7 @@ import collections
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,10 +45,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--fps", type=int, choices=(15, 30, 60, 90), help="camera frame rate")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=10,
+        metavar="N",
+        help="SCHED_FIFO priority for the service (the emulator gets N+10) where permitted; "
+        "0 = off (default 10)",
+    )
 
 
 def demo_settings(
-    config: Path | None = None, fusion: str | None = None, fps: int | None = None
+    config: Path | None = None,
+    fusion: str | None = None,
+    fps: int | None = None,
+    realtime_priority: int = 0,
 ) -> Settings:
     """The config (``[control]``, ``[target]``, ``[safety]``, ``[vision]`` tuning apply) placed in
     the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera."""
@@ -66,7 +77,12 @@ def demo_settings(
     return base.model_copy(
         update={
             "rsi": base.rsi.model_copy(
-                update={"host": "127.0.0.1", "port": 0, "allowed_robots": ["127.0.0.1"]}
+                update={
+                    "host": "127.0.0.1",
+                    "port": 0,
+                    "allowed_robots": ["127.0.0.1"],
+                    "realtime_priority": realtime_priority,
+                }
             ),
             "camera": base.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT}),
             "vision": vision,
@@ -75,9 +91,16 @@ def demo_settings(
 
 
 def emulator_command(
-    port: int, duration_s: float, out: Path, cycle_s: float, frame: str
+    port: int,
+    duration_s: float,
+    out: Path,
+    cycle_s: float,
+    frame: str,
+    start_mm_deg: Sequence[float] = paper_scenario.FLANGE_START_MM_DEG,
+    extra_args: Sequence[str] = (),
 ) -> list[str]:
-    start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
+    """The bundled emulator's command line; ``extra_args`` go last (e.g. its fault options)."""
+    start = ",".join(f"{v:g}" for v in start_mm_deg)
     return [
         sys.executable,
         "-m",
@@ -95,6 +118,7 @@ def emulator_command(
         str(out / "emulator_summary.json"),
         "--trajectory",
         str(out / "emulator_trajectory.csv"),
+        *extra_args,
     ]
 
 
@@ -111,6 +135,7 @@ async def run_demo(
     out: Path,
     log_format: LogFormat = "json",
     on_progress: Callable[[Service, float], None] | None = None,
+    emulator_args: Sequence[str] = (),
 ) -> DemoRun:
     """Serve the bundled emulator (a subprocess) for ``duration_s`` of robot time, in this
     process's running event loop, with the synthetic camera in its worker process."""
@@ -120,13 +145,39 @@ async def run_demo(
     )
     serve_task = asyncio.create_task(service.run())
     await service.ready.wait()
+    try:
+        code, emu = await run_emulator(
+            service, duration_s, out, on_progress, extra_args=emulator_args
+        )
+    finally:
+        service.stop()
+        await serve_task
+    return DemoRun(service, code, emu)
+
+
+async def run_emulator(
+    service: Service,
+    duration_s: float,
+    out: Path,
+    on_progress: Callable[[Service, float], None] | None = None,
+    start_mm_deg: Sequence[float] = paper_scenario.FLANGE_START_MM_DEG,
+    extra_args: Sequence[str] = (),
+) -> tuple[int | None, dict[str, Any]]:
+    """One session of the bundled emulator (a subprocess) against the running ``service``
+    (ready, so its port is known): the emulator's exit code and its summary ({} if none)."""
     assert service.local_addr is not None
+    priority = service.settings.rsi.realtime_priority
+    if priority > 0:
+        # The robot's clock above the service: its send deadlines are what is being measured.
+        extra_args = ("--realtime-priority", str(priority + 10), *extra_args)
     cmd = emulator_command(
         service.local_addr[1],
         duration_s,
         out,
-        settings.control.cycle_s,
-        settings.rsi.correction_frame,
+        service.settings.control.cycle_s,
+        service.settings.rsi.correction_frame,
+        start_mm_deg,
+        extra_args,
     )
     with (out / "emulator.log").open("wb") as log_file:
         emulator = await asyncio.create_subprocess_exec(*cmd, stdout=log_file, stderr=log_file)
@@ -142,11 +193,9 @@ async def run_demo(
             if emulator.returncode is None:
                 emulator.kill()
                 await emulator.wait()
-            service.stop()
-            await serve_task
     summary_path = out / "emulator_summary.json"
     emu = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    return DemoRun(service, emulator.returncode, emu)
+    return emulator.returncode, emu
 
 
 def _progress(console: Console, duration_s: float) -> Callable[[Service, float], None]:
@@ -166,7 +215,9 @@ def _progress(console: Console, duration_s: float) -> Callable[[Service, float],
 def run(args: argparse.Namespace) -> int:
     if not 0.0 < args.duration <= 3600.0:
         raise CommandError("--duration must be > 0 and <= 3600 s")
-    settings = demo_settings(args.config, args.fusion, args.fps)
+    if not 0 <= args.realtime_priority <= 89:
+        raise CommandError("--realtime-priority must be 0..89")
+    settings = demo_settings(args.config, args.fusion, args.fps, args.realtime_priority)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

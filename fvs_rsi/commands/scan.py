@@ -45,8 +45,9 @@ from fvs_rsi.scan.workspace import check_workspace
 from fvs_rsi.service.runner import Service
 from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
 
-# flag -> [scan] key it overrides
-_RANGE_FLAGS = {"d": "d_m", "l": "l_m", "theta": "theta_deg", "phi": "phi_deg"}
+# flag -> [scan] key it overrides. Named like the keys (with their units): a bare --l would
+# clash with the abbreviations of the top-level --log-* options.
+_RANGE_FLAGS = {"d-m": "d_m", "l-m": "l_m", "theta-deg": "theta_deg", "phi-deg": "phi_deg"}
 # The detector is CPU-bound: one process per core, at most two (the machine this targets).
 MAX_PROCESSES = max(1, min(2, os.cpu_count() or 1))
 _EMULATOR_EXIT_WAIT_S = 5.0
@@ -59,7 +60,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     for flag, key in _RANGE_FLAGS.items():
         unit = "m" if key.endswith("_m") else "deg"
         parser.add_argument(
-            f"--{flag}", metavar="MIN,MAX,STEP", help=f"range of {flag}, {unit} ([scan] {key})"
+            f"--{flag}",
+            dest=key,
+            metavar="MIN,MAX,STEP",
+            help=f"range of {key.split('_')[0]}, {unit} (overrides [scan] {key})",
         )
     parser.add_argument("--min-success", type=float, help="success rate to recommend, 0..1")
     parser.add_argument(
@@ -90,7 +94,7 @@ def scan_config(base: ScanConfig, args: argparse.Namespace) -> ScanConfig:
     values = base.model_dump()
     flag_of = {}
     for flag, key in _RANGE_FLAGS.items():
-        text = getattr(args, flag)
+        text = getattr(args, key)
         if text is None:
             continue
         parts = text.split(",")
@@ -258,12 +262,16 @@ def _scan_through_rsi(
             raise CommandError(
                 f"cannot serve on {settings.rsi.host}:{settings.rsi.port}: {exc}"
             ) from None
+        except GridError as exc:  # refused at the start pose, before anything moved
+            raise CommandError(str(exc)) from None
     result, service, emulator_code = outcome
     totals = service.totals()
     info: dict[str, Any] = {
         "problem": result.problem,
         "robot": "bundled emulator" if bundled else "external",
         "settle_s": _spread(result.settle_s),
+        "arrival_error_mm": _spread([e[0] for e in result.arrival_errors]),
+        "arrival_error_deg": _spread([e[1] for e in result.arrival_errors]),
         "max_camera_step_mm": totals["max_step_mm"],
         "max_camera_step_deg": totals["max_step_deg"],
         "v_max_step_mm": settings.control.v_max * settings.control.cycle_s * 1e3,

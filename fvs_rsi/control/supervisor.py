@@ -10,6 +10,10 @@ a velocity change of at most ``decel·τ`` per cycle, i.e. an acceleration bound
 - RAMPING: the pose is missing, stale, doubtful, or the vision worker is gone. The last sent step
   keeps its direction and loses ``decel·τ²`` of magnitude a cycle; at 50 mm/s and 0.5 m/s² that
   is 0.1 s and 2.5 mm of blind travel. Then HOLDING (zero) until trust returns.
+- The robot missed answers (its Delay D rose: lost packets or answers, an outage, a late
+  service): with HOLDON = 0 it applied no correction in those cycles and stands still, so the
+  ramp starts again from zero (``robot_stood_still``) — resuming at the last step sent would be
+  a jump from rest to up to v_max in one cycle.
 - STOPPING: the next step would leave the robot-side POSCORR envelope, or the service is shutting
   down: the answer carries Stop = 1 and a zero correction for ``stop_cycles`` cycles, then STOPPED.
 
@@ -74,6 +78,12 @@ class Supervisor:
             self._stop_left = self._stop_cycles
             self._stop_message = message
             self.reason = message
+
+    def robot_stood_still(self) -> None:
+        """The robot applied zero in the cycles before this one (late answers, HOLDON = 0):
+        ramps continue from rest, not from the last step sent."""
+        self._last_dp = _ZERO3
+        self._last_drot = _ZERO3
 
     def decide(
         self, dp_m: np.ndarray | None, drot_rad: np.ndarray | None, doubt: str | None

@@ -10,8 +10,8 @@ two ServiceCore hooks: ``hold_hole`` (servo on a fixed hole pose in BASE) and ``
 2. Localise the hole: the first ``LOCALISE_FRAMES`` good detections, each moved into BASE with
    the RIst at its capture time, averaged (centre: the mean; axis: the normalised mean).
 3. Check the workspace from there: every viewpoint's TCP pose inside the POSCORR envelope
-   around the start, and whatever else the caller checks (the arm's reach). A refusal ends
-   the scan here, before anything has moved.
+   around the start, and whatever else the caller checks (the arm's reach). A refusal
+   (GridError) ends the scan here, before anything has moved.
 4. Hold that hole pose in the core; then for each viewpoint, in a serpentine order that keeps
    the moves short: set it as the target, wait until the servo's |e| stays below ``settle_m``
    for ``SETTLE_HOLD_S``, and take the next ``frames`` observations captured after that as the
@@ -36,9 +36,9 @@ import numpy as np
 
 from fvs_rsi.config import ScanConfig
 from fvs_rsi.control.supervisor import State
-from fvs_rsi.pose import invert, pose_to_matrix
+from fvs_rsi.pose import angle_between_deg, invert, pose_to_matrix
 from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
-from fvs_rsi.scan.grid import Grid, GridError, Viewpoint
+from fvs_rsi.scan.grid import Grid, Viewpoint
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
 from fvs_rsi.service.runner import Service
 from fvs_rsi.vision.hole_frame import hole_frame
@@ -102,6 +102,9 @@ class RsiScanResult:
     t_base_hole: np.ndarray | None  # the localised hole
     problem: str | None  # why the scan ended early (None: every viewpoint measured)
     settle_s: list[float]  # time from a viewpoint's target to its arrival
+    # With the truth known: how far the camera was from each viewpoint when it measured there
+    # (its position, mm, and its optical axis, deg; the roll about the axis is not controlled).
+    arrival_errors: list[tuple[float, float]]
 
 
 class RsiScanner:
@@ -131,9 +134,12 @@ class RsiScanner:
         self.min_quality = s.vision.min_quality
         self.fps = s.vision.fps
         self._sessions = 0
+        self._result = RsiScanResult({}, None, None, [], [])
 
     async def run(self) -> RsiScanResult:
-        out = RsiScanResult({}, None, None, [])
+        """Every viewpoint measured, or the results so far and why it stopped. GridError when
+        the workspace check refuses the grid (nothing has moved then)."""
+        out = self._result
         try:
             await self._wait_for_robot()
             out.t_base_hole, t_base_tcp_start = await self._localise()
@@ -148,7 +154,7 @@ class RsiScanner:
                 out.settle_s.append(await self._go_to(vp))
                 out.results[index] = await self._measure(vp)
                 self._progress(done + 1, "measured")
-        except (ScanAborted, GridError) as exc:
+        except ScanAborted as exc:
             out.problem = str(exc)
         finally:
             self.core.hold_hole(None)
@@ -239,6 +245,8 @@ class RsiScanner:
         """The next ``frames`` observations captured from the viewpoint, judged."""
         since = time.monotonic()
         self.tap.take()  # frames captured on the way here do not count
+        if self.truth is not None:
+            self._arrival_error(vp, since)
         frames = self.scan.frames
         deadline = since + 5.0 + 3.0 * frames / self.fps
         attempts = []
@@ -259,6 +267,17 @@ class RsiScanner:
         return summarise(vp, attempts)
 
     # -- helpers --------------------------------------------------------------------------------
+    def _arrival_error(self, vp: Viewpoint, time_s: float) -> None:
+        t_base_tcp = self._tcp_at(time_s, tolerance_s=0.1)
+        if t_base_tcp is None or self.truth is None:
+            return
+        actual = invert(self.truth) @ t_base_tcp @ self.t_tcp_cam  # T_hole_cam, true
+        nominal = vp.t_hole_cam()
+        error_mm = float(np.linalg.norm(actual[:3, 3] - nominal[:3, 3])) * 1e3
+        self._result.arrival_errors.append(
+            (error_mm, angle_between_deg(actual[:3, 2], nominal[:3, 2]))
+        )
+
     def _tcp_at(
         self, time_s: float, tolerance_s: float = _HISTORY_TOLERANCE_S
     ) -> np.ndarray | None:

@@ -149,7 +149,11 @@ class ServiceCore:
                 self.counters.unanswerable += 1
                 return None
             return self._zero_reply(err.ipoc, None)
+        rises = self.session.delay_rises
         kind = self.session.on_frame(frame)
+        if self.session.delay_rises > rises:
+            # The robot's Delay D rose: it missed answers and, with HOLDON = 0, stood still.
+            self.supervisor.robot_stood_still()
         if kind is not CycleKind.NEW or frame.rist is None:
             return self._zero_reply(frame.ipoc, None)
         return self._cycle(frame, now_s)

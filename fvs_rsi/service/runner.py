@@ -29,6 +29,7 @@ import numpy as np
 from fvs_rsi.config import Settings
 from fvs_rsi.control.supervisor import State
 from fvs_rsi.logs import get_logger
+from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import ServiceCore
 from fvs_rsi.service.telemetry import TelemetryWriter
 from fvs_rsi.service.udp import RsiDatagramProtocol
@@ -54,26 +55,6 @@ class GcWatch:
         else:
             self.collections += 1
             self.max_pause_us = max(self.max_pause_us, (time.perf_counter() - self._t0) * 1e6)
-
-
-def apply_realtime(priority: int, cpus: list[int]) -> dict[str, Any]:
-    """Ask for CPU affinity and SCHED_FIFO where permitted; say what was applied."""
-    applied: dict[str, Any] = {}
-    if cpus:
-        try:
-            os.sched_setaffinity(0, cpus)
-            applied["cpu_affinity"] = sorted(os.sched_getaffinity(0))
-        except (OSError, ValueError) as exc:
-            applied["cpu_affinity_error"] = str(exc)
-    if priority > 0:
-        try:
-            os.sched_setscheduler(
-                0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority)
-            )
-            applied["sched_fifo"] = priority
-        except (OSError, AttributeError) as exc:
-            applied["sched_fifo_error"] = str(exc)
-    return applied
 
 
 def percentiles_us(values_ns: list[int] | np.ndarray, qs: tuple[float, ...]) -> list[float]:
@@ -123,16 +104,28 @@ class Service:
         gc.collect()
         gc.freeze()
         gc.callbacks.append(self.gc_watch)
-        applied = apply_realtime(rsi.realtime_priority, rsi.cpu_affinity)
-        log.info(
-            "serving",
-            address=f"{self.local_addr[0]}:{self.local_addr[1]}",
-            sentype=rsi.sentype,
-            correction_frame=rsi.correction_frame,
-            vision=self.settings.vision.source if self.vision is not None else None,
-            fusion=self.settings.vision.fusion,
-            realtime=applied,
-        )
+        with contextlib.ExitStack() as realtime:
+            affinity_problem = realtime.enter_context(cpu_affinity(rsi.cpu_affinity))
+            fifo_problem = realtime.enter_context(realtime_priority(rsi.realtime_priority))
+            log.info(
+                "serving",
+                address=f"{self.local_addr[0]}:{self.local_addr[1]}",
+                sentype=rsi.sentype,
+                correction_frame=rsi.correction_frame,
+                vision=self.settings.vision.source if self.vision is not None else None,
+                fusion=self.settings.vision.fusion,
+                cpu_affinity=sorted(os.sched_getaffinity(0)),
+                sched_fifo=rsi.realtime_priority
+                if rsi.realtime_priority and not fifo_problem
+                else 0,
+                realtime_problems=[p for p in (affinity_problem, fifo_problem) if p] or None,
+            )
+            return await self._serve(loop, transport)
+
+    async def _serve(
+        self, loop: asyncio.AbstractEventLoop, transport: asyncio.BaseTransport
+    ) -> int:
+        """Serve until stopped, then let the robot go and close everything, in that order."""
         self.ready.set()
         try:
             await self._supervise_until_stopped()

@@ -2,6 +2,7 @@
 service (this process, uvloop) over loopback UDP while the synthetic D435 runs in the vision
 worker process. Counts, not microseconds: late cycles, IPOC matches, limits, convergence."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,8 @@ DURATION_S = 10.0  # 2,500 cycles at 4 ms
 
 @pytest.mark.asyncio
 async def test_emulator_drives_the_service_without_a_late_cycle(tmp_path: Path) -> None:
-    settings = demo_settings()
+    # As the README tells a cell to run it: SCHED_FIFO where permitted (root here and in CI).
+    settings = demo_settings(realtime_priority=10)
     demo = await run_demo(settings, DURATION_S, tmp_path)
     emu = demo.emulator_summary
     totals = demo.service.totals()
@@ -23,6 +25,7 @@ async def test_emulator_drives_the_service_without_a_late_cycle(tmp_path: Path) 
         f"  send_jitter_us {emu['send_jitter_us']}  vision frames {totals['vision_frames']}"
     )
     assert demo.emulator_exit_code == 0
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the test process is left as it was
     assert emu["cycles"] >= 2000
     assert emu["late"] == 0, emu
     assert emu["answered"] == emu["cycles"]  # every IPOC echoed right, in its own cycle

@@ -1,0 +1,28 @@
+"""The ``figures`` fixture: what a scenario measured, for docs/reliability.md.
+
+A test fills the dict (scenario name, cycles, late, rejected, max step, recovery time, ...).
+When FVS_RELIABILITY_FIGURES names a file, each test's figures are appended to it as one JSON
+line, whether the test passed or not (``benchmarks/reliability_report.py`` reads them back
+into the table); otherwise nothing is written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+FIGURES_ENV = "FVS_RELIABILITY_FIGURES"
+
+
+@pytest.fixture
+def figures(request: pytest.FixtureRequest) -> Iterator[dict[str, Any]]:
+    found: dict[str, Any] = {}
+    yield found
+    path = os.environ.get(FIGURES_ENV)
+    if path and found:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps({"test": request.node.nodeid, **found}, default=float) + "\n")
