@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from time import perf_counter
 
+from fvs_rsi.realtime import realtime_priority
 from sim.faults import FaultConfig, FaultPlan
-from sim.realtime import realtime_priority
 from sim.robot_model import RobotConfig, RobotModel
 from sim.rsi_robot import Halt, RsiRobot, RsiSetup, wire_pose
 from sim.send_clock import coarse_wait, fine_wait

@@ -27,8 +27,11 @@ async def coarse_wait(target_s: float, margin_s: float) -> None:
 
 def fine_wait(target_s: float, fd: int, poll: Callable[[], None], spin_s: float) -> float:
     """Block until perf_counter() >= target_s, calling poll() whenever fd may be readable;
-    returns the time reached (the moment to send at)."""
+    returns the time reached (the moment to send at). poll() runs at least once, so an answer
+    already waiting is read even when this robot woke up after its own deadline: it did arrive
+    before the (late) next send."""
     readers = [fd]
+    poll()
     while True:
         now = perf_counter()
         remaining = target_s - now

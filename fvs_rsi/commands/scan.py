@@ -33,15 +33,15 @@ from fvs_rsi.commands.demo import demo_settings, emulator_command
 from fvs_rsi.commands.serve import make_vision
 from fvs_rsi.config import ScanConfig, Settings, load_settings
 from fvs_rsi.logs import LogFormat
-from fvs_rsi.pose import matrix_to_pose, pose_to_matrix
+from fvs_rsi.pose import angle_between_deg, invert, matrix_to_pose, pose_to_matrix
 from fvs_rsi.scan.attempts import ViewpointResult
-from fvs_rsi.scan.grid import Grid, GridError, build_grid
+from fvs_rsi.scan.grid import Grid, GridError, Viewpoint, build_grid
 from fvs_rsi.scan.offline import run_offline
 from fvs_rsi.scan.plots import plot_scan
 from fvs_rsi.scan.recommend import recommend
 from fvs_rsi.scan.report import summary_dict, target_toml, write_csv, write_summary
 from fvs_rsi.scan.through_rsi import ObservationTap, RsiScanner, RsiScanResult
-from fvs_rsi.scan.workspace import check_workspace
+from fvs_rsi.scan.workspace import check_workspace, envelope_check
 from fvs_rsi.service.runner import Service
 from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
 
@@ -138,8 +138,13 @@ def run(args: argparse.Namespace) -> int:
     mode = ("through RSI, " + ("bundled emulator" if bundled else "external robot")) if (
         args.through_rsi
     ) else "offline, synthetic D435"  # fmt: skip
+    start = None  # the bundled emulator's start pose
     if not args.through_rsi:
         _check_offline_workspace(settings, grid)
+    elif bundled:
+        truth = SyntheticViewpointCamera(settings.vision).t_base_hole()  # the paper's scene
+        start = _bundled_start(settings, grid, truth)
+        _check_bundled_workspace(settings, grid, truth, start)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -150,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     )
     t0 = time.perf_counter()
     if args.through_rsi:
-        results, info = _scan_through_rsi(settings, scan, grid, args, bundled, console)
+        results, info = _scan_through_rsi(settings, scan, grid, args, start, console)
     else:
         results = _scan_offline(settings, scan, grid, args.processes, console)
         info = {"processes": args.processes}
@@ -189,15 +194,9 @@ def run(args: argparse.Namespace) -> int:
 # -- offline ------------------------------------------------------------------------------------
 def _check_offline_workspace(settings: Settings, grid: Grid) -> None:
     """The synthetic cell's KR 120 (BASE = its root) must reach every viewpoint's TCP pose."""
-    m = settings.camera.mount
     camera = SyntheticViewpointCamera(settings.vision)
     try:
-        check_workspace(
-            grid.viewpoints(),
-            camera.t_base_hole(),
-            pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c),
-            [kr120_reach],
-        )
+        check_workspace(grid.viewpoints(), camera.t_base_hole(), _mount(settings), [kr120_reach])
     except GridError as exc:
         raise CommandError(str(exc)) from None
 
@@ -209,6 +208,7 @@ def _progress_bar(console: Console) -> Progress:
         MofNCompleteColumn(),
         TimeElapsedColumn(),
         console=console,
+        refresh_per_second=2,  # it shares the process with the 4 ms RSI loop in --through-rsi
     )
 
 
@@ -237,13 +237,15 @@ def _scan_through_rsi(
     scan: ScanConfig,
     grid: Grid,
     args: argparse.Namespace,
-    bundled: bool,
+    start: np.ndarray | None,
     console: Console,
 ) -> tuple[dict[int, ViewpointResult], dict[str, Any]]:
+    """``start``: the bundled emulator's start pose; None: an external robot."""
+    bundled = start is not None
     truth = None
     if settings.vision.source == "synthetic":  # the synthetic camera renders this scene
         truth = SyntheticViewpointCamera(settings.vision).t_base_hole()
-    checks = [kr120_reach] if bundled else []  # the emulator: BASE = root, no tool
+    checks = [kr120_reach] if bundled else []  # the emulator's BASE is its root, no tool
     with _progress_bar(console) as progress:
         task = progress.add_task("starting", total=int(np.prod(grid.shape)))
 
@@ -254,7 +256,7 @@ def _scan_through_rsi(
             with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
                 outcome = runner.run(
                     serve_scan(
-                        settings, grid, scan, args.out, bundled, args.log_format, show,
+                        settings, grid, scan, args.out, start, args.log_format, show,
                         args.connect_timeout, checks, truth,
                     )
                 )  # fmt: skip
@@ -285,6 +287,8 @@ def _scan_through_rsi(
         if truth is not None:
             error_m = float(np.linalg.norm(result.t_base_hole[:3, 3] - truth[:3, 3]))
             info["hole_localisation_error_mm"] = round(error_m * 1e3, 2)
+            axis_deg = angle_between_deg(result.t_base_hole[:3, 2], truth[:3, 2])
+            info["hole_localisation_error_deg"] = round(axis_deg, 3)
     if bundled:
         info["emulator_exit_code"] = emulator_code
         path = args.out / "emulator_summary.json"
@@ -298,19 +302,58 @@ def _scan_through_rsi(
     return result.results, info
 
 
+def _bundled_start(settings: Settings, grid: Grid, t_base_hole: np.ndarray) -> np.ndarray:
+    """Where the bundled emulator starts (T_base_tcp): the camera at the grid's middle
+    viewpoint, as a user would jog a real robot to look at the hole before a scan; the moves
+    then stay inside the POSCORR envelope around the start wherever the grid reaches."""
+    middle = Viewpoint(*(values[(len(values) - 1) // 2] for values in grid.axes))
+    return t_base_hole @ middle.t_hole_cam() @ invert(_mount(settings))
+
+
+def _check_bundled_workspace(
+    settings: Settings, grid: Grid, t_base_hole: np.ndarray, start: np.ndarray
+) -> None:
+    """Before the emulator starts: the arm's reach and the POSCORR envelope around the start."""
+    rsi = settings.rsi
+    mount = _mount(settings)
+    try:
+        check_workspace(
+            grid.viewpoints(),
+            t_base_hole,
+            mount,
+            [kr120_reach, envelope_check(start, rsi.poscorr, rsi.correction_frame)],
+            (start @ mount)[:3, :3],
+        )
+    except GridError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def _emulator_command(
+    settings: Settings, port: int, budget_s: float, out: Path, start: np.ndarray
+) -> list[str]:
+    """The demo's emulator command line, started at ``start`` instead of the paper's pose."""
+    x, y, z, a, b, c = matrix_to_pose(start)
+    start_arg = "--start=" + ",".join(f"{v:.4f}" for v in (x * 1e3, y * 1e3, z * 1e3, a, b, c))
+    cmd = emulator_command(
+        port, budget_s, out, settings.control.cycle_s, settings.rsi.correction_frame
+    )
+    return [start_arg if arg.startswith("--start=") else arg for arg in cmd]
+
+
 async def serve_scan(
     settings: Settings,
     grid: Grid,
     scan: ScanConfig,
     out: Path,
-    bundled: bool,
+    robot_start: np.ndarray | None,
     log_format: LogFormat,
     on_progress: Any,
     connect_timeout_s: float,
     checks: list,
     truth: np.ndarray | None,
 ) -> tuple[RsiScanResult, Service, int | None]:
-    """Serve RSI with the scan driving the service (and the bundled emulator as a subprocess)."""
+    """Serve RSI with the scan driving the service. ``robot_start``: start the bundled emulator
+    there (T_base_tcp, a subprocess on loopback); None: wait for an external robot."""
     tap = ObservationTap(make_vision(settings, log_format))
     service = Service(settings, vision=tap)
     scanner = RsiScanner(
@@ -326,17 +369,11 @@ async def serve_scan(
     emulator = None
     log_file = None
     try:
-        if bundled:
+        if robot_start is not None:
             assert service.local_addr is not None
             n = int(np.prod(grid.shape))
             budget_s = connect_timeout_s + 60.0 + n * (scan.settle_timeout_s + 10.0)
-            cmd = emulator_command(
-                service.local_addr[1],
-                budget_s,
-                out,
-                settings.control.cycle_s,
-                settings.rsi.correction_frame,
-            )
+            cmd = _emulator_command(settings, service.local_addr[1], budget_s, out, robot_start)
             log_file = (out / "emulator.log").open("wb")
             emulator = await asyncio.create_subprocess_exec(*cmd, stdout=log_file, stderr=log_file)
         result = await scanner.run()
@@ -352,6 +389,11 @@ async def serve_scan(
         if log_file is not None:
             log_file.close()
     return result, service, (emulator.returncode if emulator is not None else None)
+
+
+def _mount(settings: Settings) -> np.ndarray:
+    m = settings.camera.mount
+    return pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
 
 
 def _spread(values: list[float]) -> dict[str, float] | None:

@@ -30,9 +30,24 @@ def make_vision(settings: Settings, log_format: LogFormat = "json") -> VisionWor
     factory = None
     if settings.vision.source == "synthetic":
         factory = SyntheticSourceFactory(settings.vision)
+    elif settings.vision.source == "playback":
+        check_recording(settings.vision.playback_file)
     return VisionWorker(
         settings.vision, settings.camera.mount, source_factory=factory, log_format=log_format
     )
+
+
+def check_recording(path: Path | None) -> None:
+    """Open the ``[vision] playback_file`` once here: a recording that is missing or cannot be
+    played would kill the camera worker at every restart while the service ran on blind.
+    ValueError naming the file and the problem."""
+    from fvs_rsi.vision.playback import PlaybackSource  # librealsense: only when playing back
+
+    if path is None:
+        raise ValueError("[vision] source = 'playback' needs playback_file")
+    source = PlaybackSource(path, real_time=False)
+    source.start()
+    source.stop()
 
 
 def make_service(

@@ -17,6 +17,13 @@ would leave the robot unanswered until its RSI timeout.
 
 The robot's Delay D (its count of late answers) is tracked: ``last_delay``, ``max_delay`` and
 ``delay_rises`` (how many packets showed a higher D than the one before).
+
+Packets that never arrived are counted too: the IPOC's step per cycle is learnt as the smallest
+forward step seen, and a NEW IPOC further ahead than that skipped ``missed`` cycles (lost, or
+reordered and still to come). Each such cycle went unanswered on the robot's side.
+
+``new_sequence()`` starts over on the IPOC and Delay sequence (a new RSI session after a long
+silence) while the counters go on.
 """
 
 from __future__ import annotations
@@ -56,6 +63,7 @@ class SessionCounters:
     last_delay: int | None
     max_delay: int | None
     delay_rises: int
+    missed: int = 0
 
 
 class RsiSession:
@@ -75,7 +83,16 @@ class RsiSession:
         self.last_delay: int | None = None
         self.max_delay: int | None = None
         self.delay_rises = 0
+        self.missed = 0  # cycles skipped in the IPOC sequence: packets that never arrived
         self._last_number: int | None = None  # last_ipoc as a number, None if not digits
+        self._ipoc_step: int | None = None  # IPOC units per cycle: the smallest step forward
+
+    def new_sequence(self) -> None:
+        """Forget the IPOC and Delay sequence (a new RSI session); keep the counters."""
+        self.last_ipoc = None
+        self.last_delay = None
+        self._last_number = None
+        self._ipoc_step = None
 
     def on_frame(self, frame: RobotFrame) -> CycleKind:
         """Classify one parsed datagram and count it."""
@@ -115,6 +132,7 @@ class RsiSession:
             last_delay=self.last_delay,
             max_delay=self.max_delay,
             delay_rises=self.delay_rises,
+            missed=self.missed,
         )
 
     def _classify(self, ipoc: str) -> CycleKind:
@@ -126,7 +144,10 @@ class RsiSession:
             return CycleKind.DUPLICATE
         number = int(ipoc) if ipoc.isascii() and ipoc.isdigit() else None
         last_number = self._last_number
-        if number is None or last_number is None or number > last_number:
+        if number is None or last_number is None:
+            return self._advance(ipoc, number)
+        if number > last_number:
+            self._note_step(number - last_number)
             return self._advance(ipoc, number)
         if number == last_number:  # same value, other text ("0357" after "357")
             self.duplicates += 1
@@ -136,6 +157,12 @@ class RsiSession:
             return self._advance(ipoc, number)
         self.stale += 1
         return CycleKind.STALE
+
+    def _note_step(self, step: int) -> None:
+        if self._ipoc_step is None or step < self._ipoc_step:
+            self._ipoc_step = step
+        else:
+            self.missed += step // self._ipoc_step - 1
 
     def _advance(self, ipoc: str, number: int | None = None) -> CycleKind:
         if number is None and ipoc.isascii() and ipoc.isdigit():

@@ -136,27 +136,38 @@ class ServiceCore:
         self._held_hole = t_base_hole
 
     def on_datagram(self, data: bytes, now_s: float) -> Reply | None:
-        if self._last_packet_s is not None and now_s - self._last_packet_s > SESSION_GAP_S:
-            self._new_session()
-        elif self._last_packet_s is None:
-            self.counters.sessions += 1
-        self._last_packet_s = now_s
         try:
             frame = parse_rob(data, self._max_datagram)
         except ProtocolError as err:
-            self.session.on_parse_error(err)
+            # Junk neither starts an RSI session nor keeps one alive (see _note_packet).
+            kind = self.session.on_parse_error(err)
             if err.ipoc is None:
                 self.counters.unanswerable += 1
                 return None
+            if kind is CycleKind.NEW:
+                self.supervisor.robot_stood_still()  # this cycle's answer is zero
             return self._zero_reply(err.ipoc, None)
-        rises = self.session.delay_rises
+        self._note_packet(now_s)
+        seen = (self.session.delay_rises, self.session.missed)
         kind = self.session.on_frame(frame)
-        if self.session.delay_rises > rises:
-            # The robot's Delay D rose: it missed answers and, with HOLDON = 0, stood still.
+        if (self.session.delay_rises, self.session.missed) != seen:
+            # The robot missed answers (its Delay D rose, or its packets never came): with
+            # HOLDON = 0 it applied nothing in those cycles and stands still.
             self.supervisor.robot_stood_still()
         if kind is not CycleKind.NEW or frame.rist is None:
+            if kind is CycleKind.NEW:
+                self.supervisor.robot_stood_still()  # this cycle's answer is zero
             return self._zero_reply(frame.ipoc, None)
         return self._cycle(frame, now_s)
+
+    def _note_packet(self, now_s: float) -> None:
+        """A well-formed robot packet: after a silence longer than SESSION_GAP_S it opens a
+        new RSI session."""
+        if self._last_packet_s is None:
+            self.counters.sessions += 1
+        elif now_s - self._last_packet_s > SESSION_GAP_S:
+            self._new_session()
+        self._last_packet_s = now_s
 
     # -- one new cycle ------------------------------------------------------------------------
     def _cycle(self, frame: RobotFrame, now_s: float) -> Reply:
@@ -299,7 +310,7 @@ class ServiceCore:
         self.supervisor.reset()
         self.servo.reset()
         self._acc_t = np.eye(4)
-        self.session = RsiSession()
+        self.session.new_sequence()
         self.fusion.history.clear()
 
     @property

@@ -19,6 +19,9 @@ In the worker, for each frame:
 
 A crash (an exception in the camera or the detector, or the process killed) ends the process:
 ``alive`` turns False and ``error`` tells why; the service decides what to do (``restart``).
+The other way round, a service process that dies without stopping the worker (SIGKILL, a
+crash) is noticed within a frame: the worker ends too, so it never outlives the service, keeps
+rendering for no one or holds the camera a restarted service needs.
 """
 
 from __future__ import annotations
@@ -229,8 +232,12 @@ def _run(
     detect_s: list[float] = []
     last_summary = time.monotonic()
     ended = False
+    parent = mp.parent_process()  # the service; None only outside a worker process
     try:
         while not stop_event.is_set():
+            if parent is not None and not parent.is_alive():
+                logger.warning("the service process is gone; vision worker ends")
+                break
             handoff.beat(time.monotonic())
 
             def camera_pose() -> CameraPose | None:

@@ -4,6 +4,12 @@ RSI against the bundled emulator that never exceeds the limits."""
 import csv
 import itertools
 import json
+import math
+import socket
+import subprocess
+import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +17,7 @@ import pytest
 from PIL import Image
 
 from fvs_rsi.cli import main
-from fvs_rsi.config import ControlConfig
+from fvs_rsi.config import ControlConfig, ScanConfig
 from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
 from sim import paper_scenario
 
@@ -121,17 +127,17 @@ def test_bad_scan_config_exits_2(tmp_path, capsys, toml: str, message: str) -> N
     assert not (tmp_path / "o").exists()
 
 
-# -- through RSI, against the bundled emulator ---------------------------------------------------
+# -- through RSI ---------------------------------------------------------------------------------
 FAST = """
 [control]
 beta_p = 0.01   # 0.4 s exponential tail instead of the paper's 4 s: a short test
 beta_r = 0.01
 
 [scan]
-d_m = [0.85, 0.9, 0.05]
+d_m = [0.8, 0.9, 0.1]
 l_m = [0.0, 0.0, 0.1]
 theta_deg = [0.0, 0.0, 10.0]
-phi_deg = [0.0, 0.0, 10.0]
+phi_deg = [0.0, 10.0, 10.0]
 frames = 3
 """
 
@@ -158,12 +164,26 @@ def test_through_rsi_scans_a_small_grid_within_the_limits(tmp_path) -> None:
     assert main([*QUIET, "scan", "--through-rsi", "--config", str(cfg), "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["mode"] == "through-rsi" and s["completed"] is True and s["problem"] is None
-    assert s["viewpoints"] == 2 and s["emulator_exit_code"] == 0
-    assert s["hole_localisation_error_mm"] < 3.0
-    assert s["arrival_error_mm"]["max"] < 5.0 and s["arrival_error_deg"]["max"] < 0.5
+    assert s["viewpoints"] == 4 and s["emulator_exit_code"] == 0
+    assert s["hole_localisation_error_mm"] < 3.0 and s["hole_localisation_error_deg"] < 0.5
+    # Arrived = |e| <= settle_m (2 mm) against the localised hole: within 2 mm of the viewpoint
+    # and, with p2 one axis_length (0.1 m) along the axis, atan(2/100) = 1.15° of its axis;
+    # against the truth, plus the localisation's own error: its centre, and its axis swinging
+    # the viewpoint about the hole by up to d·angle (and the summary's 0.01 rounding).
+    settle_m, axis_m = ScanConfig().settle_m, ControlConfig().axis_length
+    swing_mm = 0.9e3 * math.radians(s["hole_localisation_error_deg"])
+    assert s["arrival_error_mm"]["max"] <= (
+        settle_m * 1e3 + s["hole_localisation_error_mm"] + swing_mm + 0.02
+    )
+    assert s["arrival_error_deg"]["max"] <= (
+        math.degrees(math.atan(settle_m / axis_m)) + s["hole_localisation_error_deg"] + 0.02
+    )
     table = rows(out)
-    assert [r["d_m"] for r in table] == ["0.85", "0.9"]
-    assert all(r["attempts"] == "3" and r["found"] == "3" for r in table)
+    assert [(r["d_m"], r["phi_deg"]) for r in table] == [
+        ("0.8", "0"), ("0.8", "10"), ("0.9", "0"), ("0.9", "10")
+    ]  # fmt: skip
+    assert all(r["attempts"] == "3" for r in table)
+    assert sum(int(r["found"]) for r in table) >= 11  # the hole is in plain view everywhere
     assert all(float(r["position_error_max_mm"]) < 3.0 for r in table)
     # Never faster than the servo's limits, as the robot was told to move (RSol).
     ctl = ControlConfig()
@@ -176,16 +196,79 @@ def test_through_rsi_scans_a_small_grid_within_the_limits(tmp_path) -> None:
     assert s["emulator_max_flange_step_mm"] <= 0.2 + wire_mm
 
 
-def test_through_rsi_refuses_a_grid_outside_the_envelope_before_moving(tmp_path, capsys) -> None:
-    # From the paper's start (0.9 m) to 0.3 m is about 0.53 m along base X: beyond +-0.5 m.
-    cfg = tmp_path / "near.toml"
-    cfg.write_text(FAST.replace("d_m = [0.85, 0.9, 0.05]", "d_m = [0.3, 0.3, 0.1]"))
+def test_bundled_robot_refuses_a_grid_beyond_the_envelope_before_starting(tmp_path, capsys) -> None:
+    # The emulator would start at the middle viewpoint (d = 0.3 m): 1.5 m is 1.2 m away.
+    cfg = tmp_path / "far.toml"
+    cfg.write_text(FAST.replace("d_m = [0.8, 0.9, 0.1]", "d_m = [0.3, 1.5, 1.2]"))
     out = tmp_path / "out"
-    args = [*QUIET, "scan", "--through-rsi", "--config", str(cfg), "--out", str(out)]
-    assert main(args) == 2
+    assert main([*QUIET, "scan", "--through-rsi", "--config", str(cfg), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("fvs-rsi scan: outside the robot's workspace: viewpoint d = 1.5 m")
+    assert "outside the POSCORR limits -500..500 mm ([rsi.poscorr])" in err[0]
+    assert not out.exists()
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def start_robot_once_served(port: int, trajectory: Path, started: list) -> None:
+    """The "external" robot: the emulator at the paper's start, once the service holds the port."""
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            try:
+                sock.bind(("127.0.0.1", port))
+            except OSError:
+                break  # the service is serving
+        time.sleep(0.05)
+    start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
+    started.append(
+        subprocess.Popen(
+            [sys.executable, "-m", "sim", "--sensor", f"127.0.0.1:{port}", f"--start={start}",
+             "--duration", "60", "--trajectory", str(trajectory), "--quiet"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+    )  # fmt: skip
+
+
+def test_external_robot_is_refused_at_its_start_before_moving(tmp_path, capsys) -> None:
+    # The paper's start sees the hole from 0.9 m, 0.42 m to the side of its axis: a viewpoint
+    # 0.3 m in front of the hole is about 0.53 m away along base X, beyond the +-0.5 m envelope.
+    port = free_udp_port()
+    hole = paper_scenario.hole_pose_config()
+    cfg = tmp_path / "cell.toml"
+    cfg.write_text(
+        FAST.replace("d_m = [0.8, 0.9, 0.1]", "d_m = [0.3, 0.3, 0.1]")
+        + f"""
+[rsi]
+host = "127.0.0.1"
+port = {port}
+allowed_robots = ["127.0.0.1"]
+
+[camera.mount]
+x = 0.08
+b = 90.0
+
+[vision.synthetic.hole]
+"""
+        + "".join(f"{k} = {getattr(hole, k)!r}\n" for k in "xyzabc")
+    )
+    trajectory = tmp_path / "robot.csv"
+    started: list = []
+    robot = threading.Thread(target=start_robot_once_served, args=(port, trajectory, started))
+    robot.start()
+    args = [*QUIET, "scan", "--through-rsi", "--robot-external", "--config", str(cfg)]
+    try:
+        assert main([*args, "--out", str(tmp_path / "out"), "--connect-timeout", "20"]) == 2
+    finally:
+        robot.join()
+        assert started[0].wait(10) == 0  # the robot was told Stop = 1 and left cleanly
     last = capsys.readouterr().err.strip().splitlines()[-1]
     assert last.startswith("fvs-rsi scan: outside the robot's workspace: viewpoint d = 0.3 m")
-    assert "outside the POSCORR limits -500..500 mm ([rsi.poscorr])" in last
-    mm, deg = camera_steps(out / "emulator_trajectory.csv")
+    assert "needs a correction of" in last and "in X, outside the POSCORR limits" in last
+    mm, deg = camera_steps(trajectory)
     assert len(mm) > 50 and mm.max() < 1e-6 and deg.max() < 1e-6  # served, never moved
-    assert not (out / "scan.csv").exists()

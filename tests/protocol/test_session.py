@@ -76,3 +76,28 @@ def test_counters_snapshot_is_frozen_and_current() -> None:
 def test_restart_window_must_be_positive() -> None:
     with pytest.raises(ValueError):
         RsiSession(restart_window=0)
+
+
+def test_skipped_ipocs_are_counted_as_missed_cycles() -> None:
+    session = RsiSession()
+    # Step 4 learnt from the first pair; 112 -> 120 skips one cycle, 120 -> 136 three; a
+    # reordered straggler (116) is stale, not a missed cycle found again.
+    kinds(session, ["100", "104", "108", "112", "120", "116", "136", "136"])
+    assert session.missed == 4 and session.stale == 1 and session.counters.missed == 4
+    # A first pair that straddles a loss teaches 8; the next true step corrects it.
+    late_start = RsiSession()
+    kinds(late_start, ["0", "8", "12", "20"])
+    assert late_start.missed == 1
+
+
+def test_new_sequence_forgets_the_ipocs_and_keeps_the_counts() -> None:
+    session = RsiSession()
+    kinds(session, ["1000200", "1000204", "1000204"])
+    session.on_frame(RobotFrame(ipoc="1000208", delay=3))
+    session.new_sequence()
+    # The next RSI session counts from a lower IPOC (within the restart window): new, not stale;
+    # and its Delay is not compared with the old session's.
+    assert kinds(session, ["1000000"]) == [NEW]
+    session.on_frame(RobotFrame(ipoc="1000004", delay=1))
+    assert session.delay_rises == 0 and session.missed == 0
+    assert (session.packets, session.duplicates, session.stale) == (6, 1, 0)

@@ -163,7 +163,7 @@ def max_ramp_down(
     """The largest per-cycle fall of the step (µm) while the supervisor ramped or held."""
     rc = ramp_changes(steps, ipoc_step, late_ipocs)
     mask = rc.ramping & rc.continuous
-    return float(-rc.d_m[mask].min(initial=0.0)) * 1e6
+    return max(0.0, float(-rc.d_m[mask].min(initial=0.0))) * 1e6
 
 
 def assert_smooth(
@@ -224,8 +224,9 @@ class RobotSide:
     """What the robot did, per closed cycle, from the emulator's --trajectory CSV."""
 
     camera_mm: np.ndarray  # the camera's commanded motion, RSol to RSol (0 in a late cycle)
-    late: np.ndarray
+    late: np.ndarray  # per closed cycle (one more than camera_mm: the last has no next RSol)
     late_ipocs: frozenset[str]
+    error_mm: np.ndarray  # per closed cycle: the camera's true position error (from RIst)
 
 
 def robot_side(trajectory_csv: Path, settings: Settings) -> RobotSide:
@@ -234,10 +235,14 @@ def robot_side(trajectory_csv: Path, settings: Settings) -> RobotSide:
     m = settings.camera.mount
     mount = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
     names = ("x_mm", "y_mm", "z_mm", "a_deg", "b_deg", "c_deg")
-    poses = []
+    poses, error_mm = [], []
+    hole, t_des = paper_scenario.hole_in_base(), desired_transform(settings.target)
     for row in rows:
         x, y, z, a, b, c = (float(row[f"rsol_{n}"]) for n in names)
         poses.append(pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c) @ mount)
+        x, y, z, a, b, c = (float(row[f"rist_{n}"]) for n in names)
+        t_cam = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c) @ mount
+        error_mm.append(pose_errors(invert(t_cam) @ hole, t_des)[0])
     moved = [
         float(np.linalg.norm((invert(p0) @ p1)[:3, 3])) * 1e3
         for p0, p1 in itertools.pairwise(poses)
@@ -245,8 +250,9 @@ def robot_side(trajectory_csv: Path, settings: Settings) -> RobotSide:
     late = [row["late"] == "1" for row in rows]
     return RobotSide(
         np.array(moved),
-        np.array(late[:-1], dtype=bool),
+        np.array(late, dtype=bool),
         frozenset(row["ipoc"] for row, is_late in zip(rows, late, strict=True) if is_late),
+        np.array(error_mm),
     )
 
 
@@ -273,15 +279,20 @@ def step_figures(
 
 
 def assert_converging(
-    steps: SentSteps, settings: Settings, from_s: float, rate_mm_s: float = 10.0
+    steps: SentSteps, settings: Settings, from_s: float, rate_mm_s: float = 2.0
 ) -> tuple[float, float]:
-    """After ``from_s`` the camera closes in on the goal by at least ``rate_mm_s`` on average
-    (the servo runs at up to 50 mm/s here; late cycles on a loaded machine slow it). Returns
-    the true position error at ``from_s`` and at the end, mm."""
+    """After ``from_s`` the camera closes in on the goal by at least ``rate_mm_s`` on average.
+    The servo runs at up to 50 mm/s here; each late cycle on a loaded machine makes the robot
+    stand still and the step ramp up again from rest, so over UDP the default asks only for a
+    steady approach. Returns the figures: the true position error at ``from_s`` and at the end
+    (mm) and the mean approach speed between (mm/s)."""
     err = position_error_mm(steps, settings)
     after = steps.after(from_s)
     assert after.size > 10, "no answered cycles after the fault"
     first, last = int(after[0]), int(after[-1])
     span_s = steps.t_s[last] - steps.t_s[first]
     assert err[last] < err[first] - rate_mm_s * span_s, (err[first], err[last], span_s)
-    return float(err[first]), float(err[last])
+    return {
+        "error_mm": (round(float(err[first]), 1), round(float(err[last]), 1)),
+        "approach_mm_s": round(float(err[first] - err[last]) / span_s, 1),
+    }

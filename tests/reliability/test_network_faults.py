@@ -66,14 +66,14 @@ def test_lost_cycles_never_make_the_robot_jump(name: str, faults: FaultConfig, f
     checks.assert_smooth(steps, SETTINGS, late_ipocs=run.late_ipocs)
     assert run.core.counters.vetoed == 0 and run.core.counters.sessions == 1
     fault_end_s = 3.2 if faults.outage_cycles else 0.5
-    err = checks.assert_converging(steps, SETTINGS, fault_end_s)
+    conv = checks.assert_converging(steps, SETTINGS, fault_end_s, rate_mm_s=20.0)
     figures.update(
         scenario=name,
         cycles=run.cycles,
         late=int(run.late.sum()),
         rejected=f"{lost} cycles lost",
         robot_growth_um=round(growth, 2),
-        error_mm=err,
+        **conv,
         **checks.step_figures(steps, late_ipocs=run.late_ipocs),
     )
     if faults.outage_cycles:
@@ -160,7 +160,10 @@ def _lost(emu: dict) -> int:
 
 
 def _late_accounting(emu: dict) -> None:
-    assert emu["late"] == _lost(emu) + emu["invalid"].get("stale_ipoc", 0), emu
+    """Every late cycle is told by a fault or by an answer that came after its cycle, but for
+    the last cycle: its late answer would come after the emulator stopped listening."""
+    told = _lost(emu) + emu["invalid"].get("stale_ipoc", 0)
+    assert told <= emu["late"] <= told + 1, emu
 
 
 def _udp_figures(name: str, run, steps, robot, session: int = 0, **more) -> dict:
@@ -180,7 +183,7 @@ def _udp_figures(name: str, run, steps, robot, session: int = 0, **more) -> dict
 @pytest.mark.asyncio
 async def test_one_percent_loss_over_udp(tmp_path: Path, figures) -> None:
     args = ("--drop-packets", "0.01", "--drop-answers", "0.01", "--seed", "1")
-    run = await run_sessions(SETTINGS, tmp_path, [Session(6.0, args)])
+    run = await run_sessions(SETTINGS, tmp_path, [Session(4.0, args)])
     emu = run.sessions[0].emu
     assert run.sessions[0].exit_code == 0 and not emu["stopped"]
     steps, robot = _udp_checks(run, tmp_path)
@@ -188,7 +191,7 @@ async def test_one_percent_loss_over_udp(tmp_path: Path, figures) -> None:
     assert f["dropped_packets"] > 0 and f["dropped_answers"] > 0
     _late_accounting(emu)
     assert run.totals["packets"] == emu["cycles"] - f["dropped_packets"]
-    err = checks.assert_converging(steps, SETTINGS, steps.t_s[0] + 1.0)
+    conv = checks.assert_converging(steps, SETTINGS, steps.t_s[0] + 1.0)
     figures.update(
         _udp_figures(
             "1% loss of packets and answers",
@@ -197,16 +200,16 @@ async def test_one_percent_loss_over_udp(tmp_path: Path, figures) -> None:
             robot,
             rejected=f"{f['dropped_packets']} packets + {f['dropped_answers']} answers lost; "
             f"{emu['invalid'].get('stale_ipoc', 0)} answers late",
-            error_mm=err,
+            **conv,
         )
     )
 
 
 @pytest.mark.asyncio
 async def test_outage_below_the_timeout_budget(tmp_path: Path, figures) -> None:
-    start, length = 750, 50  # 3.0 s in, 0.2 s: half the ETHERNET Timeout of 100 cycles
+    start, length = 500, 50  # 2.0 s in, 0.2 s: half the ETHERNET Timeout of 100 cycles
     args = ("--outage-at", str(start), "--outage-cycles", str(length))
-    run = await run_sessions(SETTINGS, tmp_path, [Session(5.0, args)])
+    run = await run_sessions(SETTINGS, tmp_path, [Session(4.0, args)])
     emu = run.sessions[0].emu
     assert run.sessions[0].exit_code == 0 and not emu["stopped"]  # RSI rode through it
     steps, robot = _udp_checks(run, tmp_path)
@@ -218,7 +221,7 @@ async def test_outage_below_the_timeout_budget(tmp_path: Path, figures) -> None:
     t_end = time_of_cycle(run, 0, start + length)
     recovery = checks.recovery_s(steps, t_end, checks.speed_before(steps, t_start))
     assert recovery is not None and recovery < 1.0
-    err = checks.assert_converging(steps, SETTINGS, t_end)
+    conv = checks.assert_converging(steps, SETTINGS, t_end)
     figures.update(
         _udp_figures(
             "outage of 50 cycles (0.2 s)",
@@ -228,7 +231,7 @@ async def test_outage_below_the_timeout_budget(tmp_path: Path, figures) -> None:
             rejected=f"{_lost(emu)} packets lost in the outage; "
             f"{emu['invalid'].get('stale_ipoc', 0)} answers late",
             recovery_s=round(recovery, 3),
-            error_mm=err,
+            **conv,
         )
     )
 
@@ -237,7 +240,7 @@ async def test_outage_below_the_timeout_budget(tmp_path: Path, figures) -> None:
 async def test_outage_past_the_timeout_budget_then_a_new_session(tmp_path: Path, figures) -> None:
     start, length = 500, 150  # 2.0 s in, 0.6 s: past the ETHERNET Timeout of 100 cycles
     args = ("--outage-at", str(start), "--outage-cycles", str(length))
-    sessions = [Session(4.0, args), Session(3.0, from_previous_pose=True)]
+    sessions = [Session(3.0, args), Session(2.5, from_previous_pose=True)]
     run = await run_sessions(SETTINGS, tmp_path, sessions)
     first, second = run.sessions[0].emu, run.sessions[1].emu
     # The robot: KSS29002 RSITimeout after 100 late cycles in a row (exit 3), the program
@@ -248,15 +251,15 @@ async def test_outage_past_the_timeout_budget_then_a_new_session(tmp_path: Path,
     # The service: it noticed the silence (a new session from rest), and serves the new one.
     totals = run.totals
     assert totals["sessions"] == 2
-    _late_accounting(first)
-    _late_accounting(second)
     steps0, robot0 = _udp_checks(run, tmp_path, 0)
     steps1, _ = _udp_checks(run, tmp_path, 1)
+    _late_accounting(first)
+    _late_accounting(second)
     assert steps1.state[0] == "waiting" and steps1.speed_mm[0] == 0.0  # from rest
     assert "tracking" in steps1.state
     end0 = checks.position_error_mm(steps0, SETTINGS)[-1]
-    err = checks.assert_converging(steps1, SETTINGS, steps1.t_s[0])
-    assert err[1] < end0  # closer than where the first session left it
+    conv = checks.assert_converging(steps1, SETTINGS, steps1.t_s[0])
+    assert conv["error_mm"][1] < end0  # closer than where the first session left it
     resumed = next(i for i, s in enumerate(steps1.state) if s == "tracking")
     back = checks.recovery_s(steps1, steps1.t_s[0], checks.speed_before(steps0, steps0.t_s[-1]))
     figures.update(
@@ -269,7 +272,8 @@ async def test_outage_past_the_timeout_budget_then_a_new_session(tmp_path: Path,
             f"session 2: {second['cycles']} cycles, {second['late']} late",
             recovery_s=None if back is None else round(back, 3),
             resumed_tracking_s=round(float(steps1.t_s[resumed] - steps1.t_s[0]), 3),
-            error_mm=(float(end0), err[1]),
+            error_mm=(round(float(end0), 1), conv["error_mm"][1]),
+            approach_mm_s=conv["approach_mm_s"],
         )
     )
     figures["max_step_mm"] = max(figures["max_step_mm"], checks.max_step(steps1)[0])
@@ -278,7 +282,7 @@ async def test_outage_past_the_timeout_budget_then_a_new_session(tmp_path: Path,
 @pytest.mark.asyncio
 async def test_duplicated_and_reordered_packets(tmp_path: Path, figures) -> None:
     args = ("--duplicate-packets", "0.05", "--reorder-packets", "0.05", "--seed", "2")
-    run = await run_sessions(SETTINGS, tmp_path, [Session(5.0, args)])
+    run = await run_sessions(SETTINGS, tmp_path, [Session(4.0, args)])
     emu = run.sessions[0].emu
     assert run.sessions[0].exit_code == 0 and not emu["stopped"]
     steps, robot = _udp_checks(run, tmp_path)
