@@ -19,8 +19,9 @@ The robot's Delay D (its count of late answers) is tracked: ``last_delay``, ``ma
 ``delay_rises`` (how many packets showed a higher D than the one before).
 
 Packets that never arrived are counted too: the IPOC's step per cycle is learnt as the smallest
-forward step seen, and a NEW IPOC further ahead than that skipped ``missed`` cycles (lost, or
-reordered and still to come). Each such cycle went unanswered on the robot's side.
+forward step seen, and a NEW IPOC further ahead than that (but within ``restart_window``)
+skipped ``missed`` cycles (lost, or reordered and still to come). Each such cycle went
+unanswered on the robot's side.
 
 ``new_sequence()`` starts over on the IPOC and Delay sequence (a new RSI session after a long
 silence) while the counters go on.
@@ -159,6 +160,8 @@ class RsiSession:
         return CycleKind.STALE
 
     def _note_step(self, step: int) -> None:
+        if step > self.restart_window:  # not lost packets: another sequence (cf. restarts)
+            return
         if self._ipoc_step is None or step < self._ipoc_step:
             self._ipoc_step = step
         else:

@@ -140,12 +140,15 @@ class ServiceCore:
             frame = parse_rob(data, self._max_datagram)
         except ProtocolError as err:
             # Junk neither starts an RSI session nor keeps one alive (see _note_packet).
+            restarts = self.session.restarts
             kind = self.session.on_parse_error(err)
             if err.ipoc is None:
                 self.counters.unanswerable += 1
                 return None
-            if kind is CycleKind.NEW:
-                self.supervisor.robot_stood_still()  # this cycle's answer is zero
+            if kind is CycleKind.NEW and self.session.restarts == restarts:
+                # The robot's next cycle, answered with zero: it stands still in it. (An IPOC
+                # from another sequence is junk from elsewhere, not the robot's cycle.)
+                self.supervisor.robot_stood_still()
             return self._zero_reply(err.ipoc, None)
         self._note_packet(now_s)
         seen = (self.session.delay_rises, self.session.missed)

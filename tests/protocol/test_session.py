@@ -88,6 +88,10 @@ def test_skipped_ipocs_are_counted_as_missed_cycles() -> None:
     late_start = RsiSession()
     kinds(late_start, ["0", "8", "12", "20"])
     assert late_start.missed == 1
+    # A jump ahead beyond the restart window is another sequence, not lost packets.
+    jump = RsiSession(restart_window=1000)
+    kinds(jump, ["100", "104", "5000104", "5000108"])
+    assert jump.missed == 0
 
 
 def test_new_sequence_forgets_the_ipocs_and_keeps_the_counts() -> None:
