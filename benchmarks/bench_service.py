@@ -8,9 +8,11 @@ Per run (default 3 runs, medians printed at the end):
   service in this process on uvloop, the synthetic D435 in its worker process) on the paper's
   move.
 Answer time as the emulator sees it (its send -> the matching answer), p50/p99/p99.9/max, and
-late cycles. Targets: 0 late cycles in 15,000; service p99 <= 3x the echo's p99; max < 2 ms.
+late cycles. By default all of it runs at SCHED_FIFO where permitted (echo and service 10, the
+emulator 20), as a cell would run it; --realtime-priority 0 measures the default scheduler.
+Targets: 0 late cycles in 15,000; service p99 <= 3x the echo's p99; max < 2 ms.
 
-    python benchmarks/bench_service.py [--seconds 60] [--runs 3]
+    python benchmarks/bench_service.py [--seconds 60] [--runs 3] [--realtime-priority 10]
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import uvloop
 
 from fvs_rsi.commands.demo import demo_settings, emulator_command, run_demo
 from fvs_rsi.logs import configure_logging
+from fvs_rsi.realtime import realtime_priority
 
 _IPOC = re.compile(rb"<IPOC>(\d+)</IPOC>")
 _ANSWER = (
@@ -49,24 +52,27 @@ class _Echo(asyncio.DatagramProtocol):
             self.transport.sendto(_ANSWER % m.group(1), addr)  # type: ignore[attr-defined]
 
 
-def _echo_server(conn: Connection) -> None:
+def _echo_server(conn: Connection, priority: int) -> None:
     async def serve() -> None:
         loop = asyncio.get_running_loop()
         transport, _ = await loop.create_datagram_endpoint(_Echo, local_addr=("127.0.0.1", 0))
         conn.send(transport.get_extra_info("sockname")[1])
         await asyncio.Event().wait()
 
-    uvloop.run(serve())
+    with realtime_priority(priority):
+        uvloop.run(serve())
 
 
-def floor_run(seconds: float, out: Path) -> dict:
+def floor_run(seconds: float, out: Path, priority: int) -> dict:
+    """The emulator against the bare echo, both at the priorities the service run gets."""
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
-    proc = ctx.Process(target=_echo_server, args=(child,), daemon=True)
+    proc = ctx.Process(target=_echo_server, args=(child, priority), daemon=True)
     proc.start()
     try:
         port = parent.recv()
-        cmd = emulator_command(port, seconds, out, 0.004, "base")
+        extra = ("--realtime-priority", str(priority + 10)) if priority > 0 else ()
+        cmd = emulator_command(port, seconds, out, 0.004, "base", extra_args=extra)
         subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     finally:
         proc.terminate()
@@ -74,8 +80,8 @@ def floor_run(seconds: float, out: Path) -> dict:
     return json.loads((out / "emulator_summary.json").read_text())
 
 
-def service_run(seconds: float, fps: int, out: Path) -> dict:
-    settings = demo_settings(fps=fps)
+def service_run(seconds: float, fps: int, out: Path, priority: int) -> dict:
+    settings = demo_settings(fps=fps, realtime_priority=priority)
     demo = uvloop.run(run_demo(settings, seconds, out))
     emu = dict(demo.emulator_summary)
     emu["service_answer_us"] = demo.service.totals()["answer_us"]
@@ -94,6 +100,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=10,
+        help="SCHED_FIFO for echo/service (emulator +10) where permitted; 0 = off",
+    )
     args = parser.parse_args()
     configure_logging("json", "warning")
     results: dict[str, list[dict]] = {"echo": [], "service 30fps": [], "service 90fps": []}
@@ -103,9 +115,10 @@ def main() -> None:
                 out = Path(tmp) / f"{run}-{name.replace(' ', '-')}"
                 out.mkdir()
                 if name == "echo":
-                    emu = floor_run(args.seconds, out)
+                    emu = floor_run(args.seconds, out, args.realtime_priority)
                 else:
-                    emu = service_run(args.seconds, int(name.split()[1][:2]), out)
+                    fps = int(name.split()[1][:2])
+                    emu = service_run(args.seconds, fps, out, args.realtime_priority)
                 results[name].append(emu)
                 print(f"run {run + 1}: {_row(name, emu)}", flush=True)
     print("\nmedians of", args.runs, "runs:")
