@@ -19,6 +19,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +41,8 @@ from fvs_rsi.scan.offline import run_offline
 from fvs_rsi.scan.plots import plot_scan
 from fvs_rsi.scan.recommend import recommend
 from fvs_rsi.scan.report import summary_dict, target_toml, write_csv, write_summary
-from fvs_rsi.scan.through_rsi import ObservationTap, RsiScanner, RsiScanResult
-from fvs_rsi.scan.workspace import check_workspace, envelope_check
+from fvs_rsi.scan.through_rsi import ObservationTap, ProgressCallback, RsiScanner, RsiScanResult
+from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
 from fvs_rsi.service.runner import Service
 from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
 
@@ -106,10 +107,10 @@ def scan_config(base: ScanConfig, args: argparse.Namespace) -> ScanConfig:
             raise CommandError(f"--{flag}: need three finite values MIN,MAX,STEP, got {text!r}")
         values[key] = triple
         flag_of[key] = f"--{flag}"
-    for flag, key in (("frames", "frames"), ("min_success", "min_success")):
-        if getattr(args, flag) is not None:
-            values[key] = getattr(args, flag)
-            flag_of[key] = "--" + flag.replace("_", "-")
+    for key in ("frames", "min_success"):
+        if getattr(args, key) is not None:
+            values[key] = getattr(args, key)
+            flag_of[key] = "--" + key.replace("_", "-")
     try:
         return ScanConfig.model_validate(values)
     except ValidationError as exc:
@@ -135,16 +136,17 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     console = Console(stderr=True)
     n = int(np.prod(grid.shape))
-    mode = ("through RSI, " + ("bundled emulator" if bundled else "external robot")) if (
-        args.through_rsi
-    ) else "offline, synthetic D435"  # fmt: skip
     start = None  # the bundled emulator's start pose
     if not args.through_rsi:
+        mode = "offline, synthetic D435"
         _check_offline_workspace(settings, grid)
     elif bundled:
+        mode = "through RSI, bundled emulator"
         truth = SyntheticViewpointCamera(settings.vision).t_base_hole()  # the paper's scene
         start = _bundled_start(settings, grid, truth)
         _check_bundled_workspace(settings, grid, truth, start)
+    else:
+        mode = "through RSI, external robot"  # its workspace is checked once it has started
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -245,7 +247,7 @@ def _scan_through_rsi(
     truth = None
     if settings.vision.source == "synthetic":  # the synthetic camera renders this scene
         truth = SyntheticViewpointCamera(settings.vision).t_base_hole()
-    checks = [kr120_reach] if bundled else []  # the emulator's BASE is its root, no tool
+    checks: list[TcpCheck] = [kr120_reach] if bundled else []  # emulator: BASE = root, no tool
     with _progress_bar(console) as progress:
         task = progress.add_task("starting", total=int(np.prod(grid.shape)))
 
@@ -304,8 +306,9 @@ def _scan_through_rsi(
 
 def _bundled_start(settings: Settings, grid: Grid, t_base_hole: np.ndarray) -> np.ndarray:
     """Where the bundled emulator starts (T_base_tcp): the camera at the grid's middle
-    viewpoint, as a user would jog a real robot to look at the hole before a scan; the moves
-    then stay inside the POSCORR envelope around the start wherever the grid reaches."""
+    viewpoint, as a user would jog a real robot to look at the hole before a scan. The moves
+    then reach half the grid's span each way, not all of it, from the start (the POSCORR
+    envelope around the start is checked before the emulator starts)."""
     middle = Viewpoint(*(values[(len(values) - 1) // 2] for values in grid.axes))
     return t_base_hole @ middle.t_hole_cam() @ invert(_mount(settings))
 
@@ -347,9 +350,9 @@ async def serve_scan(
     out: Path,
     robot_start: np.ndarray | None,
     log_format: LogFormat,
-    on_progress: Any,
+    on_progress: ProgressCallback | None,
     connect_timeout_s: float,
-    checks: list,
+    checks: Sequence[TcpCheck],
     truth: np.ndarray | None,
 ) -> tuple[RsiScanResult, Service, int | None]:
     """Serve RSI with the scan driving the service. ``robot_start``: start the bundled emulator

@@ -38,9 +38,12 @@ from fvs_rsi.protocol.session import CycleKind, RsiSession
 # network outage past the Timeout budget): the next packet starts a new one from rest.
 SESSION_GAP_S = 0.5
 
-# The wire carries 4 decimals; values are cut toward zero to that grid *before* the last check,
-# so what is checked is exactly what is sent and rounding can never push a step over a limit.
-_WIRE_QUANTUM = 1e-4
+# The wire carries 4 decimals (0.1 µm, 1e-4°). Values are put on that grid *before* the last
+# check, so what is checked is exactly what is sent. What the grid leaves out is carried into the
+# next cycle's values (error feedback) rather than dropped: with β' = 0.001 the servo's tail
+# steps fall below one quantum once the error is under 0.1 mm / 0.1°, and dropping them would
+# stall the approach there.
+_WIRE_DECIMALS = 4
 
 _ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -104,6 +107,7 @@ class ServiceCore:
         self.counters = CoreCounters()
         # The correction summed since the session started, as the robot's POSCORR sums it.
         self._acc_t = np.eye(4)
+        self._wire_rest = [0.0] * 6  # what the wire's grid left out of the last RKorr, mm/deg
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
         self.last_vision_age_s: float | None = None
@@ -242,6 +246,7 @@ class ServiceCore:
         fit, as sent on the wire.
         """
         if not (dp_m.any() or drot_rad.any()):
+            self._wire_rest = [0.0] * 6  # holding still: nothing left over is owed
             return _ZERO_KORR
         limit_mm = self._max_step_m * 1e3
         scale = 1.0
@@ -249,7 +254,8 @@ class ServiceCore:
             dxyz_mm, dabc_deg = camera_step_to_rkorr(
                 dp_m * scale, drot_rad * scale, t_base_tcp, self._t_tcp_cam, self._frame
             )
-            korr = CartesianPose(*(_to_quantum(v) for v in (*dxyz_mm, *dabc_deg)))
+            wanted = [v + r for v, r in zip((*dxyz_mm, *dabc_deg), self._wire_rest, strict=True)]
+            korr = CartesianPose(*(round(v, _WIRE_DECIMALS) for v in wanted))
             camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
             tcp_mm = math.hypot(korr.x_mm, korr.y_mm, korr.z_mm)
             worst = max(camera_mm / limit_mm, tcp_mm / limit_mm, step_deg / self._max_step_deg)
@@ -257,11 +263,13 @@ class ServiceCore:
                 c = self.counters
                 c.max_step_mm = max(c.max_step_mm, camera_mm, tcp_mm)
                 c.max_step_deg = max(c.max_step_deg, step_deg)
+                self._wire_rest = [w - k for w, k in zip(wanted, korr.as_tuple(), strict=True)]
                 return korr
             if not math.isfinite(worst):
                 break
             scale *= 0.999 / worst  # 0.1 % under the limit leaves room for the wire's rounding
         self.counters.vetoed += 1
+        self._wire_rest = [0.0] * 6
         return _ZERO_KORR
 
     def _camera_motion(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> tuple[float, float]:
@@ -313,17 +321,10 @@ class ServiceCore:
         self.supervisor.reset()
         self.servo.reset()
         self._acc_t = np.eye(4)
+        self._wire_rest = [0.0] * 6
         self.session.new_sequence()
         self.fusion.history.clear()
 
     @property
     def state(self) -> State:
         return self.supervisor.state
-
-
-def _to_quantum(value: float) -> float:
-    """Cut toward zero onto the wire's 4-decimal grid (never rounds a magnitude up)."""
-    if not math.isfinite(value):
-        return value
-    q = math.trunc(value / _WIRE_QUANTUM) * _WIRE_QUANTUM
-    return round(q, 4)

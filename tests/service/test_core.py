@@ -91,9 +91,11 @@ def goal_errors(t_base_tcp: np.ndarray, s: Settings) -> tuple[float, float]:
 def test_closed_loop_reaches_the_goal_within_the_limits(frame: str) -> None:
     s = settings(rsi={"correction_frame": frame})
     core = ServiceCore(s)
-    t, steps = run_loop(core, int(30 / CYCLE_S), frame)
+    t, steps = run_loop(core, int(40 / CYCLE_S), frame)
     pos_mm, axis_deg = goal_errors(t, s)
-    assert pos_mm < 3.0 and axis_deg < 0.3  # paper-notes: ~3 mm / 0.2° left at 20 s, less at 30 s
+    # The paper's criterion, reached at ~24 s on ideal measurements. The tail's steps are far
+    # below the wire's 4 decimals by then: they must not be lost to its rounding.
+    assert pos_mm < 1.0 and axis_deg < 0.1
     max_mm = max(st[0] for st in steps) * 1e3
     max_deg = max(st[1] for st in steps)
     assert max_mm <= 0.2 + 1e-9 and max_deg <= 0.16 + 1e-9
