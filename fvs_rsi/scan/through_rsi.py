@@ -8,7 +8,7 @@ two ServiceCore hooks: ``hold_hole`` (servo on a fixed hole pose in BASE) and ``
 1. Wait for the robot's packets. Meanwhile the service answers zero corrections: the camera's
    observations reach the scan, not the servo (``ObservationTap``), so it has no hole pose.
 2. Localise the hole: the first ``LOCALISE_FRAMES`` good detections, each moved into BASE with
-   the RIst at its capture time, averaged (centre: the mean; axis: the normalised mean).
+   the RIst at its capture time, combined (component-wise medians of centre and axis).
 3. Check the workspace from there: every viewpoint's TCP pose inside the POSCORR envelope
    around the start, and whatever else the caller checks (the arm's reach). A refusal
    (GridError) ends the scan here, before anything has moved.
@@ -139,7 +139,7 @@ class RsiScanner:
     async def run(self) -> RsiScanResult:
         """Every viewpoint measured, or the results so far and why it stopped. GridError when
         the workspace check refuses the grid (nothing has moved then)."""
-        out = self._result
+        out = self._result = RsiScanResult({}, None, None, [], [])
         try:
             await self._wait_for_robot()
             out.t_base_hole, t_base_tcp_start = await self._localise()
@@ -197,8 +197,10 @@ class RsiScanner:
         start = self._tcp_at(time.monotonic(), tolerance_s=0.1)
         if start is None:
             raise ScanAborted("no current TCP pose from the robot")
-        axis = np.mean(axes, axis=0)
-        return hole_frame(np.mean(centres, axis=0), axis / np.linalg.norm(axis), _BASE_DOWN), start
+        # Component-wise medians: one wild detection among the ten does not move the result.
+        axis = np.median(axes, axis=0)
+        centre = np.median(centres, axis=0)
+        return hole_frame(centre, axis / np.linalg.norm(axis), _BASE_DOWN), start
 
     def _check_workspace(self, t_base_hole: np.ndarray, t_base_tcp_start: np.ndarray) -> None:
         rsi = self.service.settings.rsi

@@ -63,6 +63,10 @@ _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered point
 _MIN_RANSAC_SHARE = 0.6  # below this share on the best RANSAC circle a candidate is dropped early
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
+# At most this many regions (the largest) get the full-resolution fit. A wall at the camera's
+# minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
+# seconds a frame. A real hole is among the largest regions off its wall.
+_MAX_CANDIDATES = 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -349,6 +353,7 @@ class _Run:
         fx = self.intr.fx
         accepted: list[_Candidate] = []
         rejected: list[_Candidate] = []
+        regions: list[int] = []
         cut = False
         for i in np.nonzero((sizes >= 3) & (sizes <= hs * ws_ // 4))[0]:
             if i == 0:
@@ -370,7 +375,10 @@ class _Run:
                 continue
             if front_counts[i] > 0.3 * sizes[i]:
                 continue  # something in front of the wall, not a hole in it
-            cand = self._fit_candidate(plane, labels, i, box, wall)
+            regions.append(i)
+        largest = set(sorted(regions, key=lambda j: -sizes[j])[:_MAX_CANDIDATES])
+        for i in (j for j in regions if j in largest):  # in label order, as the RANSAC draws
+            cand = self._fit_candidate(plane, labels, i, boxes[i - 1], wall)
             if cand is not None:
                 (accepted if cand.reason is None else rejected).append(cand)
         return accepted, rejected, cut

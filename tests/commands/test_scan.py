@@ -272,3 +272,15 @@ b = 90.0
     assert "needs a correction of" in last and "in X, outside the POSCORR limits" in last
     mm, deg = camera_steps(trajectory)
     assert len(mm) > 50 and mm.max() < 1e-6 and deg.max() < 1e-6  # served, never moved
+
+
+def test_no_robot_ends_the_scan_with_the_reason(tmp_path) -> None:
+    cfg = tmp_path / "cell.toml"
+    cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = {free_udp_port()}\n')
+    out = tmp_path / "out"
+    args = ["scan", "--through-rsi", "--robot-external", "--config", str(cfg), "--out", str(out)]
+    assert main([*QUIET, *args, "--connect-timeout", "0.5"]) == 1
+    s = json.loads((out / "summary.json").read_text())
+    assert s["completed"] is False and s["viewpoints"] == 0 and s["recommended"] is None
+    assert s["problem"] == "no RSI packets from the robot within 0.5 s"
+    assert rows(out) == []

@@ -1,3 +1,5 @@
+import time
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -235,3 +237,15 @@ def test_camera_moved_not_the_wall():
     assert det.found
     assert errors(det, frame.t_cam_hole)[0] < 1.0
     assert angle_between_deg(det.t_cam_hole[:3, 0], frame.t_cam_hole[:3, 0]) < 0.3
+
+
+def test_speckle_at_the_minimum_range_is_refused_quickly():
+    # A wall at the D435's 0.3 m limit drops half its pixels one by one: ~1200 hole-sized
+    # regions. Only the largest are fitted (it once took 4–5 s a frame to fit them all).
+    frame = shot(wall_ahead(0.3), seed=1)
+    assert (frame.depth == 0).mean() > 0.4
+    t0 = time.perf_counter()
+    det = detect(frame)
+    assert time.perf_counter() - t0 < 1.0
+    if det.found:  # if the hole is found among the speckle, it is found right
+        assert errors(det, frame.t_cam_hole)[0] < 2.0
