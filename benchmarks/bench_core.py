@@ -1,0 +1,75 @@
+"""Per-packet cost of the service core (no sockets): parse, fusion, servo, supervisor, step→RKorr,
+the last check, build — ServiceCore.on_datagram on the paper's move, the robot following each
+answer exactly and the camera seeing the truth every 8th cycle.
+
+Printed: p50/p99 hot (back to back) and "cold" (after a 4 ms sleep, as in the service, where
+this VM's caches have gone cold), 3 runs and their medians.
+
+    python benchmarks/bench_core.py [--cycles 3000] [--runs 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import statistics
+import time
+
+import numpy as np
+
+from fvs_rsi.config import Settings
+from fvs_rsi.control.rkorr import apply_relative_correction
+from fvs_rsi.pose import invert, matrix_to_pose
+from fvs_rsi.protocol import CartesianPose, RobotFrame, build_rob, parse_sen
+from fvs_rsi.service.core import ServiceCore
+from sim import paper_scenario
+
+
+def one_run(cycles: int, sleep_s: float) -> tuple[float, float]:
+    s = Settings()
+    s = s.model_copy(
+        update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})}
+    )
+    core = ServiceCore(s)
+    mount = paper_scenario.mount_matrix()
+    hole = paper_scenario.hole_in_base()
+    t = paper_scenario.flange_start_matrix()
+    times_ns = []
+    for k in range(cycles):
+        if k % 8 == 0:
+            core.on_observation(k * 0.004, True, invert(t @ mount) @ hole, 0.95)
+        x, y, z, a, b, c = matrix_to_pose(t)
+        rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
+        packet = build_rob(RobotFrame(ipoc=str(4 * k), rist=rist, delay=0))
+        if sleep_s:
+            time.sleep(sleep_s)
+        t0 = time.perf_counter_ns()
+        reply = core.on_datagram(packet, k * 0.004)
+        times_ns.append(time.perf_counter_ns() - t0)
+        korr = parse_sen(reply.payload).rkorr
+        t = apply_relative_correction(
+            t, np.array(korr.as_tuple()[:3]) * 1e-3, korr.as_tuple()[3:], "base"
+        )
+    us = np.array(times_ns[100:]) / 1e3
+    return float(np.percentile(us, 50)), float(np.percentile(us, 99))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=3000)
+    parser.add_argument("--runs", type=int, default=3)
+    args = parser.parse_args()
+    gc.collect()
+    gc.freeze()
+    for name, sleep_s in (("hot", 0.0), ("cold", 0.004)):
+        runs = [one_run(args.cycles, sleep_s) for _ in range(args.runs)]
+        for p50, p99 in runs:
+            print(f"{name:<5} p50 {p50:7.1f} us  p99 {p99:7.1f} us")
+        print(
+            f"{name:<5} median of {args.runs}: p50 {statistics.median(r[0] for r in runs):.1f} us"
+            f"  p99 {statistics.median(r[1] for r in runs):.1f} us"
+        )
+
+
+if __name__ == "__main__":
+    main()
