@@ -26,16 +26,32 @@ def configure_logging(fmt: LogFormat = "json", level: str = "info") -> None:
     ]
     if fmt == "json":
         processors.append(structlog.processors.JSONRenderer(serializer=orjson.dumps))
-        factory: structlog.typing.WrappedLogger = structlog.BytesLoggerFactory(sys.stdout.buffer)
+        factory: structlog.typing.WrappedLogger = structlog.BytesLoggerFactory(_Stdout(True))
     else:
         processors.append(structlog.dev.ConsoleRenderer(colors=sys.stdout.isatty()))
-        factory = structlog.PrintLoggerFactory(sys.stdout)
+        factory = structlog.PrintLoggerFactory(_Stdout(False))
     structlog.configure(
         cache_logger_on_first_use=True,
         wrapper_class=structlog.make_filtering_bound_logger(level_no),
         processors=processors,
         logger_factory=factory,
     )
+
+
+class _Stdout:
+    """sys.stdout as it is at each write, not as it was when logging was configured: a caller
+    that swapped stdout for a while (a test capturing it) may have closed that stream since,
+    and every logger bound to it would then fail on its first line."""
+
+    def __init__(self, binary: bool) -> None:
+        self._binary = binary
+
+    def write(self, data: bytes | str) -> int:
+        stream = sys.stdout.buffer if self._binary else sys.stdout
+        return stream.write(data)  # type: ignore[arg-type]
+
+    def flush(self) -> None:
+        sys.stdout.flush()
 
 
 def get_logger(name: str) -> structlog.typing.FilteringBoundLogger:
