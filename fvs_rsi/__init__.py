@@ -1,3 +1,3 @@
-"""fvs-rsi: feature-based visual servoing of a KUKA robot to a hole, over RSI, with a depth camera."""
+"""fvs-rsi: feature-based visual servoing of a KUKA robot to a hole, over RSI."""
 
 __version__ = "0.1.0"

@@ -143,8 +143,7 @@ async def run_demo(
     service.core.records = collections.deque(
         maxlen=int(duration_s / settings.control.cycle_s) + 2000
     )
-    serve_task = asyncio.create_task(service.run())
-    await service.ready.wait()
+    serve_task = await serve_in_background(service)
     try:
         code, emu = await run_emulator(
             service, duration_s, out, on_progress, extra_args=emulator_args
@@ -153,6 +152,20 @@ async def run_demo(
         service.stop()
         await serve_task
     return DemoRun(service, code, emu)
+
+
+async def serve_in_background(service: Service) -> asyncio.Task[int]:
+    """``service.run()`` as a task, once it serves; if it ends before (the port is taken, ...),
+    its error is raised here instead of leaving the caller waiting for a ready that never
+    comes."""
+    serve_task = asyncio.create_task(service.run())
+    ready = asyncio.create_task(service.ready.wait())
+    await asyncio.wait({serve_task, ready}, return_when=asyncio.FIRST_COMPLETED)
+    if not ready.done():
+        ready.cancel()
+        await serve_task  # raises what ended it
+        raise OSError("the service ended before it was ready")
+    return serve_task
 
 
 async def run_emulator(

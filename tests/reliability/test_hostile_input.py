@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from fvs_rsi.commands.demo import demo_settings
+from fvs_rsi.commands.demo import demo_settings, serve_in_background
 from fvs_rsi.protocol.sen import parse_sen
 from fvs_rsi.service.core import ServiceCore
 from fvs_rsi.service.runner import Service
@@ -62,8 +62,7 @@ async def test_datagrams_from_addresses_not_allowed_are_ignored_and_counted(figu
         update={"rsi": SETTINGS.rsi.model_copy(update={"allowed_robots": ["127.0.0.1"]})}
     )
     service = Service(s)  # no camera: what is checked here happens before the core
-    task = asyncio.create_task(service.run())
-    await service.ready.wait()
+    task = await serve_in_background(service)
     assert service.local_addr is not None
     stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from fvs_rsi.commands.demo import run_emulator
+from fvs_rsi.commands.demo import run_emulator, serve_in_background
 from fvs_rsi.commands.serve import make_service
 from fvs_rsi.config import Settings
 from fvs_rsi.service.runner import Service
@@ -62,8 +62,7 @@ async def run_sessions(
 ) -> UdpRun:
     service = make_service(settings, None, True, "json")
     service.core.records = collections.deque()
-    serve_task = asyncio.create_task(service.run())
-    await service.ready.wait()
+    serve_task = await serve_in_background(service)
     results: list[SessionResult] = []
     try:
         await camera_ready(service)
