@@ -45,7 +45,9 @@ def check_recording(path: Path | None) -> None:
 
     if path is None:
         raise ValueError("[vision] source = 'playback' needs playback_file")
-    source = PlaybackSource(path, real_time=False)
+    # At the recorded pace: stopping a librealsense playback that races to its end as fast as
+    # it can read now and then crashes the process (seen with a 2-frame .db3, 1 in ~200).
+    source = PlaybackSource(path, real_time=True)
     source.start()
     source.stop()
 
