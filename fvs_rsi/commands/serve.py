@@ -38,18 +38,16 @@ def make_vision(settings: Settings, log_format: LogFormat = "json") -> VisionWor
 
 
 def check_recording(path: Path | None) -> None:
-    """Open the ``[vision] playback_file`` once here: a recording that is missing or cannot be
-    played would kill the camera worker at every restart while the service ran on blind.
-    ValueError naming the file and the problem."""
-    from fvs_rsi.vision.playback import PlaybackSource  # librealsense: only when playing back
+    """Read the first frame of the ``[vision] playback_file`` here: a recording that is missing
+    or cannot be played would kill the camera worker at every restart while the service ran on
+    blind. ValueError naming the file and the problem. (Reading a frame, not just opening the
+    file: stopping a librealsense playback before its first frame arrived now and then crashes
+    the process.)"""
+    from fvs_rsi.vision.playback import read_recorded_frame  # librealsense: only when needed
 
     if path is None:
         raise ValueError("[vision] source = 'playback' needs playback_file")
-    # At the recorded pace: stopping a librealsense playback that races to its end as fast as
-    # it can read now and then crashes the process (seen with a 2-frame .db3, 1 in ~200).
-    source = PlaybackSource(path, real_time=True)
-    source.start()
-    source.stop()
+    read_recorded_frame(path, 0)
 
 
 def make_service(

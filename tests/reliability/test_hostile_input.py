@@ -23,7 +23,9 @@ from tests.reliability import checks
 from tests.reliability.hostile_sender import payloads
 from tests.reliability.udp_runs import Session, run_sessions
 
-SETTINGS = demo_settings()
+# SCHED_FIFO where permitted (root here and in CI), as a cell runs it: the flood must not cost
+# the robot a cycle, and without it this VM's scheduler alone does.
+SETTINGS = demo_settings(realtime_priority=10)
 ROOT = Path(__file__).resolve().parents[2]
 ROB = (
     b'<Rob Type="KUKA"><RIst X="1400.0" Y="0.0" Z="1200.0" A="0.0" B="0.0" C="0.0"/>'

@@ -37,7 +37,9 @@ from tests.reliability.udp_runs import (
     time_of_cycle,
 )
 
-SETTINGS = demo_settings()
+# SCHED_FIFO where permitted (root here and in CI), as a cell runs it: the service at 10, the
+# emulator at 20 (see tests/service/test_closed_loop_timing.py). The pure runs ignore it.
+SETTINGS = demo_settings(realtime_priority=10)
 TAU = SETTINGS.control.cycle_s
 ZERO = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 

@@ -23,7 +23,9 @@ from tests.reliability import checks
 from tests.reliability.pure_loop import Camera, PureRun, VisionFaults, run_pure_loop
 from tests.reliability.udp_runs import Session, run_sessions
 
-SETTINGS = demo_settings()
+# SCHED_FIFO where permitted (root here and in CI), as a cell runs it: the service at 10, the
+# emulator at 20 (see tests/service/test_closed_loop_timing.py). The pure runs ignore it.
+SETTINGS = demo_settings(realtime_priority=10)
 TAU = SETTINGS.control.cycle_s
 MAX_AGE_S = SETTINGS.vision.max_age_s
 RAMP_S = SETTINGS.control.v_max / SETTINGS.safety.decel  # 0.1 s from v_max to zero
