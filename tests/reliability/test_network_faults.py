@@ -249,6 +249,7 @@ async def test_outage_past_the_timeout_budget_then_a_new_session(tmp_path: Path,
     # stops; the operator starts RSI again and a second session runs to its end.
     assert run.sessions[0].exit_code == 3 and first["stop_kind"] == "rsi_timeout"
     assert first["max_consecutive_late"] == first["setup"]["timeout_budget"]
+    assert first["cycles"] == start + first["setup"]["timeout_budget"]  # the outage did it
     assert run.sessions[1].exit_code == 0 and not second["stopped"]
     # The service: it noticed the silence (a new session from rest), and serves the new one.
     totals = run.totals

@@ -26,13 +26,16 @@ from tests.reliability import checks
 from tests.reliability.serve_process import ServeProcess, free_udp_port, write_paper_config
 
 SETTINGS = demo_settings()
+PRIORITY = 10  # SCHED_FIFO for the service, where permitted (root here and in CI)
 
 
 async def start_emulator(
     port: int, out: Path, seconds: float, start: tuple[float, ...]
 ) -> asyncio.subprocess.Process:
     out.mkdir(parents=True, exist_ok=True)
-    cmd = emulator_command(port, seconds, out, SETTINGS.control.cycle_s, "base", start)
+    # The robot's clock at SCHED_FIFO 20, above the service's 10 (where permitted), as a cell.
+    extra = ("--realtime-priority", str(PRIORITY + 10))
+    cmd = emulator_command(port, seconds, out, SETTINGS.control.cycle_s, "base", start, extra)
     with (out / "emulator.log").open("wb") as log:  # the child keeps its own copy
         return await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
 
@@ -67,7 +70,7 @@ def alive(pid: int) -> bool:
 @pytest.mark.asyncio
 async def test_service_killed_and_restarted_mid_run(tmp_path: Path, figures) -> None:
     port = free_udp_port()
-    config = write_paper_config(tmp_path / "cell.toml", port)
+    config = write_paper_config(tmp_path / "cell.toml", port, f"realtime_priority = {PRIORITY}")
     first = ServeProcess(config)
     second = ServeProcess(config)
     try:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from fvs_rsi.commands.demo import demo_settings, judge, run_demo
+from tests.timing_floor import LATE_CYCLES_FLOOR
 
 DURATION_S = 10.0  # 2,500 cycles at 4 ms
 
@@ -27,10 +28,8 @@ async def test_emulator_drives_the_service_without_a_late_cycle(tmp_path: Path) 
     assert demo.emulator_exit_code == 0
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the test process is left as it was
     assert emu["cycles"] >= 2000
-    # The goal is 0 late. This VM misses it by itself: the bare uvloop echo of
-    # benchmarks/bench_service.py, which only answers, is late ~1 in 3,000 cycles under
-    # SCHED_FIFO (VM stalls of several ms). Allow that floor, no more: 2 in 2,500.
-    assert emu["late"] <= 2, emu
+    # The goal is 0 late; this VM misses it by itself (tests/timing_floor.py): allow its floor.
+    assert emu["late"] <= LATE_CYCLES_FLOOR, emu
     assert emu["answered"] + emu["late"] == emu["cycles"]  # every IPOC echoed right
     # Nothing malformed, no wrong IPOC: at most the late answers, arriving after their cycle.
     assert set(emu["invalid"]) <= {"stale_ipoc"} and not emu["protocol_errors"]
