@@ -131,10 +131,13 @@ async def test_hostile_burst_interleaved_with_the_robot(tmp_path: Path, figures)
     assert run.exit_code == 0 and run.sessions[0].exit_code == 0 and not emu["stopped"]
     n_hostile = sum(sent.values())
     assert n_hostile >= 1000 and "(send buffer full)" not in sent
-    # Every hostile datagram was seen and refused; none became a robot cycle.
-    assert totals["parse_errors"] == n_hostile
+    # Every hostile datagram that reached the service was refused; none became a robot cycle.
+    # During a VM stall the kernel may drop a few (a 1 kHz flood with 60 KiB datagrams fills the
+    # socket's receive buffer in ~15 ms): UDP's own loss, not the service's.
+    seen = totals["parse_errors"]
+    assert 0.95 * n_hostile <= seen <= n_hostile
     assert totals["cycles"] + totals["zero_answers"] + totals["unanswerable"] == totals["packets"]
-    assert totals["packets"] == emu["cycles"] + n_hostile
+    assert totals["packets"] == emu["cycles"] + seen
     # Every good packet answered within its cycle, with its own IPOC: but for this VM's own
     # floor of late cycles, which a bare echo shows too (tests/timing_floor.py).
     assert emu["late"] <= LATE_CYCLES_FLOOR, emu
@@ -147,7 +150,7 @@ async def test_hostile_burst_interleaved_with_the_robot(tmp_path: Path, figures)
         scenario="hostile burst at 1 kHz from the robot's address, interleaved with 4 ms cycles",
         cycles=emu["cycles"],
         late=emu["late"],
-        rejected=f"{n_hostile} hostile datagrams refused ({len(payloads())} kinds)",
+        rejected=f"{seen} of {n_hostile} seen, all refused ({len(payloads())} kinds)",
         rtt_p99_us=emu["rtt_us"]["p99"],
         rtt_max_us=emu["rtt_us"]["max"],
         **checks.step_figures(steps),
