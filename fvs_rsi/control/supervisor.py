@@ -10,10 +10,11 @@ a velocity change of at most ``decel·τ`` per cycle, i.e. an acceleration bound
 - RAMPING: the pose is missing, stale, doubtful, or the vision worker is gone. The last sent step
   keeps its direction and loses ``decel·τ²`` of magnitude a cycle; at 50 mm/s and 0.5 m/s² that
   is 0.1 s and 2.5 mm of blind travel. Then HOLDING (zero) until trust returns.
-- The robot missed answers (its Delay D rose: lost packets or answers, an outage, a late
-  service): with HOLDON = 0 it applied no correction in those cycles and stands still, so the
-  ramp starts again from zero (``robot_stood_still``) — resuming at the last step sent would be
-  a jump from rest to up to v_max in one cycle.
+- The robot missed answers (its Delay D rose, or its IPOCs skipped cycles: lost packets or
+  answers, an outage, a late service) or got a zero answer for a cycle: with HOLDON = 0 it
+  applied no correction then and stands still, so the ramp starts again from zero
+  (``robot_stood_still``, told by the core) — resuming at the last step sent would be a jump
+  from rest to up to v_max in one cycle.
 - STOPPING: the next step would leave the robot-side POSCORR envelope, or the service is shutting
   down: the answer carries Stop = 1 and a zero correction for ``stop_cycles`` cycles, then STOPPED.
 

@@ -5,6 +5,7 @@ from the robot's own address, interleaved with the robot's packets every 4 ms.""
 from __future__ import annotations
 
 import asyncio
+import collections
 import json
 import socket
 import statistics
@@ -18,6 +19,7 @@ from fvs_rsi.commands.demo import demo_settings, serve_in_background
 from fvs_rsi.protocol.sen import parse_sen
 from fvs_rsi.service.core import ServiceCore
 from fvs_rsi.service.runner import Service
+from sim import paper_scenario
 from tests.protocol.test_rob import HOSTILE
 from tests.reliability import checks
 from tests.reliability.hostile_sender import payloads
@@ -57,6 +59,27 @@ def test_each_hostile_datagram_is_rejected_in_well_under_a_millisecond(figures) 
         median_us={k: round(v, 1) for k, v in worst_us.items()},
         slowest=f"{slowest}: {worst_us[slowest]:.1f} µs",
     )
+
+
+def test_junk_neither_opens_nor_keeps_alive_an_rsi_session() -> None:
+    """The robot stops RSI and starts it again a second later, from the same IPOC; junk from its
+    address kept coming in between. The silence still ends the session: the new one starts from
+    rest (not one stale packet after another), and the counts go on across both."""
+    tau = SETTINGS.control.cycle_s
+    core = ServiceCore(SETTINGS)
+    core.hold_hole(paper_scenario.hole_in_base())
+    core.records = collections.deque()
+    for k in range(50):
+        core.on_datagram(ROB % (1_000_000 + 4 * k), k * tau)
+    for j in range(250):
+        assert core.on_datagram(b"\x00 not xml at all", 0.2 + j * tau) is None
+    answer = parse_sen(core.on_datagram(ROB % 1_000_000, 1.3).payload)
+    assert answer.ipoc == "1000000" and not answer.stop
+    assert core.counters.sessions == 2 and core.counters.unanswerable == 250
+    assert core.session.packets == 50 + 250 + 1 and core.session.stale == 0
+    first = checks.sent_steps([core.records[-1]], SETTINGS)  # the camera's motion, from rest
+    dv_m = SETTINGS.safety.decel * tau * tau
+    assert 0.0 < first.camera_mm[0] * 1e-3 <= dv_m + checks.WIRE_M
 
 
 @pytest.mark.asyncio
