@@ -31,6 +31,7 @@ from fvs_rsi.logs import LogFormat
 from fvs_rsi.plots import plot_run
 from fvs_rsi.pose import invert, pose_to_matrix
 from fvs_rsi.run_metrics import convergence_summary
+from fvs_rsi.service.events import CycleRecord
 from fvs_rsi.service.runner import Service
 from fvs_rsi.trajectory_io import Trajectory, camera_steps, write_trajectory_csv
 from sim import paper_scenario
@@ -127,6 +128,7 @@ class DemoRun:
     service: Service
     emulator_exit_code: int | None
     emulator_summary: dict[str, Any]
+    records: collections.deque[CycleRecord]  # the service's, one per cycle
 
 
 async def run_demo(
@@ -139,10 +141,9 @@ async def run_demo(
 ) -> DemoRun:
     """Serve the bundled emulator (a subprocess) for ``duration_s`` of robot time, in this
     process's running event loop, with the synthetic camera in its worker process."""
-    service = make_service(settings, None, True, log_format)
-    service.core.records = collections.deque(
-        maxlen=int(duration_s / settings.control.cycle_s) + 2000
-    )
+    keep = int(duration_s / settings.control.cycle_s) + 2000
+    records: collections.deque[CycleRecord] = collections.deque(maxlen=keep)
+    service = make_service(settings, None, True, log_format, records)
     serve_task = await serve_in_background(service)
     try:
         code, emu = await run_emulator(
@@ -151,7 +152,7 @@ async def run_demo(
     finally:
         service.stop()
         await serve_task
-    return DemoRun(service, code, emu)
+    return DemoRun(service, code, emu, records)
 
 
 async def serve_in_background(service: Service) -> asyncio.Task[int]:
@@ -214,7 +215,7 @@ async def run_emulator(
 def _progress(console: Console, duration_s: float) -> Callable[[Service, float], None]:
     def show(service: Service, elapsed_s: float) -> None:
         err = service.core.last_error_norm
-        delay = service.core.session.last_delay
+        delay = service.core.session_counters.last_delay
         console.print(
             f"t = {elapsed_s:5.1f} / {duration_s:g} s   |e| = "
             f"{'   -   ' if err is None else f'{err * 1e3:7.2f}'} mm   robot late count = "
@@ -269,7 +270,7 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
     """The run against the simulator's ground truth: the hole where the scene put it, the camera
     where the robot's reported RIst and the mount put it, every cycle from the first one the
     servo tracked (the time axis starts there, as the paper's does when its VS starts)."""
-    records = list(demo.service.core.records or ())
+    records = list(demo.records)
     start = next((i for i, r in enumerate(records) if r.state == "tracking"), len(records))
     records = records[start:]
     t_base_hole = paper_scenario.hole_in_base()

@@ -11,6 +11,7 @@ import uvloop
 from fvs_rsi.commands import CommandError
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.logs import LogFormat
+from fvs_rsi.service.events import RecordSink
 from fvs_rsi.service.runner import Service
 from fvs_rsi.vision.worker import VisionWorker
 from sim.synthetic_camera import SyntheticSourceFactory
@@ -55,10 +56,11 @@ def make_service(
     record: Path | None,
     with_vision: bool = True,
     log_format: LogFormat = "json",
+    records: RecordSink | None = None,
 ) -> Service:
     try:
         vision = make_vision(settings, log_format) if with_vision else None
-        return Service(settings, vision=vision, record_path=record)
+        return Service(settings, vision=vision, record_path=record, records=records)
     except (OSError, ValueError) as exc:
         raise CommandError(str(exc)) from None
 

@@ -23,6 +23,9 @@ forward step seen, and a NEW IPOC further ahead than that (but within ``restart_
 skipped ``missed`` cycles (lost, or reordered and still to come). Each such cycle went
 unanswered on the robot's side.
 
+What the last datagram showed is kept as two facts for the caller: ``robot_missed_answers``
+(its Delay rose, or cycles were skipped before it) and ``restarted`` (it began a new sequence).
+
 ``new_sequence()`` starts over on the IPOC and Delay sequence (a new RSI session after a long
 silence) while the counters go on.
 """
@@ -87,6 +90,8 @@ class RsiSession:
         self.missed = 0  # cycles skipped in the IPOC sequence: packets that never arrived
         self._last_number: int | None = None  # last_ipoc as a number, None if not digits
         self._ipoc_step: int | None = None  # IPOC units per cycle: the smallest step forward
+        self.robot_missed_answers = False  # the last frame: its Delay rose or cycles were skipped
+        self.restarted = False  # the last datagram's IPOC began a new sequence
 
     def new_sequence(self) -> None:
         """Forget the IPOC and Delay sequence (a new RSI session); keep the counters."""
@@ -98,10 +103,12 @@ class RsiSession:
     def on_frame(self, frame: RobotFrame) -> CycleKind:
         """Classify one parsed datagram and count it."""
         self.packets += 1
+        self.robot_missed_answers = False
         delay = frame.delay
         if delay is not None:
             if self.last_delay is not None and delay > self.last_delay:
                 self.delay_rises += 1
+                self.robot_missed_answers = True
             self.last_delay = delay
             if self.max_delay is None or delay > self.max_delay:
                 self.max_delay = delay
@@ -115,6 +122,7 @@ class RsiSession:
         """
         self.packets += 1
         self.parse_errors += 1
+        self.robot_missed_answers = False
         return None if err.ipoc is None else self._classify(err.ipoc)
 
     def on_answer(self) -> None:
@@ -137,6 +145,7 @@ class RsiSession:
         )
 
     def _classify(self, ipoc: str) -> CycleKind:
+        self.restarted = False
         last = self.last_ipoc
         if last is None:
             return self._advance(ipoc)
@@ -155,6 +164,7 @@ class RsiSession:
             return CycleKind.DUPLICATE
         if last_number - number > self.restart_window:
             self.restarts += 1
+            self.restarted = True
             return self._advance(ipoc, number)
         self.stale += 1
         return CycleKind.STALE
@@ -165,7 +175,9 @@ class RsiSession:
         if self._ipoc_step is None or step < self._ipoc_step:
             self._ipoc_step = step
         else:
-            self.missed += step // self._ipoc_step - 1
+            skipped = step // self._ipoc_step - 1
+            self.missed += skipped
+            self.robot_missed_answers = self.robot_missed_answers or skipped > 0
 
     def _advance(self, ipoc: str, number: int | None = None) -> CycleKind:
         if number is None and ipoc.isascii() and ipoc.isdigit():

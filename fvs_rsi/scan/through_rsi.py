@@ -4,6 +4,8 @@ detections are counted at each. This is the mode a user runs on the real cell.
 
 It runs in the service's event loop, next to ``Service.run()``, and drives the service through
 two ServiceCore hooks: ``hold_hole`` (servo on a fixed hole pose in BASE) and ``set_target``.
+It learns what the robot does from the core's cycle events (``RobotWatch``, subscribed to the
+Service) and the camera's observations (``ObservationTap``), and waits on those, not on a timer.
 
 1. Wait for the robot's packets. Meanwhile the service answers zero corrections: the camera's
    observations reach the scan, not the servo (``ObservationTap``), so it has no hole pose.
@@ -26,6 +28,7 @@ results so far and the reason; the caller then stops the service (Stop = 1).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -35,10 +38,10 @@ from typing import Any
 import numpy as np
 
 from fvs_rsi.config import ScanConfig
-from fvs_rsi.control.supervisor import State
 from fvs_rsi.pose import angle_between_deg, invert, pose_to_matrix
 from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
 from fvs_rsi.scan.grid import Grid, Viewpoint
+from fvs_rsi.scan.robot_watch import RobotWatch
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
 from fvs_rsi.service.runner import Service
 from fvs_rsi.vision.hole_frame import hole_frame
@@ -46,8 +49,10 @@ from fvs_rsi.vision.observation import HoleObservation
 
 LOCALISE_FRAMES = 10
 SETTLE_HOLD_S = 0.1  # |e| below settle_m this long: the camera has arrived
-POLL_S = 0.02  # how often the scan looks at the service (it runs in the service's loop)
 ROBOT_SILENT_S = 1.0  # no packet for this long: the robot has left RSI
+# The longest the scan sleeps without news (an observation, an arrival, a problem): it then
+# checks the deadlines and whether the robot has gone silent.
+_WAKE_AT_LEAST_S = 0.25
 _HISTORY_TOLERANCE_S = 0.012  # a capture time this far outside the RIst history is not used
 _BASE_DOWN = np.array([0.0, 0.0, -1.0])  # the hole frame's x reference (paper-notes.md)
 
@@ -66,6 +71,7 @@ class ObservationTap:
     def __init__(self, worker: Any) -> None:
         self._worker = worker
         self._pending: deque[HoleObservation] = deque()
+        self.wake: asyncio.Event | None = None  # set on each new observation (the scan's)
 
     def start(self) -> None:
         self._worker.start()
@@ -85,6 +91,8 @@ class ObservationTap:
         obs = self._worker.poll()
         if obs is not None:
             self._pending.append(obs)
+            if self.wake is not None:
+                self.wake.set()
 
     def publish_tcp_pose(self, time_s: float, t_base_tcp: np.ndarray) -> None:
         self._worker.publish_tcp_pose(time_s, t_base_tcp)
@@ -122,6 +130,9 @@ class RsiScanner:
         self.service = service
         self.core = service.core
         self.tap = tap
+        self.watch = RobotWatch(SETTLE_HOLD_S)
+        tap.wake = self.watch.wake
+        service.subscribe(self.watch.on_reply)
         self.grid = grid
         self.scan = scan
         self.extra_checks = tuple(extra_checks)
@@ -133,7 +144,6 @@ class RsiScanner:
         self.t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
         self.min_quality = s.vision.min_quality
         self.fps = s.vision.fps
-        self._sessions = 0
         self._result = RsiScanResult({}, None, None, [], [])
 
     async def run(self) -> RsiScanResult:
@@ -164,13 +174,12 @@ class RsiScanner:
     async def _wait_for_robot(self) -> None:
         deadline = time.monotonic() + self.connect_timeout_s
         self._progress(0, "waiting for the robot's RSI packets")
-        while self.core.counters.cycles == 0:
+        while self.watch.cycles == 0:
             if time.monotonic() > deadline:
                 raise ScanAborted(
                     f"no RSI packets from the robot within {self.connect_timeout_s:g} s"
                 )
-            await asyncio.sleep(POLL_S)
-        self._sessions = self.core.counters.sessions
+            await self._news(deadline)
 
     async def _localise(self) -> tuple[np.ndarray, np.ndarray]:
         """T_base_hole from the first good detections, and the TCP pose at the start."""
@@ -193,7 +202,8 @@ class RsiScanner:
                 t_base_hole = t_base_tcp @ self.t_tcp_cam @ obs.t_cam_hole
                 centres.append(t_base_hole[:3, 3])
                 axes.append(t_base_hole[:3, 2])
-            await asyncio.sleep(POLL_S)
+            if len(centres) < LOCALISE_FRAMES:
+                await self._news(deadline)
         start = self._tcp_at(time.monotonic(), tolerance_s=0.1)
         if start is None:
             raise ScanAborted("no current TCP pose from the robot")
@@ -215,33 +225,24 @@ class RsiScanner:
 
     async def _go_to(self, vp: Viewpoint) -> float:
         """Servo to the viewpoint; the seconds it took to arrive."""
+        watch = self.watch
         self.core.set_target(vp.target())
+        watch.expect_arrival(self.scan.settle_m)
         t0 = time.monotonic()
-        first_cycle = self.core.counters.cycles + 2  # |e| of the new target from here on
-        settled_since: float | None = None
-        while True:
+        deadline = t0 + self.scan.settle_timeout_s
+        while watch.arrived_s is None:
             self._robot_problem()
-            now = time.monotonic()
-            err = self.core.last_error_norm
-            if (
-                self.core.counters.cycles >= first_cycle
-                and self.core.state is State.TRACKING
-                and err is not None
-                and err <= self.scan.settle_m
-            ):
-                settled_since = settled_since or now
-                if now - settled_since >= SETTLE_HOLD_S:
-                    return now - t0
-            else:
-                settled_since = None
-            if now - t0 > self.scan.settle_timeout_s:
+            if time.monotonic() > deadline:
+                err = watch.error_norm
                 shown = "-" if err is None else f"{err * 1e3:.1f} mm"
+                state = "-" if watch.state is None else watch.state.value
                 raise ScanAborted(
                     f"viewpoint d = {vp.d_m:g} m, l = {vp.l_m:g} m, theta = {vp.theta_deg:g}, "
                     f"phi = {vp.phi_deg:g} deg not reached within {self.scan.settle_timeout_s:g} "
-                    f"s (|e| = {shown}, state {self.core.state.value})"
+                    f"s (|e| = {shown}, state {state})"
                 )
-            await asyncio.sleep(POLL_S)
+            await self._news(deadline)
+        return watch.arrived_s - t0
 
     async def _measure(self, vp: Viewpoint) -> ViewpointResult:
         """The next ``frames`` observations captured from the viewpoint, judged."""
@@ -253,7 +254,7 @@ class RsiScanner:
         deadline = since + 5.0 + 3.0 * frames / self.fps
         attempts = []
         while len(attempts) < frames and time.monotonic() < deadline:
-            await asyncio.sleep(POLL_S)
+            await self._news(deadline)
             self._robot_problem()
             for obs in self.tap.take():
                 if obs.capture_time_s < since or len(attempts) >= frames:
@@ -283,20 +284,27 @@ class RsiScanner:
     def _tcp_at(
         self, time_s: float, tolerance_s: float = _HISTORY_TOLERANCE_S
     ) -> np.ndarray | None:
-        return self.core.fusion.history.at(time_s, tolerance_s)
+        return self.watch.tcp_at(time_s, tolerance_s)
+
+    async def _news(self, deadline_s: float) -> None:
+        """Until an observation, an arrival or a problem comes in, the deadline (time.monotonic)
+        passes or _WAKE_AT_LEAST_S goes by, whichever is first."""
+        wake = self.watch.wake
+        wait_s = min(_WAKE_AT_LEAST_S, deadline_s - time.monotonic())
+        if wait_s > 0.0 and not wake.is_set():
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(wake.wait(), wait_s)
+        wake.clear()
 
     def _robot_problem(self) -> None:
         """ScanAborted if the robot has gone or the service has stopped it."""
-        protocol = self.service.protocol
-        last = protocol.last_packet_s if protocol is not None else None
+        last = self.watch.last_packet_s
         if last is None or time.monotonic() - last > ROBOT_SILENT_S:
             raise ScanAborted(
                 f"the robot stopped sending RSI packets (none for {ROBOT_SILENT_S:g} s)"
             )
-        if self.core.counters.sessions != self._sessions:
-            raise ScanAborted("the robot started a new RSI session during the scan")
-        if self.core.state in (State.STOPPING, State.STOPPED):
-            raise ScanAborted(f"the service stopped the robot: {self.core.supervisor.reason}")
+        if self.watch.problem is not None:
+            raise ScanAborted(self.watch.problem)
 
     def _progress(self, done: int, text: str) -> None:
         if self.on_progress is not None:

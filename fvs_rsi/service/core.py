@@ -11,17 +11,28 @@ observations in, and sends what comes out. Every packet whose IPOC can be read g
 a new cycle gets the supervised correction; a duplicate, a stale (older IPOC) or a malformed
 packet gets a zero correction, so a correction is never applied twice and the robot's late
 counter does not climb.
+
+No environment either: the core is configured from the sections it is given. Each Reply
+carries a CycleEvent saying what the answer was and what changed (fvs_rsi/service/events.py),
+so callers need not reach into the fusion, session or supervisor.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from fvs_rsi.config import Settings, TargetConfig
+from fvs_rsi.config import (
+    CameraConfig,
+    ControlConfig,
+    RsiConfig,
+    SafetyConfig,
+    Settings,
+    TargetConfig,
+    VisionConfig,
+)
 from fvs_rsi.control.correction import camera_step_to_rkorr
 from fvs_rsi.control.fusion import FusedPose, Fusion
 from fvs_rsi.control.rkorr import apply_relative_correction
@@ -32,7 +43,10 @@ from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob
 from fvs_rsi.protocol.sen import build_sen
-from fvs_rsi.protocol.session import CycleKind, RsiSession
+from fvs_rsi.protocol.session import CycleKind, RsiSession, SessionCounters
+from fvs_rsi.service.events import CycleEvent, CycleRecord, EventKind, RecordSink, Reply
+
+__all__ = ["SESSION_GAP_S", "CoreCounters", "CycleEvent", "CycleRecord", "Reply", "ServiceCore"]
 
 # Silence longer than this between packets ends an RSI session (RSI_OFF, a robot-side stop, a
 # network outage past the Timeout budget): the next packet starts a new one from rest.
@@ -60,48 +74,51 @@ class CoreCounters:
     max_step_deg: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
-class CycleRecord:
-    """One row of telemetry (see --record)."""
-
-    t_s: float
-    ipoc: str
-    rist: tuple[float, float, float, float, float, float]
-    error: tuple[float, ...]
-    korr: tuple[float, float, float, float, float, float]
-    vision_age_s: float | None
-    state: str
-
-
-@dataclass(slots=True)
-class Reply:
-    payload: bytes
-    t_base_tcp: np.ndarray | None  # metres: the RIst of the answered packet, for the camera
-
-
 class ServiceCore:
-    def __init__(self, settings: Settings) -> None:
-        self._settings = settings
-        ctl = settings.control
-        self._sentype = settings.rsi.sentype
-        self._extra = dict(settings.rsi.extra_answer)
-        self._max_datagram = settings.rsi.max_datagram
-        self._frame = settings.rsi.correction_frame
-        m = settings.camera.mount
+    """One robot's RSI answers: ``on_datagram(data, now_s)`` per packet, ``on_observation`` per
+    camera frame.
+
+    Configured from a ``Settings`` or from its sections (``rsi=``, ``control=``, ...; a section
+    given here wins over the one in ``settings``, one given nowhere is at its default): neither
+    way reads the environment or a file. ``records``: where one CycleRecord per new cycle goes
+    (None: nowhere).
+    """
+
+    def __init__(
+        self,
+        settings: Settings | None = None,
+        *,
+        rsi: RsiConfig | None = None,
+        control: ControlConfig | None = None,
+        target: TargetConfig | None = None,
+        camera: CameraConfig | None = None,
+        vision: VisionConfig | None = None,
+        safety: SafetyConfig | None = None,
+        records: RecordSink | None = None,
+    ) -> None:
+        rsi = rsi or (settings.rsi if settings else RsiConfig())
+        ctl = self._control = control or (settings.control if settings else ControlConfig())
+        target = target or (settings.target if settings else TargetConfig())
+        camera = camera or (settings.camera if settings else CameraConfig())
+        v = vision or (settings.vision if settings else VisionConfig())
+        s = safety or (settings.safety if settings else SafetyConfig())
+        self._sentype = rsi.sentype
+        self._extra = dict(rsi.extra_answer)
+        self._max_datagram = rsi.max_datagram
+        self._frame = rsi.correction_frame
+        m = camera.mount
         self._t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
         self._lever_tcp = self._t_tcp_cam[:3, 3].copy()  # camera origin in the TCP frame, m
         self._max_step_m = ctl.v_max * ctl.cycle_s
         self._max_step_deg = ctl.w_max * ctl.cycle_s
-        lim = settings.rsi.poscorr
+        lim = rsi.poscorr
         self._lower_m = lim.lower_m
         self._upper_m = lim.upper_m
         self._max_rot_deg = lim.max_rot_deg
-        v = settings.vision
         self.fusion = Fusion(
             v.fusion, self._t_tcp_cam, v.max_age_s, v.min_quality, v.max_jump_m, v.max_jump_deg
         )
-        self.servo = FeatureServo(ctl, settings.target)
-        s = settings.safety
+        self.servo = FeatureServo(ctl, target)
         self.supervisor = Supervisor(ctl.cycle_s, s.decel, s.alpha_decel, s.stop_cycles)
         self.session = RsiSession()
         self.counters = CoreCounters()
@@ -111,7 +128,7 @@ class ServiceCore:
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
         self.last_vision_age_s: float | None = None
-        self.records: deque[CycleRecord] | None = None
+        self._records = records
         # T_base_hole the servo drives on instead of the camera's estimate (see hold_hole).
         self._held_hole: np.ndarray | None = None
 
@@ -127,7 +144,7 @@ class ServiceCore:
     def set_target(self, target: TargetConfig) -> None:
         """Drive to a new desired hole pose from the next cycle on (``fvs-rsi scan`` moves the
         camera from viewpoint to viewpoint this way); the supervisor's ramps still apply."""
-        self.servo = FeatureServo(self._settings.control, target)
+        self.servo = FeatureServo(self._control, target)
 
     def hold_hole(self, t_base_hole: np.ndarray | None) -> None:
         """Servo on this fixed hole pose in BASE instead of the camera's estimate (None: the
@@ -144,40 +161,42 @@ class ServiceCore:
             frame = parse_rob(data, self._max_datagram)
         except ProtocolError as err:
             # Junk neither starts an RSI session nor keeps one alive (see _note_packet).
-            restarts = self.session.restarts
             kind = self.session.on_parse_error(err)
             if err.ipoc is None:
                 self.counters.unanswerable += 1
                 return None
-            if kind is CycleKind.NEW and self.session.restarts == restarts:
+            if kind is CycleKind.NEW and not self.session.restarted:
                 # The robot's next cycle, answered with zero: it stands still in it. (An IPOC
                 # from another sequence is junk from elsewhere, not the robot's cycle.)
                 self.supervisor.robot_stood_still()
-            return self._zero_reply(err.ipoc, None)
-        self._note_packet(now_s)
-        seen = (self.session.delay_rises, self.session.missed)
+            return self._zero_reply(err.ipoc, False, False)
+        started = self._note_packet(now_s)
         kind = self.session.on_frame(frame)
-        if (self.session.delay_rises, self.session.missed) != seen:
+        missed = self.session.robot_missed_answers
+        if missed:
             # The robot missed answers (its Delay D rose, or its packets never came): with
             # HOLDON = 0 it applied nothing in those cycles and stands still.
             self.supervisor.robot_stood_still()
         if kind is not CycleKind.NEW or frame.rist is None:
             if kind is CycleKind.NEW:
                 self.supervisor.robot_stood_still()  # this cycle's answer is zero
-            return self._zero_reply(frame.ipoc, None)
-        return self._cycle(frame, now_s)
+            return self._zero_reply(frame.ipoc, started, missed)
+        return self._cycle(frame, now_s, started, missed)
 
-    def _note_packet(self, now_s: float) -> None:
-        """A well-formed robot packet: after a silence longer than SESSION_GAP_S it opens a
-        new RSI session."""
-        if self._last_packet_s is None:
+    def _note_packet(self, now_s: float) -> bool:
+        """A well-formed robot packet: the first one, or one after a silence longer than
+        SESSION_GAP_S, opens a new RSI session (True)."""
+        last, self._last_packet_s = self._last_packet_s, now_s
+        if last is None:
             self.counters.sessions += 1
-        elif now_s - self._last_packet_s > SESSION_GAP_S:
+            return True
+        if now_s - last > SESSION_GAP_S:
             self._new_session()
-        self._last_packet_s = now_s
+            return True
+        return False
 
     # -- one new cycle ------------------------------------------------------------------------
-    def _cycle(self, frame: RobotFrame, now_s: float) -> Reply:
+    def _cycle(self, frame: RobotFrame, now_s: float, started: bool, missed: bool) -> Reply:
         r = frame.rist
         assert r is not None
         t_base_tcp = pose_to_matrix(
@@ -189,13 +208,14 @@ class ServiceCore:
             fused = FusedPose(invert(t_base_tcp @ self._t_tcp_cam) @ self._held_hole, None, None)
         self.last_vision_age_s = fused.age_s
         error: tuple[float, ...] = ()
+        error_norm = None
         dp = drot = None
         doubt = fused.doubt
         if fused.t_cam_hole is not None:
             step = self.servo.step(fused.t_cam_hole)
             error = step.error
             if step.problem is None:
-                self.last_error_norm = math.sqrt(sum(e * e for e in error))
+                error_norm = self.last_error_norm = math.sqrt(sum(e * e for e in error))
             dp, drot = step.dp_m, step.drot_rad
             doubt = doubt or step.problem
         decision = self.supervisor.decide(dp, drot, doubt)
@@ -220,8 +240,8 @@ class ServiceCore:
             extra=self._extra,
             sen_type=self._sentype,
         )
-        if self.records is not None:
-            self.records.append(
+        if self._records is not None:
+            self._records.append(
                 CycleRecord(
                     now_s,
                     frame.ipoc,
@@ -232,7 +252,14 @@ class ServiceCore:
                     self.supervisor.state.value,
                 )
             )
-        return Reply(build_sen(answer, self._sentype), t_base_tcp)
+        event = self._event(EventKind.CYCLE, error_norm, started, missed, decision.stop)
+        return Reply(build_sen(answer, self._sentype), t_base_tcp, event)
+
+    def _event(
+        self, kind: EventKind, error_norm: float | None, started: bool, missed: bool, stop: bool
+    ) -> CycleEvent:
+        sup = self.supervisor
+        return CycleEvent(kind, error_norm, sup.state, sup.reason, started, missed, stop)
 
     def _to_wire(
         self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray
@@ -303,7 +330,7 @@ class ServiceCore:
                 return False
         return rotation_angle_deg(acc[:3, :3]) <= self._max_rot_deg
 
-    def _zero_reply(self, ipoc: str, t_base_tcp: np.ndarray | None) -> Reply:
+    def _zero_reply(self, ipoc: str, started: bool, missed: bool) -> Reply:
         self.counters.zero_answers += 1
         stop = self.supervisor.state in (State.STOPPING, State.STOPPED)
         answer = SensorAnswer(
@@ -314,7 +341,8 @@ class ServiceCore:
             extra=self._extra,
             sen_type=self._sentype,
         )
-        return Reply(build_sen(answer, self._sentype), t_base_tcp)
+        event = self._event(EventKind.ZERO, None, started, missed, stop)
+        return Reply(build_sen(answer, self._sentype), None, event)
 
     def _new_session(self) -> None:
         self.counters.sessions += 1
@@ -325,6 +353,25 @@ class ServiceCore:
         self.session.new_sequence()
         self.fusion.history.clear()
 
+    # -- what callers may read ------------------------------------------------------------------
     @property
     def state(self) -> State:
         return self.supervisor.state
+
+    @property
+    def reason(self) -> str | None:
+        """Why the supervisor is not tracking (None while it is)."""
+        return self.supervisor.reason
+
+    @property
+    def records(self) -> RecordSink | None:
+        return self._records
+
+    @property
+    def session_counters(self) -> SessionCounters:
+        return self.session.counters
+
+    @property
+    def vision_counts(self) -> dict[str, int]:
+        """Observations by what fusion made of them (accepted, low_quality, outlier, ...)."""
+        return dict(self.fusion.counts)

@@ -30,9 +30,10 @@ from fvs_rsi.config import Settings
 from fvs_rsi.control.supervisor import State
 from fvs_rsi.logs import get_logger
 from fvs_rsi.realtime import cpu_affinity, realtime_priority
-from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
+from fvs_rsi.service.events import RecordSink
 from fvs_rsi.service.telemetry import TelemetryWriter
-from fvs_rsi.service.udp import RsiDatagramProtocol
+from fvs_rsi.service.udp import ReplyListener, RsiDatagramProtocol
 
 log = get_logger("fvs_rsi.service")
 
@@ -65,17 +66,27 @@ def percentiles_us(values_ns: list[int] | np.ndarray, qs: tuple[float, ...]) -> 
 
 
 class Service:
-    """``fvs-rsi serve``: construct, then ``await run()``; ``stop()`` asks it to end."""
+    """``fvs-rsi serve``: construct, then ``await run()``; ``stop()`` asks it to end.
+
+    ``record_path``: per-cycle telemetry CSV; ``records``: or keep the CycleRecords in this
+    sink instead (e.g. a bounded deque, for a program judging the run). ``subscribe`` adds a
+    callback ``(now_s, reply)`` run after each answer is sent.
+    """
 
     def __init__(
-        self, settings: Settings, vision: Any | None = None, record_path: Path | None = None
+        self,
+        settings: Settings,
+        vision: Any | None = None,
+        record_path: Path | None = None,
+        records: RecordSink | None = None,
     ) -> None:
         self.settings = settings
-        self.core = ServiceCore(settings)
-        self.vision = vision
         self.telemetry = TelemetryWriter(record_path) if record_path is not None else None
         if self.telemetry is not None:
-            self.core.records = self.telemetry.buffer
+            records = self.telemetry.buffer
+        self.core = ServiceCore(settings, records=records)
+        self.vision = vision
+        self.listeners: list[ReplyListener] = []
         self.protocol: RsiDatagramProtocol | None = None
         self.local_addr: tuple[str, int] | None = None
         self.ready = asyncio.Event()
@@ -87,13 +98,20 @@ class Service:
     def stop(self) -> None:
         self._stop.set()
 
+    def subscribe(self, listener: ReplyListener) -> None:
+        """Call ``listener(now_s, reply)`` after each answer (on the packet path: keep it
+        short, no I/O)."""
+        self.listeners.append(listener)
+
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
         rsi = self.settings.rsi
         if self.vision is not None:
             self.vision.start()
         transport, protocol = await loop.create_datagram_endpoint(
-            lambda: RsiDatagramProtocol(self.core, self.vision, frozenset(rsi.allowed_robots)),
+            lambda: RsiDatagramProtocol(
+                self.core, self.vision, frozenset(rsi.allowed_robots), self.listeners
+            ),
             local_addr=(rsi.host, rsi.port),
         )
         self.protocol = protocol
@@ -171,7 +189,8 @@ class Service:
         protocol = self.protocol
         assert protocol is not None
         self.core.request_stop("fvs-rsi shutting down")
-        if protocol.last_packet_s is None or time.monotonic() - protocol.last_packet_s > 0.5:
+        last_s = protocol.last_packet_s
+        if last_s is None or time.monotonic() - last_s > SESSION_GAP_S:  # no robot in session
             return
         cycles = self.settings.safety.stop_cycles
         deadline = time.monotonic() + cycles * self.settings.control.cycle_s * 4 + 0.5
@@ -186,7 +205,7 @@ class Service:
         self.answer_times_ns.extend(window)
         p50, p99, pmax = percentiles_us(window, (50, 99, 100))
         c = self.core.counters
-        s = self.core.session
+        s = self.core.session_counters
         log.info(
             "summary",
             packets=len(window),
@@ -200,14 +219,14 @@ class Service:
                 3,
             ),
             state=self.core.state.value,
-            reason=self.core.supervisor.reason,
+            reason=self.core.reason,
             gc_max_pause_us=round(self.gc_watch.max_pause_us, 1),
         )
 
     def totals(self) -> dict[str, Any]:
         p = self.protocol
         c = self.core.counters
-        s = self.core.session
+        s = self.core.session_counters
         allt = list(self.answer_times_ns) + (p.answer_times_ns if p is not None else [])
         p50, p99, p999, pmax = percentiles_us(allt, (50, 99, 99.9, 100))
         return {
@@ -227,7 +246,7 @@ class Service:
             "dropped_not_allowed": p.dropped_not_allowed if p is not None else 0,
             "send_errors": p.send_errors if p is not None else 0,
             "vision_frames": p.vision_frames if p is not None else 0,
-            "vision": dict(self.core.fusion.counts),
+            "vision": self.core.vision_counts,
             "worker_restarts": self.worker_restarts,
             "answer_us": {"p50": p50, "p99": p99, "p999": p999, "max": pmax},
             "gc_collections": self.gc_watch.collections,

@@ -10,17 +10,23 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
 
 from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.events import Reply
+from fvs_rsi.vision.observation import HoleObservation
+
+# Told of every answer sent: (receive time, s; the reply with its CycleEvent).
+ReplyListener = Callable[[float, Reply], None]
 
 
 class ObservationSource(Protocol):
     """What the protocol needs of the vision worker (fvs_rsi.vision.worker.VisionWorker)."""
 
-    def poll(self): ...  # -> HoleObservation | None, never blocks
+    def poll(self) -> HoleObservation | None: ...  # never blocks
 
     def publish_tcp_pose(self, time_s: float, t_base_tcp: np.ndarray) -> None: ...
 
@@ -31,8 +37,10 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         core: ServiceCore,
         vision: ObservationSource | None,
         allowed_robots: frozenset[str],
+        listeners: Sequence[ReplyListener] = (),
     ) -> None:
         self.core = core
+        self._listeners = listeners  # the Service's list: subscribed later still count
         self.vision = vision
         self._allowed = allowed_robots
         self.transport: asyncio.DatagramTransport | None = None
@@ -69,6 +77,8 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         self.last_packet_s = now_s
         if vision is not None and reply.t_base_tcp is not None:
             vision.publish_tcp_pose(now_s, reply.t_base_tcp)
+        for listener in self._listeners:
+            listener(now_s, reply)
 
     def error_received(self, exc: Exception) -> None:
         # uvloop >= 0.21 reports a failed send here instead of closing the transport.

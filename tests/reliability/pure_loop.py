@@ -93,8 +93,7 @@ def run_pure_loop(
     if network.reorder_packets or network.delay_answers_s:
         raise ValueError("reordering and delays need the emulator's socket edge (UDP)")
     plan = FaultPlan(network)
-    core = ServiceCore(settings)
-    core.records = collections.deque()
+    core = ServiceCore(settings, records=collections.deque())
     m = settings.camera.mount
     mount = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
     hole = paper_scenario.hole_in_base()

@@ -17,7 +17,7 @@ import pytest
 
 from fvs_rsi.commands.demo import demo_settings, serve_in_background
 from fvs_rsi.protocol.sen import parse_sen
-from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.core import CycleRecord, ServiceCore
 from fvs_rsi.service.runner import Service
 from sim import paper_scenario
 from tests.protocol.test_rob import HOSTILE
@@ -66,9 +66,9 @@ def test_junk_neither_opens_nor_keeps_alive_an_rsi_session() -> None:
     address kept coming in between. The silence still ends the session: the new one starts from
     rest (not one stale packet after another), and the counts go on across both."""
     tau = SETTINGS.control.cycle_s
-    core = ServiceCore(SETTINGS)
+    records: collections.deque[CycleRecord] = collections.deque()
+    core = ServiceCore(SETTINGS, records=records)
     core.hold_hole(paper_scenario.hole_in_base())
-    core.records = collections.deque()
     for k in range(50):
         core.on_datagram(ROB % (1_000_000 + 4 * k), k * tau)
     for j in range(250):
@@ -77,7 +77,7 @@ def test_junk_neither_opens_nor_keeps_alive_an_rsi_session() -> None:
     assert answer.ipoc == "1000000" and not answer.stop
     assert core.counters.sessions == 2 and core.counters.unanswerable == 250
     assert core.session.packets == 50 + 250 + 1 and core.session.stale == 0
-    first = checks.sent_steps([core.records[-1]], SETTINGS)  # the camera's motion, from rest
+    first = checks.sent_steps([records[-1]], SETTINGS)  # the camera's motion, from rest
     dv_m = SETTINGS.safety.decel * tau * tau
     assert 0.0 < first.camera_mm[0] * 1e-3 <= dv_m + checks.WIRE_M
 

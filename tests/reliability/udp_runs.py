@@ -19,6 +19,7 @@ import numpy as np
 from fvs_rsi.commands.demo import run_emulator, serve_in_background
 from fvs_rsi.commands.serve import make_service
 from fvs_rsi.config import Settings
+from fvs_rsi.service.events import CycleRecord
 from fvs_rsi.service.runner import Service
 from sim import paper_scenario
 
@@ -60,8 +61,8 @@ async def run_sessions(
     sessions: Sequence[Session],
     on_progress: Callable[[Service, float], None] | None = None,
 ) -> UdpRun:
-    service = make_service(settings, None, True, "json")
-    service.core.records = collections.deque()
+    records: collections.deque[CycleRecord] = collections.deque()
+    service = make_service(settings, None, True, "json", records)
     serve_task = await serve_in_background(service)
     results: list[SessionResult] = []
     try:
@@ -72,7 +73,7 @@ async def run_sessions(
             folder.mkdir(parents=True, exist_ok=True)
             if session.from_previous_pose and results:
                 start = tuple(results[-1].emu["final_pose"])
-            first = len(service.core.records)
+            first = len(records)
             code, emu = await run_emulator(
                 service, session.duration_s, folder, on_progress, start, session.emulator_args
             )

@@ -1,0 +1,59 @@
+"""What one answered packet changed, as the core tells it to whoever drives it.
+
+``ServiceCore.on_datagram`` returns a ``Reply`` whose ``event`` says what kind of answer went out
+and what happened with it, so a caller (the runner's summary, the scan, a test, an embedding
+program) reacts to these facts instead of reaching into the core's fusion, session or
+supervisor, or guessing from counters that moved.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from fvs_rsi.control.supervisor import State
+
+
+class EventKind(enum.Enum):
+    CYCLE = "cycle"  # a new robot cycle, answered with the supervised correction
+    ZERO = "zero"  # answered with zero: a duplicate, stale, malformed or RIst-less packet
+
+
+@dataclass(frozen=True, slots=True)
+class CycleEvent:
+    kind: EventKind
+    error_norm: float | None  # |e| of this cycle's servo step (m-and-rad norm); None: no step
+    state: State  # the supervisor's state after this answer
+    reason: str | None  # why the supervisor is not tracking (None while it is)
+    session_started: bool  # this packet opened a new RSI session (the first one, or after a gap)
+    robot_missed: bool  # the robot missed answers before it (its Delay rose, or cycles skipped)
+    stop: bool  # this answer carries Stop = 1
+
+
+@dataclass(frozen=True, slots=True)
+class CycleRecord:
+    """One row of telemetry (see --record)."""
+
+    t_s: float
+    ipoc: str
+    rist: tuple[float, float, float, float, float, float]
+    error: tuple[float, ...]
+    korr: tuple[float, float, float, float, float, float]
+    vision_age_s: float | None
+    state: str
+
+
+class RecordSink(Protocol):
+    """Where the core puts one CycleRecord per new cycle (a bounded deque, typically)."""
+
+    def append(self, record: CycleRecord, /) -> None: ...
+
+
+@dataclass(frozen=True, slots=True)
+class Reply:
+    payload: bytes
+    t_base_tcp: np.ndarray | None  # metres: the RIst of the answered packet, for the camera
+    event: CycleEvent
