@@ -31,9 +31,9 @@ from pathlib import Path
 
 import uvloop
 
-from fvs_rsi.commands.demo import demo_settings, emulator_command, run_demo
 from fvs_rsi.logs import configure_logging
 from fvs_rsi.realtime import realtime_priority
+from fvs_rsi.service.bundled import demo_settings, emulator_command, run_demo
 
 _IPOC = re.compile(rb"<IPOC>(\d+)</IPOC>")
 _ANSWER = (

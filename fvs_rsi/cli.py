@@ -23,7 +23,10 @@ COMMANDS: dict[str, str] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line; with ``only`` (a command's name) just that command's module is
+    imported and the others are listed bare, so ``fvs-rsi serve`` loads neither the simulator
+    nor the plotting that other commands need."""
     parser = argparse.ArgumentParser(
         prog="fvs-rsi",
         description="Feature-based visual servoing of a KUKA robot to a hole over RSI.",
@@ -37,6 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, module_name in COMMANDS.items():
+        if only is not None and name != only:
+            sub.add_parser(name)
+            continue
         module = importlib.import_module(f"fvs_rsi.commands.{module_name}")
         doc = (module.__doc__ or "").strip().splitlines()
         p = sub.add_parser(name, help=doc[0] if doc else None, description=module.__doc__)
@@ -46,7 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen = next((a for a in argv if a in COMMANDS), None)  # no option takes one as its value
+    parser = build_parser(chosen)
     args = parser.parse_args(argv)
     configure_logging(args.log_format, args.log_level)
     try:

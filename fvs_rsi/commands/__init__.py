@@ -1,7 +1,9 @@
 """The CLI's subcommands, one module each: ``add_arguments(parser)`` and ``run(args) -> int``.
 
-These modules are the composition root: the only place that reads config and wires the pure
-cores, the asyncio edge, the vision worker and (for demo/simulate/scan) the bundled sim.
+These modules hold the command line and the printing only: they read the config, call the
+composition in fvs_rsi/service/app.py (the service and its camera worker),
+fvs_rsi/service/bundled.py (the bundled emulator as the robot) and fvs_rsi/scan/, and turn
+what goes wrong into one line and exit 2.
 """
 
 

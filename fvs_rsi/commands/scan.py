@@ -19,7 +19,6 @@ import json
 import math
 import os
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,20 +29,17 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from fvs_rsi.commands import CommandError
-from fvs_rsi.commands.demo import demo_settings, emulator_command
-from fvs_rsi.commands.serve import make_vision
 from fvs_rsi.config import ScanConfig, Settings, load_settings
-from fvs_rsi.logs import LogFormat
-from fvs_rsi.pose import angle_between_deg, invert, matrix_to_pose, pose_to_matrix
+from fvs_rsi.pose import angle_between_deg, matrix_to_pose
 from fvs_rsi.scan.attempts import ViewpointResult
-from fvs_rsi.scan.grid import Grid, GridError, Viewpoint, build_grid
+from fvs_rsi.scan.grid import Grid, GridError, build_grid
 from fvs_rsi.scan.offline import run_offline
 from fvs_rsi.scan.plots import plot_scan
 from fvs_rsi.scan.recommend import recommend
 from fvs_rsi.scan.report import summary_dict, target_toml, write_csv, write_summary
-from fvs_rsi.scan.through_rsi import ObservationTap, ProgressCallback, RsiScanner, RsiScanResult
+from fvs_rsi.scan.serve import bundled_start, mount_matrix, serve_scan
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
-from fvs_rsi.service.runner import Service
+from fvs_rsi.service.bundled import demo_settings
 from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
 
 # flag -> [scan] key it overrides. Named like the keys (with their units): a bare --l would
@@ -51,7 +47,6 @@ from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
 _RANGE_FLAGS = {"d-m": "d_m", "l-m": "l_m", "theta-deg": "theta_deg", "phi-deg": "phi_deg"}
 # The detector is CPU-bound: one process per core, at most two (the machine this targets).
 MAX_PROCESSES = max(1, min(2, os.cpu_count() or 1))
-_EMULATOR_EXIT_WAIT_S = 5.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -143,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     elif bundled:
         mode = "through RSI, bundled emulator"
         truth = SyntheticViewpointCamera(settings.vision).t_base_hole()  # the paper's scene
-        start = _bundled_start(settings, grid, truth)
+        start = bundled_start(settings, grid, truth)
         _check_bundled_workspace(settings, grid, truth, start)
     else:
         mode = "through RSI, external robot"  # its workspace is checked once it has started
@@ -198,7 +193,8 @@ def _check_offline_workspace(settings: Settings, grid: Grid) -> None:
     """The synthetic cell's KR 120 (BASE = its root) must reach every viewpoint's TCP pose."""
     camera = SyntheticViewpointCamera(settings.vision)
     try:
-        check_workspace(grid.viewpoints(), camera.t_base_hole(), _mount(settings), [kr120_reach])
+        mount = mount_matrix(settings)
+        check_workspace(grid.viewpoints(), camera.t_base_hole(), mount, [kr120_reach])
     except GridError as exc:
         raise CommandError(str(exc)) from None
 
@@ -304,21 +300,12 @@ def _scan_through_rsi(
     return result.results, info
 
 
-def _bundled_start(settings: Settings, grid: Grid, t_base_hole: np.ndarray) -> np.ndarray:
-    """Where the bundled emulator starts (T_base_tcp): the camera at the grid's middle
-    viewpoint, as a user would jog a real robot to look at the hole before a scan. The moves
-    then reach half the grid's span each way, not all of it, from the start (the POSCORR
-    envelope around the start is checked before the emulator starts)."""
-    middle = Viewpoint(*(values[(len(values) - 1) // 2] for values in grid.axes))
-    return t_base_hole @ middle.t_hole_cam() @ invert(_mount(settings))
-
-
 def _check_bundled_workspace(
     settings: Settings, grid: Grid, t_base_hole: np.ndarray, start: np.ndarray
 ) -> None:
     """Before the emulator starts: the arm's reach and the POSCORR envelope around the start."""
     rsi = settings.rsi
-    mount = _mount(settings)
+    mount = mount_matrix(settings)
     try:
         check_workspace(
             grid.viewpoints(),
@@ -329,74 +316,6 @@ def _check_bundled_workspace(
         )
     except GridError as exc:
         raise CommandError(str(exc)) from None
-
-
-def _emulator_command(
-    settings: Settings, port: int, budget_s: float, out: Path, start: np.ndarray
-) -> list[str]:
-    """The demo's emulator command line, started at ``start`` instead of the paper's pose."""
-    x, y, z, a, b, c = matrix_to_pose(start)
-    start_arg = "--start=" + ",".join(f"{v:.4f}" for v in (x * 1e3, y * 1e3, z * 1e3, a, b, c))
-    cmd = emulator_command(
-        port, budget_s, out, settings.control.cycle_s, settings.rsi.correction_frame
-    )
-    return [start_arg if arg.startswith("--start=") else arg for arg in cmd]
-
-
-async def serve_scan(
-    settings: Settings,
-    grid: Grid,
-    scan: ScanConfig,
-    out: Path,
-    robot_start: np.ndarray | None,
-    log_format: LogFormat,
-    on_progress: ProgressCallback | None,
-    connect_timeout_s: float,
-    checks: Sequence[TcpCheck],
-    truth: np.ndarray | None,
-) -> tuple[RsiScanResult, Service, int | None]:
-    """Serve RSI with the scan driving the service. ``robot_start``: start the bundled emulator
-    there (T_base_tcp, a subprocess on loopback); None: wait for an external robot."""
-    tap = ObservationTap(make_vision(settings, log_format))
-    service = Service(settings, vision=tap)
-    scanner = RsiScanner(
-        service, tap, grid, scan, checks, truth, connect_timeout_s, on_progress=on_progress
-    )
-    serve_task = asyncio.create_task(service.run())
-    ready = asyncio.create_task(service.ready.wait())
-    await asyncio.wait({serve_task, ready}, return_when=asyncio.FIRST_COMPLETED)
-    if serve_task.done():  # it could not start (the port is taken, ...): raise why
-        ready.cancel()
-        await serve_task
-        raise OSError("the service ended before it was ready")
-    emulator = None
-    log_file = None
-    try:
-        if robot_start is not None:
-            assert service.local_addr is not None
-            n = int(np.prod(grid.shape))
-            budget_s = connect_timeout_s + 60.0 + n * (scan.settle_timeout_s + 10.0)
-            cmd = _emulator_command(settings, service.local_addr[1], budget_s, out, robot_start)
-            log_file = (out / "emulator.log").open("wb")
-            emulator = await asyncio.create_subprocess_exec(*cmd, stdout=log_file, stderr=log_file)
-        result = await scanner.run()
-    finally:
-        service.stop()  # Stop = 1 to the robot for [safety] stop_cycles, then close
-        await serve_task
-        if emulator is not None:
-            try:
-                await asyncio.wait_for(emulator.wait(), _EMULATOR_EXIT_WAIT_S)
-            except TimeoutError:
-                emulator.kill()
-                await emulator.wait()
-        if log_file is not None:
-            log_file.close()
-    return result, service, (emulator.returncode if emulator is not None else None)
-
-
-def _mount(settings: Settings) -> np.ndarray:
-    m = settings.camera.mount
-    return pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
 
 
 def _spread(values: list[float]) -> dict[str, float] | None:

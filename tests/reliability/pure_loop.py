@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fvs_rsi.commands.demo import emulator_command
 from fvs_rsi.config import Settings
 from fvs_rsi.pose import invert, make_transform, pose_to_matrix, rotvec_to_matrix
+from fvs_rsi.service.bundled import emulator_command
 from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
 from sim.emulator_cli import build_parser, config_from_args

@@ -15,7 +15,7 @@ import pytest
 from PIL import Image
 
 from fvs_rsi.cli import main
-from fvs_rsi.commands.serve import check_recording
+from fvs_rsi.service.app import check_recording
 from fvs_rsi.vision.frames import wall_minus_monotonic_s
 from fvs_rsi.vision.intrinsics import Intrinsics
 from fvs_rsi.vision.software_device import SoftwareDepthCamera

@@ -14,12 +14,12 @@ import math
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fvs_rsi.commands.demo import demo_settings
 from fvs_rsi.pose import abc_to_matrix, rotation_angle_deg
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
 from fvs_rsi.protocol.rob import build_rob
 from fvs_rsi.protocol.sen import parse_sen
 from fvs_rsi.protocol.xml_read import scan_ipoc
+from fvs_rsi.service.bundled import demo_settings
 from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
 

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from fvs_rsi.commands.demo import demo_settings, serve_in_background
 from fvs_rsi.protocol.sen import parse_sen
+from fvs_rsi.service.app import serve_in_background
+from fvs_rsi.service.bundled import demo_settings
 from fvs_rsi.service.core import CycleRecord, ServiceCore
 from fvs_rsi.service.runner import Service
 from sim import paper_scenario

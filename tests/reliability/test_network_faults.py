@@ -20,10 +20,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fvs_rsi.commands.demo import demo_settings
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
 from fvs_rsi.protocol.rob import build_rob
 from fvs_rsi.protocol.sen import parse_sen
+from fvs_rsi.service.bundled import demo_settings
 from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
 from sim.faults import FaultConfig

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvs_rsi.commands.demo import demo_settings, emulator_command
+from fvs_rsi.service.bundled import demo_settings, emulator_command
 from sim import paper_scenario
 from tests.reliability import checks
 from tests.reliability.serve_process import ServeProcess, free_udp_port, write_paper_config

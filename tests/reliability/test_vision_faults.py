@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvs_rsi.commands.demo import demo_settings
+from fvs_rsi.service.bundled import demo_settings
 from fvs_rsi.service.runner import Service
 from tests.reliability import checks
 from tests.reliability.pure_loop import Camera, PureRun, VisionFaults, run_pure_loop

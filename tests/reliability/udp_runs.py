@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from fvs_rsi.commands.demo import run_emulator, serve_in_background
-from fvs_rsi.commands.serve import make_service
 from fvs_rsi.config import Settings
+from fvs_rsi.service.app import make_service, serve_in_background
+from fvs_rsi.service.bundled import run_emulator
 from fvs_rsi.service.events import CycleRecord
 from fvs_rsi.service.runner import Service
 from sim import paper_scenario

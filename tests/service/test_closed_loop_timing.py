@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvs_rsi.commands.demo import demo_settings, judge, run_demo
+from fvs_rsi.service.bundled import demo_settings, judge, run_demo
 from tests.timing_floor import LATE_CYCLES_FLOOR
 
 DURATION_S = 10.0  # 2,500 cycles at 4 ms

@@ -1,0 +1,214 @@
+"""The bundled robot: the paper's scenario served to the KR 120 emulator (sim), a subprocess
+talking real RSI over UDP on loopback. ``fvs-rsi demo`` and ``fvs-rsi scan --through-rsi``
+run it; so do the reliability tests and the service benchmark.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fvs_rsi.config import Settings, load_settings
+from fvs_rsi.control.features import desired_transform
+from fvs_rsi.logs import LogFormat
+from fvs_rsi.pose import invert, pose_to_matrix
+from fvs_rsi.run_metrics import convergence_summary
+from fvs_rsi.service.app import make_service, serve_in_background
+from fvs_rsi.service.events import CycleRecord
+from fvs_rsi.service.runner import Service
+from fvs_rsi.trajectory_io import Trajectory, camera_steps
+from sim import paper_scenario
+
+__all__ = ["DemoRun", "demo_settings", "emulator_command", "judge", "run_demo", "run_emulator"]
+
+
+def demo_settings(
+    config: Path | None = None,
+    fusion: str | None = None,
+    fps: int | None = None,
+    realtime_priority: int = 0,
+) -> Settings:
+    """The config (``[control]``, ``[target]``, ``[safety]``, ``[vision]`` tuning apply) placed in
+    the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera."""
+    base = load_settings(config)
+    vision = base.vision.model_copy(
+        update={
+            "source": "synthetic",
+            **({"fusion": fusion} if fusion else {}),
+            **({"fps": fps} if fps else {}),
+            "synthetic": base.vision.synthetic.model_copy(
+                update={"hole": paper_scenario.hole_pose_config()}
+            ),
+        }
+    )
+    return base.model_copy(
+        update={
+            "rsi": base.rsi.model_copy(
+                update={
+                    "host": "127.0.0.1",
+                    "port": 0,
+                    "allowed_robots": ["127.0.0.1"],
+                    "realtime_priority": realtime_priority,
+                }
+            ),
+            "camera": base.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT}),
+            "vision": vision,
+        }
+    )
+
+
+def emulator_command(
+    port: int,
+    duration_s: float,
+    out: Path,
+    cycle_s: float,
+    frame: str,
+    start_mm_deg: Sequence[float] = paper_scenario.FLANGE_START_MM_DEG,
+    extra_args: Sequence[str] = (),
+) -> list[str]:
+    """The bundled emulator's command line; ``extra_args`` go last (e.g. its fault options)."""
+    start = ",".join(f"{v:g}" for v in start_mm_deg)
+    return [
+        sys.executable,
+        "-m",
+        "sim",
+        "--sensor",
+        f"127.0.0.1:{port}",
+        f"--start={start}",
+        "--frame",
+        frame,
+        "--cycle-ms",
+        f"{cycle_s * 1e3:g}",
+        "--duration",
+        f"{duration_s:g}",
+        "--summary",
+        str(out / "emulator_summary.json"),
+        "--trajectory",
+        str(out / "emulator_trajectory.csv"),
+        *extra_args,
+    ]
+
+
+@dataclass
+class DemoRun:
+    service: Service
+    emulator_exit_code: int | None
+    emulator_summary: dict[str, Any]
+    records: collections.deque[CycleRecord]  # the service's, one per cycle
+
+
+async def run_demo(
+    settings: Settings,
+    duration_s: float,
+    out: Path,
+    log_format: LogFormat = "json",
+    on_progress: Callable[[Service, float], None] | None = None,
+    emulator_args: Sequence[str] = (),
+) -> DemoRun:
+    """Serve the bundled emulator (a subprocess) for ``duration_s`` of robot time, in this
+    process's running event loop, with the synthetic camera in its worker process."""
+    keep = int(duration_s / settings.control.cycle_s) + 2000
+    records: collections.deque[CycleRecord] = collections.deque(maxlen=keep)
+    service = make_service(settings, None, True, log_format, records)
+    serve_task = await serve_in_background(service)
+    try:
+        code, emu = await run_emulator(
+            service, duration_s, out, on_progress, extra_args=emulator_args
+        )
+    finally:
+        service.stop()
+        await serve_task
+    return DemoRun(service, code, emu, records)
+
+
+async def run_emulator(
+    service: Service,
+    duration_s: float,
+    out: Path,
+    on_progress: Callable[[Service, float], None] | None = None,
+    start_mm_deg: Sequence[float] = paper_scenario.FLANGE_START_MM_DEG,
+    extra_args: Sequence[str] = (),
+) -> tuple[int | None, dict[str, Any]]:
+    """One session of the bundled emulator (a subprocess) against the running ``service``
+    (ready, so its port is known): the emulator's exit code and its summary ({} if none)."""
+    assert service.local_addr is not None
+    priority = service.settings.rsi.realtime_priority
+    if priority > 0:
+        # The robot's clock above the service: its send deadlines are what is being measured.
+        extra_args = ("--realtime-priority", str(priority + 10), *extra_args)
+    cmd = emulator_command(
+        service.local_addr[1],
+        duration_s,
+        out,
+        service.settings.control.cycle_s,
+        service.settings.rsi.correction_frame,
+        start_mm_deg,
+        extra_args,
+    )
+    with (out / "emulator.log").open("wb") as log_file:
+        emulator = await asyncio.create_subprocess_exec(*cmd, stdout=log_file, stderr=log_file)
+        t0 = time.monotonic()
+        try:
+            while emulator.returncode is None:
+                try:
+                    await asyncio.wait_for(emulator.wait(), 1.0)
+                except TimeoutError:
+                    if on_progress is not None:
+                        on_progress(service, time.monotonic() - t0)
+        finally:
+            if emulator.returncode is None:
+                emulator.kill()
+                await emulator.wait()
+    summary_path = out / "emulator_summary.json"
+    emu = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    return emulator.returncode, emu
+
+
+def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory]:
+    """The run against the simulator's ground truth: the hole where the scene put it, the camera
+    where the robot's reported RIst and the mount put it, every cycle from the first one the
+    servo tracked (the time axis starts there, as the paper's does when its VS starts)."""
+    records = list(demo.records)
+    start = next((i for i, r in enumerate(records) if r.state == "tracking"), len(records))
+    records = records[start:]
+    t_base_hole = paper_scenario.hole_in_base()
+    mount = paper_scenario.mount_matrix()
+    t0 = records[0].t_s if records else 0.0
+    times = np.array([r.t_s - t0 for r in records])
+    t_cam_holes = []
+    for r in records:
+        x, y, z, a, b, c = r.rist
+        t_base_tcp = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
+        t_cam_holes.append(invert(t_base_tcp @ mount) @ t_base_hole)
+    errors = np.array([r.error if r.error else (np.nan,) * 5 for r in records]).reshape(-1, 5)
+    t_des = desired_transform(settings.target)
+    traj = Trajectory.from_poses(times, t_cam_holes, errors, camera_steps(t_cam_holes), t_des)
+    summary = convergence_summary(
+        traj.t_s, traj.position_error_mm, traj.axis_error_deg, traj.step_mm, traj.step_deg
+    )
+    emu = demo.emulator_summary
+    summary.update(
+        {
+            "cycles": emu.get("cycles"),
+            "late_packets": emu.get("late"),
+            "rtt_us": emu.get("rtt_us"),
+            "emulator_exit_code": demo.emulator_exit_code,
+            "emulator_stop_reason": emu.get("stop_reason"),
+            "emulator_max_flange_step_mm": emu.get("max_step_mm"),
+            "emulator_max_flange_step_deg": emu.get("max_step_deg"),
+            "servo_started_after_s": round(start * settings.control.cycle_s, 3),
+            "fusion": settings.vision.fusion,
+            "camera_fps": settings.vision.fps,
+            "service": demo.service.totals(),
+        }
+    )
+    return summary, traj
