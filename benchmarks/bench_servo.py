@@ -24,13 +24,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from fvs_rsi.analysis.ideal_loop import run_ideal_loop
 from fvs_rsi.config import ControlConfig, TargetConfig, load_settings
 from fvs_rsi.control.correction import camera_step_to_rkorr
 from fvs_rsi.control.features import FeaturePoints, desired_transform, error_vector
 from fvs_rsi.control.jacobian import jacobian, newton_step
 from fvs_rsi.control.limiter import StepLimiter
 from fvs_rsi.control.servo import FeatureServo
-from fvs_rsi.ideal_loop import run_ideal_loop
 from fvs_rsi.pose import invert, pose_to_matrix
 
 MOUNT = pose_to_matrix(0.08, 0.0, 0.0, 0.0, 90.0, 0.0)

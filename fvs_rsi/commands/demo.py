@@ -17,13 +17,13 @@ from pathlib import Path
 import uvloop
 from rich.console import Console
 
+from fvs_rsi.analysis.plots import plot_run
+from fvs_rsi.analysis.trajectory_io import write_trajectory_csv
 from fvs_rsi.commands import CommandError
 from fvs_rsi.control.features import desired_transform
-from fvs_rsi.plots import plot_run
 from fvs_rsi.service.app import SetupError
 from fvs_rsi.service.bundled import demo_settings, judge, run_demo
 from fvs_rsi.service.runner import Service
-from fvs_rsi.trajectory_io import write_trajectory_csv
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,6 +1,6 @@
 """Reproduce the paper's experiment offline: the servo on an ideal robot and ideal camera.
 
-No UDP, no camera, no emulator: the loop is closed in-process (fvs_rsi/ideal_loop.py), the
+No UDP, no camera, no emulator: the loop is closed in-process (fvs_rsi/analysis/ideal_loop.py), the
 camera moving exactly by the commanded step each cycle, for --duration seconds of robot time (about
 2 s of wall time for the paper's 40 s). [control], [target], [camera.mount] and [rsi]
 correction_frame come from the config (defaults: the paper's). Writes DIR/trajectory.csv,
@@ -15,14 +15,14 @@ import json
 import math
 from pathlib import Path
 
+from fvs_rsi.analysis.ideal_loop import ServoRefused, run_ideal_loop
+from fvs_rsi.analysis.plots import plot_run
+from fvs_rsi.analysis.run_metrics import convergence_summary
+from fvs_rsi.analysis.trajectory_io import write_trajectory_csv
 from fvs_rsi.commands import CommandError
 from fvs_rsi.config import load_settings
 from fvs_rsi.control.features import desired_transform
-from fvs_rsi.ideal_loop import ServoRefused, run_ideal_loop
-from fvs_rsi.plots import plot_run
 from fvs_rsi.pose import pose_to_matrix
-from fvs_rsi.run_metrics import convergence_summary
-from fvs_rsi.trajectory_io import write_trajectory_csv
 from sim.paper_scenario import PAPER_START_HOLE_IN_CAMERA
 
 # Start poses of the hole in the camera frame (x y z m, a b c deg).

@@ -1,4 +1,4 @@
-"""The scan's figures, as PNG files (matplotlib, Agg, no pyplot state; the style of fvs_rsi.plots).
+"""The scan's figures, as PNG files (matplotlib, Agg, no pyplot state; as fvs_rsi.analysis.plots).
 
 - viewpoints.png: like the paper's scan figure: one panel per (θ, φ) combination, every viewpoint
   a point in the d–l plane; a star where the hole was found reliably (success rate >=

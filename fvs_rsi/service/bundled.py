@@ -17,15 +17,15 @@ from typing import Any
 
 import numpy as np
 
+from fvs_rsi.analysis.run_metrics import convergence_summary
+from fvs_rsi.analysis.trajectory_io import Trajectory, camera_steps
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.logs import LogFormat
 from fvs_rsi.pose import invert, pose_to_matrix
-from fvs_rsi.run_metrics import convergence_summary
 from fvs_rsi.service.app import make_service, serve_in_background
 from fvs_rsi.service.events import CycleRecord
 from fvs_rsi.service.runner import Service
-from fvs_rsi.trajectory_io import Trajectory, camera_steps
 from sim import paper_scenario
 
 __all__ = ["DemoRun", "demo_settings", "emulator_command", "judge", "run_demo", "run_emulator"]

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
+from fvs_rsi.analysis.trajectory_io import read_trajectory_csv
 from fvs_rsi.cli import main
-from fvs_rsi.trajectory_io import read_trajectory_csv
 
 
 @pytest.fixture(scope="module")

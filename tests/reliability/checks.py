@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
+from fvs_rsi.analysis.run_metrics import pose_errors
 from fvs_rsi.config import Settings
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
-from fvs_rsi.run_metrics import pose_errors
 from fvs_rsi.service.core import CycleRecord
 from sim import paper_scenario
 

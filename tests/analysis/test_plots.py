@@ -1,11 +1,11 @@
 import numpy as np
 from PIL import Image
 
+from fvs_rsi.analysis.plots import plot_run
+from fvs_rsi.analysis.trajectory_io import Trajectory
 from fvs_rsi.config import TargetConfig
 from fvs_rsi.control.features import desired_transform
-from fvs_rsi.plots import plot_run
 from fvs_rsi.pose import pose_to_matrix
-from fvs_rsi.trajectory_io import Trajectory
 
 
 def test_plot_run_writes_the_four_figures(tmp_path) -> None:

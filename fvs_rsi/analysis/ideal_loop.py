@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvs_rsi.analysis.trajectory_io import Trajectory
 from fvs_rsi.config import PoseConfig, Settings
 from fvs_rsi.control.correction import camera_step_to_rkorr
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.pose import invert, pose_to_matrix
-from fvs_rsi.trajectory_io import Trajectory
 
 
 class ServoRefused(Exception):

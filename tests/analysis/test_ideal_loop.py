@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
+from fvs_rsi.analysis.ideal_loop import ServoRefused, run_ideal_loop
+from fvs_rsi.analysis.trajectory_io import camera_steps
 from fvs_rsi.config import load_settings
-from fvs_rsi.ideal_loop import ServoRefused, run_ideal_loop
 from fvs_rsi.pose import pose_to_matrix
-from fvs_rsi.trajectory_io import camera_steps
 
 START = pose_to_matrix(0.11, 0.005, 0.9, 0.0, 8.0, 27.0)
 

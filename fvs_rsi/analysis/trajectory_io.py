@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fvs_rsi.analysis.run_metrics import pose_errors
 from fvs_rsi.pose import invert, matrix_to_pose, matrix_to_rotvec
-from fvs_rsi.run_metrics import pose_errors
 
 COLUMNS: tuple[str, ...] = (
     "t_s",

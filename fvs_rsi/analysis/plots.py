@@ -16,9 +16,9 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from fvs_rsi.analysis.run_metrics import THRESHOLDS, settling_time_s
+from fvs_rsi.analysis.trajectory_io import Trajectory
 from fvs_rsi.pose import matrix_to_pose
-from fvs_rsi.run_metrics import THRESHOLDS, settling_time_s
-from fvs_rsi.trajectory_io import Trajectory
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 

@@ -1,16 +1,16 @@
 import numpy as np
 import pytest
 
-from fvs_rsi.config import TargetConfig
-from fvs_rsi.control.features import desired_transform
-from fvs_rsi.pose import invert, make_transform, pose_to_matrix, rotvec_to_matrix
-from fvs_rsi.trajectory_io import (
+from fvs_rsi.analysis.trajectory_io import (
     COLUMNS,
     Trajectory,
     camera_steps,
     read_trajectory_csv,
     write_trajectory_csv,
 )
+from fvs_rsi.config import TargetConfig
+from fvs_rsi.control.features import desired_transform
+from fvs_rsi.pose import invert, make_transform, pose_to_matrix, rotvec_to_matrix
 
 T_DES = desired_transform(TargetConfig())
 

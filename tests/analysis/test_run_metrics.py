@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
+from fvs_rsi.analysis.run_metrics import convergence_summary, pose_errors, settling_time_s
 from fvs_rsi.config import TargetConfig
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.pose import make_transform, rot_y_deg, rot_z_deg
-from fvs_rsi.run_metrics import convergence_summary, pose_errors, settling_time_s
 
 T_DES = desired_transform(TargetConfig())
 
