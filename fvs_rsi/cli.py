@@ -8,8 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from fvs_rsi import __version__
-from fvs_rsi.commands import CommandError
-from fvs_rsi.config import ConfigError
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.logs import configure_logging
 
 # name -> module under fvs_rsi.commands
@@ -59,7 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     configure_logging(args.log_format, args.log_level)
     try:
         return int(args._run(args))
-    except (ConfigError, CommandError) as exc:
+    except FvsRsiError as exc:  # a config, command-line or file problem, phrased as one line
         print(f"fvs-rsi {args.command}: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

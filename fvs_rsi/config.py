@@ -26,6 +26,8 @@ from pydantic_settings import (
     TomlConfigSettingsSource,
 )
 
+from fvs_rsi.errors import FvsRsiError
+
 _XML_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -236,13 +238,24 @@ class Settings(BaseSettings):
             sources.append(TomlConfigSettingsSource(settings_cls, toml_file=toml_file))
         return tuple(sources)
 
+    @classmethod
+    def from_sections(cls, **sections: BaseModel) -> Settings:
+        """These sections (``control=ControlConfig(...)``, ...), the others at their defaults,
+        reading neither the environment nor a file: for a program that embeds the core.
+        TypeError for a name that is no section or a value of the wrong type."""
+        for name, value in sections.items():
+            field = cls.model_fields.get(name)
+            if field is None or type(value) is not field.annotation:
+                raise TypeError(f"Settings has no section {name}={type(value).__name__}")
+        return cls.model_construct(**sections)
+
 
 # Set only for the duration of one load_settings() call: pydantic-settings picks its sources in
 # a classmethod, so the file to read has to reach it from outside the instance.
 _toml_path_for_load: Path | None = None
 
 
-class ConfigError(Exception):
+class ConfigError(FvsRsiError):
     """A config problem, already phrased as one line naming the file, the key and the problem."""
 
 

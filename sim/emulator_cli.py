@@ -28,6 +28,7 @@ import orjson
 import uvloop
 
 from fvs_rsi.config import PoscorrLimits
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.pose import pose_to_matrix
 from fvs_rsi.protocol.ethernet_config import EthernetConfigError, read_ethernet_config
 from sim.emulator import Emulator, EmulatorConfig
@@ -42,7 +43,7 @@ from sim.summary import EXIT_USAGE, EmulatorSummary
 PROG = "fvs-rsi-emulator"
 
 
-class UsageError(Exception):
+class UsageError(FvsRsiError):
     """A user error: one line, exit 2."""
 
 

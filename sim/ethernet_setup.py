@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 from types import MappingProxyType
 
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.protocol.ethernet_config import EthernetConfig
 from sim.rsi_robot import TYPED_SEND, RsiSetup
 
@@ -20,7 +21,7 @@ _ZERO_BY_TYPE = {"BOOL": "0", "LONG": "0", "DOUBLE": "0.0000", "STRING": ""}
 _MOTOR_CURRENTS = ("A1", "A2", "A3", "A4", "A5", "A6")
 
 
-class UnsupportedConfig(ValueError):
+class UnsupportedConfig(FvsRsiError, ValueError):
     """A valid file the emulator cannot act out (e.g. ONLYSEND TRUE)."""
 
 

@@ -22,6 +22,7 @@ from typing import Literal
 
 import numpy as np
 
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.pose import invert, rotation_angle_deg
 from sim.kr120 import Kr120
 from sim.poscorr import Poscorr
@@ -35,7 +36,7 @@ DEFAULT_START_AXES_DEG: Axes = (0.0, -70.0, 110.0, 0.0, -40.0, 0.0)
 FaultKind = Literal["axis_range", "axis_speed", "tcp_speed", "poscorrmon", "unreachable"]
 
 
-class StartError(ValueError):
+class StartError(FvsRsiError, ValueError):
     """The start pose or axes cannot be taken (out of reach or beyond an axis limit)."""
 
 

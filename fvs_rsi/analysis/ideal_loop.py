@@ -21,10 +21,11 @@ from fvs_rsi.config import PoseConfig, Settings
 from fvs_rsi.control.correction import camera_step_to_rkorr
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.control.servo import FeatureServo
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.pose import invert, pose_to_matrix
 
 
-class ServoRefused(Exception):
+class ServoRefused(FvsRsiError):
     """The servo gave no step (e.g. a target the start pose cannot be servoed to)."""
 
 

@@ -6,6 +6,8 @@ fvs_rsi/service/bundled.py (the bundled emulator as the robot) and fvs_rsi/scan/
 what goes wrong into one line and exit 2.
 """
 
+from fvs_rsi.errors import FvsRsiError
 
-class CommandError(Exception):
+
+class CommandError(FvsRsiError):
     """A user error (bad file, bad flag value): the CLI prints the message and exits 2."""

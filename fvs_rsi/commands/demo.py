@@ -21,7 +21,6 @@ from fvs_rsi.analysis.plots import plot_run
 from fvs_rsi.analysis.trajectory_io import write_trajectory_csv
 from fvs_rsi.commands import CommandError
 from fvs_rsi.control.features import desired_transform
-from fvs_rsi.service.app import SetupError
 from fvs_rsi.service.bundled import demo_settings, judge, run_demo
 from fvs_rsi.service.runner import Service
 
@@ -71,19 +70,16 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"cannot create {args.out}: {exc.strerror}") from None
     console = Console(stderr=True)
     console.print(f"fvs-rsi demo: the paper's experiment for {args.duration:g} s of robot time")
-    try:
-        with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
-            demo = runner.run(
-                run_demo(
-                    settings,
-                    args.duration,
-                    args.out,
-                    args.log_format,
-                    _progress(console, args.duration),
-                )
+    with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
+        demo = runner.run(
+            run_demo(
+                settings,
+                args.duration,
+                args.out,
+                args.log_format,
+                _progress(console, args.duration),
             )
-    except SetupError as exc:
-        raise CommandError(str(exc)) from None
+        )
     if demo.emulator_exit_code != 0 or not demo.emulator_summary:
         console.print(
             f"[red]the emulator ended with code {demo.emulator_exit_code}: see "

@@ -10,7 +10,7 @@ import uvloop
 
 from fvs_rsi.commands import CommandError
 from fvs_rsi.config import load_settings
-from fvs_rsi.service.app import SetupError, make_service
+from fvs_rsi.service.app import make_service
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,10 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
-    try:
-        service = make_service(settings, args.record, not args.no_vision, args.log_format)
-    except SetupError as exc:
-        raise CommandError(str(exc)) from None
+    # SetupError (a FvsRsiError) reaches the CLI as one line and exit 2.
+    service = make_service(settings, args.record, not args.no_vision, args.log_format)
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
             return runner.run(service.run())

@@ -8,8 +8,10 @@ correction so the robot's late counter does not climb while the packet is refuse
 
 from __future__ import annotations
 
+from fvs_rsi.errors import FvsRsiError
 
-class ProtocolError(ValueError):
+
+class ProtocolError(FvsRsiError, ValueError):
     """A datagram that is not a well-formed RSI packet.
 
     reason: short and fixed per kind of problem ("DTD refused", "datagram too large", ...), so

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from lxml import etree
 
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.protocol.xml_write import escape
 
 ELEMENT_TYPES = ("BOOL", "STRING", "LONG", "DOUBLE")
@@ -44,7 +45,7 @@ _FILE_PARSER = etree.XMLParser(
 )
 
 
-class EthernetConfigError(ValueError):
+class EthernetConfigError(FvsRsiError, ValueError):
     """A malformed RSI_EthernetConfig.xml; the message names the file and the problem."""
 
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from fvs_rsi.config import ScanConfig, TargetConfig
 from fvs_rsi.control.servo import MAX_AXIS_TILT_DEG
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.pose import invert, make_transform, matrix_to_pose, rot_x_deg, rot_y_deg
 
 # The D435's usable depth range for this task (the paper: 0.3–3 m; kr120_d435.md).
@@ -41,7 +42,7 @@ _EPS = 1e-9
 AXES = ("d_m", "l_m", "theta_deg", "phi_deg")
 
 
-class GridError(ValueError):
+class GridError(FvsRsiError, ValueError):
     """A grid that cannot be scanned, phrased as one line naming the range and the problem."""
 
 

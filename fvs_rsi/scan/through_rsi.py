@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from fvs_rsi.config import ScanConfig
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.pose import angle_between_deg, invert, pose_to_matrix
 from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
 from fvs_rsi.scan.grid import Grid, Viewpoint
@@ -59,7 +60,7 @@ _BASE_DOWN = np.array([0.0, 0.0, -1.0])  # the hole frame's x reference (paper-n
 ProgressCallback = Callable[[int, int, str], None]  # done, total, status text
 
 
-class ScanAborted(Exception):
+class ScanAborted(FvsRsiError):
     """The scan cannot go on; the message says why, in one line."""
 
 

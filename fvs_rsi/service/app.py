@@ -9,6 +9,7 @@ import asyncio
 from pathlib import Path
 
 from fvs_rsi.config import Settings
+from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.logs import LogFormat
 from fvs_rsi.service.events import RecordSink
 from fvs_rsi.service.runner import Service
@@ -17,7 +18,7 @@ from fvs_rsi.vision.worker import VisionWorker
 __all__ = ["SetupError", "check_recording", "make_service", "make_vision", "serve_in_background"]
 
 
-class SetupError(Exception):
+class SetupError(FvsRsiError):
     """The service cannot be assembled (a missing recording, a bad telemetry path): one line."""
 
 

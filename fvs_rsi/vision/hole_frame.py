@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvs_rsi.errors import FvsRsiError
+
 # Below this length of the reference direction's in-plane part (sine of its angle to the axis,
 # about 3°) the projection is dominated by noise and the x axis is not defined.
 MIN_REFERENCE_IN_PLANE = 0.05
 
 
-class ReferenceParallelError(ValueError):
+class ReferenceParallelError(FvsRsiError, ValueError):
     """The reference direction is (nearly) parallel to the hole axis."""
 
 

@@ -1,0 +1,32 @@
+"""Package-level names that import their module only when first used (PEP 562).
+
+A subpackage's ``__init__`` lists what it offers (its curated ``__all__``) without importing
+it: ``import fvs_rsi.service.core`` then does not load the camera worker, nor ``import
+fvs_rsi`` pydantic, scipy or librealsense.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Callable, Mapping
+from typing import Any
+
+
+def lazy_exports(
+    package: str, exports: Mapping[str, str]
+) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
+    """``__getattr__`` and ``__dir__`` for ``package``; ``exports``: name -> module holding it."""
+
+    def __getattr__(name: str) -> Any:
+        module = exports.get(name)
+        if module is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        value = getattr(importlib.import_module(module), name)
+        setattr(sys.modules[package], name, value)  # found directly from now on
+        return value
+
+    def __dir__() -> list[str]:
+        return sorted(exports)
+
+    return __getattr__, __dir__

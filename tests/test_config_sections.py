@@ -1,0 +1,25 @@
+"""Settings.from_sections: a Settings for an embedding program, from no environment or file."""
+
+from __future__ import annotations
+
+import pytest
+
+from fvs_rsi.config import ControlConfig, SafetyConfig, Settings
+
+
+def test_sections_given_win_and_the_environment_is_not_read(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("FVS_CONTROL__V_MAX", "0.001")
+    monkeypatch.setenv("FVS_RSI__PORT", "50000")
+    s = Settings.from_sections(control=ControlConfig(beta_p=0.2))
+    assert s.control.beta_p == 0.2 and s.control.v_max == 0.05
+    assert s.rsi.port == 49152 and s.safety == SafetyConfig()
+    assert Settings().control.v_max == 0.001  # the environment is read by Settings() itself
+
+
+def test_a_name_that_is_no_section_or_a_wrong_type_is_refused() -> None:
+    with pytest.raises(TypeError, match="no section bogus"):
+        Settings.from_sections(bogus=ControlConfig())
+    with pytest.raises(TypeError, match="no section safety=ControlConfig"):
+        Settings.from_sections(safety=ControlConfig())
