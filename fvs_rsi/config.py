@@ -18,6 +18,7 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_settings import (
     BaseSettings,
@@ -27,6 +28,7 @@ from pydantic_settings import (
 )
 
 from fvs_rsi.errors import FvsRsiError
+from fvs_rsi.pose import pose_to_matrix
 
 _XML_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
@@ -48,6 +50,10 @@ class PoseConfig(_Model):
     a: FiniteFloat = 0.0
     b: FiniteFloat = 0.0
     c: FiniteFloat = 0.0
+
+    def matrix(self) -> np.ndarray:
+        """The frame as a 4x4 homogeneous transform (metres)."""
+        return pose_to_matrix(self.x, self.y, self.z, self.a, self.b, self.c)
 
 
 class PoscorrLimits(_Model):

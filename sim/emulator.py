@@ -34,11 +34,11 @@ from pathlib import Path
 from time import perf_counter
 
 from fvs_rsi.realtime import realtime_priority
+from fvs_rsi.stats import summary_us
 from sim.faults import FaultConfig, FaultPlan
 from sim.robot_model import RobotConfig, RobotModel
 from sim.rsi_robot import Halt, RsiRobot, RsiSetup, wire_pose
 from sim.send_clock import coarse_wait, fine_wait
-from sim.stats import summary_us
 from sim.summary import EmulatorSummary, exit_code_for
 from sim.trajectory import TrajectoryWriter
 

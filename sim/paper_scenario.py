@@ -36,7 +36,7 @@ def flange_start_matrix() -> np.ndarray:
 
 def mount_matrix() -> np.ndarray:
     m = CAMERA_MOUNT
-    return pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+    return m.matrix()
 
 
 def hole_with_reference_x(t_base_hole: np.ndarray, reference_base: np.ndarray) -> np.ndarray:

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from fvs_rsi.config import SyntheticVisionConfig
-from fvs_rsi.pose import pose_to_matrix
 from fvs_rsi.vision.hole_frame import hole_frame
 
 # Base −Z ("down"): the service's reference direction for the hole's x axis.
@@ -98,7 +97,7 @@ def scene_from_config(cfg: SyntheticVisionConfig) -> Scene:
     h = cfg.hole
     width_m, height_m = cfg.wall_size_m
     return single_hole_scene(
-        pose_to_matrix(h.x, h.y, h.z, h.a, h.b, h.c),
+        h.matrix(),
         cfg.hole_radius,
         width_m=width_m,
         height_m=height_m,

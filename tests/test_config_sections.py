@@ -23,3 +23,14 @@ def test_a_name_that_is_no_section_or_a_wrong_type_is_refused() -> None:
         Settings.from_sections(bogus=ControlConfig())
     with pytest.raises(TypeError, match="no section safety=ControlConfig"):
         Settings.from_sections(safety=ControlConfig())
+
+
+def test_a_pose_section_is_its_transform() -> None:
+    import numpy as np
+
+    from fvs_rsi.config import PoseConfig
+    from fvs_rsi.pose import pose_to_matrix
+
+    p = PoseConfig(x=0.1, y=-0.2, z=0.3, a=10.0, b=-20.0, c=30.0)
+    assert np.array_equal(p.matrix(), pose_to_matrix(0.1, -0.2, 0.3, 10.0, -20.0, 30.0))
+    assert np.array_equal(PoseConfig().matrix(), np.eye(4))

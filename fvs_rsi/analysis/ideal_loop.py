@@ -17,20 +17,16 @@ from __future__ import annotations
 import numpy as np
 
 from fvs_rsi.analysis.trajectory_io import Trajectory
-from fvs_rsi.config import PoseConfig, Settings
+from fvs_rsi.config import Settings
 from fvs_rsi.control.correction import camera_step_to_rkorr
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.errors import FvsRsiError
-from fvs_rsi.pose import invert, pose_to_matrix
+from fvs_rsi.pose import invert
 
 
 class ServoRefused(FvsRsiError):
     """The servo gave no step (e.g. a target the start pose cannot be servoed to)."""
-
-
-def _matrix(p: PoseConfig) -> np.ndarray:
-    return pose_to_matrix(p.x, p.y, p.z, p.a, p.b, p.c)
 
 
 def run_ideal_loop(
@@ -39,9 +35,9 @@ def run_ideal_loop(
     """Samples at t = 0, τ, …, duration: the pose seen, e, and the step sent from it."""
     ctl = settings.control
     servo = FeatureServo(ctl, settings.target)
-    mount = _matrix(settings.camera.mount)
+    mount = settings.camera.mount.matrix()
     frame = settings.rsi.correction_frame
-    t_base_hole = _matrix(settings.vision.synthetic.hole)
+    t_base_hole = settings.vision.synthetic.hole.matrix()
     t_base_tcp = t_base_hole @ invert(t_cam_hole_start) @ invert(mount)
     n = round(duration_s / ctl.cycle_s) + 1
     times = np.arange(n) * ctl.cycle_s

@@ -37,7 +37,7 @@ from fvs_rsi.scan.offline import run_offline
 from fvs_rsi.scan.plots import plot_scan
 from fvs_rsi.scan.recommend import recommend
 from fvs_rsi.scan.report import summary_dict, target_toml, write_csv, write_summary
-from fvs_rsi.scan.serve import bundled_start, mount_matrix, serve_scan
+from fvs_rsi.scan.serve import bundled_start, serve_scan
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
 from fvs_rsi.service.bundled import demo_settings
 from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
@@ -193,7 +193,7 @@ def _check_offline_workspace(settings: Settings, grid: Grid) -> None:
     """The synthetic cell's KR 120 (BASE = its root) must reach every viewpoint's TCP pose."""
     camera = SyntheticViewpointCamera(settings.vision)
     try:
-        mount = mount_matrix(settings)
+        mount = settings.camera.mount.matrix()
         check_workspace(grid.viewpoints(), camera.t_base_hole(), mount, [kr120_reach])
     except GridError as exc:
         raise CommandError(str(exc)) from None
@@ -305,7 +305,7 @@ def _check_bundled_workspace(
 ) -> None:
     """Before the emulator starts: the arm's reach and the POSCORR envelope around the start."""
     rsi = settings.rsi
-    mount = mount_matrix(settings)
+    mount = settings.camera.mount.matrix()
     try:
         check_workspace(
             grid.viewpoints(),

@@ -105,14 +105,6 @@ class StepLimiter:
         self._prev_dt = _ZERO
         self._prev_dr = _ZERO
 
-    @property
-    def max_step_m(self) -> float:
-        return self._max_dt_m
-
-    @property
-    def max_step_rad(self) -> float:
-        return self._max_dr_rad
-
     def reset(self) -> None:
         self._prev_dt = _ZERO
         self._prev_dr = _ZERO

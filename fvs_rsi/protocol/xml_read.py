@@ -66,6 +66,7 @@ def parse_root(data: bytes, max_datagram: int) -> etree._Element:
 
 
 Message = TypeVar("Message")
+_N = TypeVar("_N", int, float)
 
 
 def read_datagram(
@@ -83,26 +84,24 @@ def read_datagram(
 
 def read_number(text: str | None, where: str) -> float:
     """A finite decimal number from attribute/element text."""
-    if text is None:
-        raise ProtocolError("missing value", where)
-    try:
-        value = float(text)
-    except ValueError:
-        raise ProtocolError("non-numeric value", f"{where}={text[:32]!r}") from None
+    value = _converted(text, where, float)
     # x - x is 0 for every finite x and NaN for ±inf and NaN: one test for both.
     if value - value != 0.0:
-        raise ProtocolError("non-finite value", f"{where}={text[:32]!r}")
+        raise ProtocolError("non-finite value", f"{where}={str(text)[:32]!r}")
     return value
 
 
 def read_int(text: str | None, where: str) -> int:
+    return _converted(text, where, int)
+
+
+def _converted(text: str | None, where: str, convert: Callable[[str], _N]) -> _N:
     if text is None:
         raise ProtocolError("missing value", where)
     try:
-        value = int(text)
+        return convert(text)
     except ValueError:
         raise ProtocolError("non-numeric value", f"{where}={text[:32]!r}") from None
-    return value
 
 
 def read_numbers(element: etree._Element, names: list[str]) -> tuple[float, ...]:

@@ -72,9 +72,6 @@ class Viewpoint:
         cos_tilt = math.cos(math.radians(self.theta_deg)) * math.cos(math.radians(self.phi_deg))
         return math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
 
-    def as_dict(self) -> dict[str, float]:
-        return {name: getattr(self, name) for name in AXES}
-
 
 @dataclass(frozen=True, slots=True)
 class Grid:

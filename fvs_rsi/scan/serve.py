@@ -12,7 +12,7 @@ import numpy as np
 
 from fvs_rsi.config import ScanConfig, Settings
 from fvs_rsi.logs import LogFormat
-from fvs_rsi.pose import invert, matrix_to_pose, pose_to_matrix
+from fvs_rsi.pose import invert, matrix_to_pose
 from fvs_rsi.scan.grid import Grid, Viewpoint
 from fvs_rsi.scan.through_rsi import ObservationTap, ProgressCallback, RsiScanner, RsiScanResult
 from fvs_rsi.scan.workspace import TcpCheck
@@ -20,7 +20,7 @@ from fvs_rsi.service.app import make_vision, serve_in_background
 from fvs_rsi.service.bundled import emulator_command
 from fvs_rsi.service.runner import Service
 
-__all__ = ["bundled_start", "mount_matrix", "serve_scan"]
+__all__ = ["bundled_start", "serve_scan"]
 
 _EMULATOR_EXIT_WAIT_S = 5.0
 
@@ -31,7 +31,7 @@ def bundled_start(settings: Settings, grid: Grid, t_base_hole: np.ndarray) -> np
     then reach half the grid's span each way, not all of it, from the start (the POSCORR
     envelope around the start is checked before the emulator starts)."""
     middle = Viewpoint(*(values[(len(values) - 1) // 2] for values in grid.axes))
-    return t_base_hole @ middle.t_hole_cam() @ invert(mount_matrix(settings))
+    return t_base_hole @ middle.t_hole_cam() @ invert(settings.camera.mount.matrix())
 
 
 def _emulator_command(
@@ -89,8 +89,3 @@ async def serve_scan(
         if log_file is not None:
             log_file.close()
     return result, service, (emulator.returncode if emulator is not None else None)
-
-
-def mount_matrix(settings: Settings) -> np.ndarray:
-    m = settings.camera.mount
-    return pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)

@@ -39,7 +39,7 @@ import numpy as np
 
 from fvs_rsi.config import ScanConfig
 from fvs_rsi.errors import FvsRsiError
-from fvs_rsi.pose import angle_between_deg, invert, pose_to_matrix
+from fvs_rsi.pose import angle_between_deg, invert
 from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
 from fvs_rsi.scan.grid import Grid, Viewpoint
 from fvs_rsi.scan.robot_watch import RobotWatch
@@ -141,8 +141,7 @@ class RsiScanner:
         self.connect_timeout_s = connect_timeout_s
         self.on_progress = on_progress
         s = service.settings
-        m = s.camera.mount
-        self.t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+        self.t_tcp_cam = s.camera.mount.matrix()
         self.min_quality = s.vision.min_quality
         self.fps = s.vision.fps
         self._result = RsiScanResult({}, None, None, [], [])

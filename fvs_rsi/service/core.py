@@ -107,7 +107,7 @@ class ServiceCore:
         self._max_datagram = rsi.max_datagram
         self._frame = rsi.correction_frame
         m = camera.mount
-        self._t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+        self._t_tcp_cam = m.matrix()
         self._lever_tcp = self._t_tcp_cam[:3, 3].copy()  # camera origin in the TCP frame, m
         self._max_step_m = ctl.v_max * ctl.cycle_s
         self._max_step_deg = ctl.w_max * ctl.cycle_s

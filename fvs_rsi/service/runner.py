@@ -3,8 +3,9 @@
 Start-up order matters for the 4 ms loop: the camera worker process is started first (its
 start-up is heavy and must not inherit realtime priority), then the socket is bound, then the
 heap is collected once and frozen (``gc.freeze``: a full collection of a numpy/lxml/pydantic
-process costs ~9 ms, a frozen one ~1 µs), and only then is SCHED_FIFO requested (with
-RESET_ON_FORK, so a restarted worker comes back as an ordinary process).
+heap would stall the loop for many cycles, a frozen one costs nearly nothing; figures in
+docs/service.md), and only then is SCHED_FIFO requested (with RESET_ON_FORK, so a restarted
+worker comes back as an ordinary process).
 
 Shutdown (SIGINT/SIGTERM, or ``stop()``): the core answers zero corrections with Stop = 1 for
 ``[safety] stop_cycles`` cycles, so the robot leaves RSI_MOVECORR cleanly, then everything
@@ -34,6 +35,7 @@ from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.events import RecordSink
 from fvs_rsi.service.telemetry import TelemetryWriter
 from fvs_rsi.service.udp import ReplyListener, RsiDatagramProtocol
+from fvs_rsi.stats import summary_us
 
 log = get_logger("fvs_rsi.service")
 
@@ -56,13 +58,6 @@ class GcWatch:
         else:
             self.collections += 1
             self.max_pause_us = max(self.max_pause_us, (time.perf_counter() - self._t0) * 1e6)
-
-
-def percentiles_us(values_ns: list[int] | np.ndarray, qs: tuple[float, ...]) -> list[float]:
-    if len(values_ns) == 0:
-        return [float("nan")] * len(qs)
-    arr = np.asarray(values_ns, dtype=float) / 1e3
-    return [round(float(v), 1) for v in np.percentile(arr, qs)]
 
 
 class Service:
@@ -203,7 +198,6 @@ class Service:
         window = p.answer_times_ns
         p.answer_times_ns = []
         self.answer_times_ns.extend(window)
-        p50, p99, pmax = percentiles_us(window, (50, 99, 100))
         c = self.core.counters
         s = self.core.session_counters
         log.info(
@@ -211,7 +205,7 @@ class Service:
             packets=len(window),
             cycles=c.cycles,
             robot_delay=s.last_delay,
-            answer_us={"p50": p50, "p99": p99, "max": pmax},
+            answer_us=summary_us(np.asarray(window, dtype=float) * 1e-9, (50.0, 99.0)),
             vision_frames=p.vision_frames,
             vision_age_s=_round(self.core.last_vision_age_s, 3),
             error_norm_mm=_round(
@@ -228,7 +222,6 @@ class Service:
         c = self.core.counters
         s = self.core.session_counters
         allt = list(self.answer_times_ns) + (p.answer_times_ns if p is not None else [])
-        p50, p99, p999, pmax = percentiles_us(allt, (50, 99, 99.9, 100))
         return {
             "cycles": c.cycles,
             "zero_answers": c.zero_answers,
@@ -248,7 +241,7 @@ class Service:
             "vision_frames": p.vision_frames if p is not None else 0,
             "vision": self.core.vision_counts,
             "worker_restarts": self.worker_restarts,
-            "answer_us": {"p50": p50, "p99": p99, "p999": p999, "max": pmax},
+            "answer_us": summary_us(np.asarray(allt, dtype=float) * 1e-9),
             "gc_collections": self.gc_watch.collections,
             "gc_max_pause_us": round(self.gc_watch.max_pause_us, 1),
         }

@@ -2,9 +2,9 @@
 
 The core appends one small immutable record per cycle to a bounded deque (an append, no
 formatting, no I/O); the once-a-second supervision task formats and writes what has collected
-(≈250 rows, about a millisecond, between two packets). If writing ever falls behind by more than
-the buffer, the oldest rows are dropped (``rows_written`` then falls short of the cycle count)
-rather than letting memory grow or the packet path wait.
+(≈250 rows, between two packets; its cost: docs/service.md). If writing ever falls behind by
+more than the buffer, the oldest rows are dropped (``rows_written`` then falls short of the
+cycle count) rather than letting memory grow or the packet path wait.
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ import numpy as np
 
 from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.logs import LogFormat, configure_logging, get_logger
-from fvs_rsi.pose import interpolate, pose_to_matrix
+from fvs_rsi.pose import interpolate
 from fvs_rsi.vision.detector import detect_hole
 from fvs_rsi.vision.frames import CameraPose, FrameSource
 from fvs_rsi.vision.handoff import Handoff
@@ -101,7 +101,7 @@ class VisionWorker:
                     "source_factory=sim.synthetic_camera.SyntheticSourceFactory(vision)"
                 )
         self.vision = vision
-        self.t_tcp_cam = pose_to_matrix(mount.x, mount.y, mount.z, mount.a, mount.b, mount.c)
+        self.t_tcp_cam = mount.matrix()
         self._factory = source_factory
         self._log = (log_format, log_level)
         self._ctx = mp.get_context("spawn")

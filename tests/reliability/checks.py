@@ -70,8 +70,7 @@ class SentSteps:
 
 
 def sent_steps(records: Sequence[CycleRecord], settings: Settings) -> SentSteps:
-    m = settings.camera.mount
-    mount = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+    mount = settings.camera.mount.matrix()
     frame = settings.rsi.correction_frame
     cam_mm, cam_deg, tcp_mm, poses = [], [], [], []
     finite = True
@@ -193,8 +192,7 @@ def assert_smooth(
 def position_error_mm(steps: SentSteps, settings: Settings) -> np.ndarray:
     """The camera's true position error against the goal, per answered cycle."""
     hole = paper_scenario.hole_in_base()
-    m = settings.camera.mount
-    mount = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+    mount = settings.camera.mount.matrix()
     t_des = desired_transform(settings.target)
     return np.array([pose_errors(invert(t @ mount) @ hole, t_des)[0] for t in steps.t_base_tcp])
 
@@ -232,8 +230,7 @@ class RobotSide:
 def robot_side(trajectory_csv: Path, settings: Settings) -> RobotSide:
     with trajectory_csv.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
-    m = settings.camera.mount
-    mount = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+    mount = settings.camera.mount.matrix()
     names = ("x_mm", "y_mm", "z_mm", "a_deg", "b_deg", "c_deg")
     poses, error_mm = [], []
     hole, t_des = paper_scenario.hole_in_base(), desired_transform(settings.target)

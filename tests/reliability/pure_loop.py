@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from fvs_rsi.config import Settings
-from fvs_rsi.pose import invert, make_transform, pose_to_matrix, rotvec_to_matrix
+from fvs_rsi.pose import invert, make_transform, rotvec_to_matrix
 from fvs_rsi.service.bundled import emulator_command
 from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
@@ -94,8 +94,7 @@ def run_pure_loop(
         raise ValueError("reordering and delays need the emulator's socket edge (UDP)")
     plan = FaultPlan(network)
     core = ServiceCore(settings, records=collections.deque())
-    m = settings.camera.mount
-    mount = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+    mount = settings.camera.mount.matrix()
     hole = paper_scenario.hole_in_base()
     rng = np.random.default_rng(camera.seed)
     faults = camera.faults

@@ -1,6 +1,6 @@
 """Percentile summaries: seconds in, microseconds out, None when there is nothing to summarise."""
 
-from sim.stats import summary_us
+from fvs_rsi.stats import summary_us
 
 
 def test_keys_units_and_values():

@@ -1,4 +1,5 @@
-"""Percentile summaries of timing samples (seconds in, microseconds out)."""
+"""Percentile summaries of timing samples (seconds in, microseconds out): the service's answer
+times and the emulator's round trips are summarised alike."""
 
 from __future__ import annotations
 
