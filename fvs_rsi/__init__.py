@@ -16,16 +16,16 @@ from fvs_rsi.errors import FvsRsiError
 
 __version__ = "0.1.0"
 
-_EXPORTS = {
-    "CycleEvent": "fvs_rsi.service.events",
-    "EventKind": "fvs_rsi.service.events",
-    "FeatureServo": "fvs_rsi.control.servo",
-    "Reply": "fvs_rsi.service.events",
-    "ServiceCore": "fvs_rsi.service.core",
-    "Settings": "fvs_rsi.config",
-    "detect_hole": "fvs_rsi.vision.detector",
-    "load_settings": "fvs_rsi.config",
-}
+_names, __getattr__, _ = lazy_exports(  # __all__ is spelled out below, for linters
+    __name__,
+    {
+        "config": ("Settings", "load_settings"),
+        "control.servo": ("FeatureServo",),
+        "service.core": ("ServiceCore",),
+        "service.events": ("CycleEvent", "EventKind", "Reply"),
+        "vision.detector": ("detect_hole",),
+    },
+)
 __all__ = [
     "CycleEvent",
     "EventKind",
@@ -38,7 +38,6 @@ __all__ = [
     "detect_hole",
     "load_settings",
 ]
-__getattr__, _dir = lazy_exports(__name__, _EXPORTS)
 
 
 def __dir__() -> list[str]:

@@ -14,12 +14,14 @@ from typing import Any
 
 
 def lazy_exports(
-    package: str, exports: Mapping[str, str]
-) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
-    """``__getattr__`` and ``__dir__`` for ``package``; ``exports``: name -> module holding it."""
+    package: str, exports: Mapping[str, tuple[str, ...]]
+) -> tuple[list[str], Callable[[str], Any], Callable[[], list[str]]]:
+    """``__all__``, ``__getattr__`` and ``__dir__`` for ``package``; ``exports``: module (under
+    the package) -> the names it offers."""
+    where = {name: f"{package}.{module}" for module, names in exports.items() for name in names}
 
     def __getattr__(name: str) -> Any:
-        module = exports.get(name)
+        module = where.get(name)
         if module is None:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
         value = getattr(importlib.import_module(module), name)
@@ -27,6 +29,6 @@ def lazy_exports(
         return value
 
     def __dir__() -> list[str]:
-        return sorted(exports)
+        return sorted(where)
 
-    return __getattr__, __dir__
+    return sorted(where), __getattr__, __dir__

@@ -253,7 +253,8 @@ class Settings(BaseSettings):
             field = cls.model_fields.get(name)
             if field is None or type(value) is not field.annotation:
                 raise TypeError(f"Settings has no section {name}={type(value).__name__}")
-        return cls.model_construct(**sections)
+        values: dict[str, Any] = dict(sections)
+        return cls.model_construct(**values)
 
 
 # Set only for the duration of one load_settings() call: pydantic-settings picks its sources in

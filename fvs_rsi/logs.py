@@ -26,10 +26,13 @@ def configure_logging(fmt: LogFormat = "json", level: str = "info") -> None:
     ]
     if fmt == "json":
         processors.append(structlog.processors.JSONRenderer(serializer=orjson.dumps))
-        factory: structlog.typing.WrappedLogger = structlog.BytesLoggerFactory(_Stdout(True))
+        # _Stdout has the write/flush the factories call, not all of BinaryIO/TextIO.
+        factory: structlog.typing.WrappedLogger = structlog.BytesLoggerFactory(
+            _Stdout(True)  # type: ignore[arg-type]
+        )
     else:
         processors.append(structlog.dev.ConsoleRenderer(colors=sys.stdout.isatty()))
-        factory = structlog.PrintLoggerFactory(_Stdout(False))
+        factory = structlog.PrintLoggerFactory(_Stdout(False))  # type: ignore[arg-type]
     structlog.configure(
         cache_logger_on_first_use=True,
         wrapper_class=structlog.make_filtering_bound_logger(level_no),

@@ -11,7 +11,7 @@ _LABELS = {50.0: "p50", 99.0: "p99", 99.9: "p999"}
 
 
 def summary_us(
-    samples_s: Sequence[float], percentiles: Sequence[float] = (50.0, 99.0, 99.9)
+    samples_s: Sequence[float] | np.ndarray, percentiles: Sequence[float] = (50.0, 99.0, 99.9)
 ) -> dict[str, float | None]:
     """{"p50": .., "p99": .., ..., "max": ..} in microseconds (None for no samples)."""
     keys = [_LABELS.get(float(p), f"p{p:g}") for p in percentiles] + ["max"]

@@ -31,7 +31,7 @@ import numpy as np
 
 from fvs_rsi.pose import invert
 from fvs_rsi.vision.intrinsics import D435_848X480, Intrinsics
-from sim.scene import Scene
+from sim.scene import Hole, Scene, Sphere
 
 BASELINE_M = 0.05  # D435 stereo baseline
 _RIM_SAMPLES = 64  # points on a rim circle used to bound its image box and judge visibility
@@ -262,7 +262,7 @@ class SyntheticD435:
         sub[vv, uu] = t_hit.astype(np.float32)
 
     def _cast_sphere(
-        self, sphere, t_cam_world: np.ndarray, depth: np.ndarray
+        self, sphere: Sphere, t_cam_world: np.ndarray, depth: np.ndarray
     ) -> tuple[slice, slice] | None:
         centre = t_cam_world[:3, :3] @ np.asarray(sphere.centre_m) + t_cam_world[:3, 3]
         rho = sphere.radius_m
@@ -474,7 +474,7 @@ class _WallGeometry:
             object.__setattr__(self, name, value)
 
 
-def _circle(hole, z_m: float) -> np.ndarray:
+def _circle(hole: Hole, z_m: float) -> np.ndarray:
     ang = np.linspace(0.0, 2.0 * np.pi, _RIM_SAMPLES, endpoint=False)
     return np.column_stack(
         (

@@ -22,6 +22,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import orjson
@@ -280,7 +281,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[EmulatorConfig, tuple[st
         raise UsageError(_one_line(exc)) from None
     if not args.tcp_speed_mm_s > 0.0:
         raise UsageError("--tcp-speed-mm-s must be > 0")
-    frames = {}  # absent flags keep RobotConfig's identity defaults
+    frames: dict[str, Any] = {}  # absent flags keep RobotConfig's identity defaults
     if args.tool is not None:
         frames["t_flange_tool"] = _matrix_mm_deg(args.tool)
     if args.base is not None:

@@ -140,7 +140,7 @@ class RsiRobot:
         self._answer: SensorAnswer | None = None
         self._next: _Next | None = None
         self._sent_at: float | None = None
-        self._last_rkorr = _ZERO_RKORR
+        self._last_rkorr: tuple[float, ...] = _ZERO_RKORR
         self._consecutive_late = 0
         # Counters (read by the summary).
         self.answered = 0
@@ -274,6 +274,7 @@ class RsiRobot:
         if answered:
             self._last_rkorr = nxt.rkorr
         self._commit(outcome)
+        assert nxt.packet is not None  # a packet is built for every cycle that moves on
         self._packet = nxt.packet
         return CycleResult(record, nxt.packet, None)
 
@@ -292,6 +293,7 @@ class RsiRobot:
             said = f": {answer.estr}" if answer.estr else ""
             reason = f"Stop=1 from the sensor (STOP object, ExitMoveCorr){said}"
             return _Next(_ZERO_RKORR, Halt("sensor_stop", reason), None)
+        rkorr: tuple[float, ...]
         if answer is not None:
             rkorr = answer.rkorr.as_tuple()
             # Answered: a consecutive count starts again, a cumulative one stays.

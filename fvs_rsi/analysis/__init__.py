@@ -3,17 +3,17 @@ metrics and the paper-style plots. Nothing here runs on the packet path."""
 
 from fvs_rsi._lazy import lazy_exports
 
-_EXPORTS = {
-    "ServoRefused": "fvs_rsi.analysis.ideal_loop",
-    "run_ideal_loop": "fvs_rsi.analysis.ideal_loop",
-    "plot_run": "fvs_rsi.analysis.plots",
-    "convergence_summary": "fvs_rsi.analysis.run_metrics",
-    "pose_errors": "fvs_rsi.analysis.run_metrics",
-    "settling_time_s": "fvs_rsi.analysis.run_metrics",
-    "Trajectory": "fvs_rsi.analysis.trajectory_io",
-    "camera_steps": "fvs_rsi.analysis.trajectory_io",
-    "read_trajectory_csv": "fvs_rsi.analysis.trajectory_io",
-    "write_trajectory_csv": "fvs_rsi.analysis.trajectory_io",
-}
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__, __getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "ideal_loop": ("ServoRefused", "run_ideal_loop"),
+        "plots": ("plot_run",),
+        "run_metrics": ("convergence_summary", "pose_errors", "settling_time_s"),
+        "trajectory_io": (
+            "Trajectory",
+            "camera_steps",
+            "read_trajectory_csv",
+            "write_trajectory_csv",
+        ),
+    },
+)

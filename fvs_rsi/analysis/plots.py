@@ -44,8 +44,13 @@ def plot_run(out_dir: Path, trajectory: Trajectory, t_des: np.ndarray, title: st
     paths.append(_save(fig, ax, out_dir / "translations.png"))
 
     fig, ax = _figure(f"{title}: rotations of the hole in the camera frame")
-    for k, (name, goal) in enumerate((("a", None), ("b", goal_b), ("c", goal_c))):
-        label = f"{name} (not controlled)" if goal is None else name
+    rotation_goals: tuple[tuple[str, float | None], ...] = (
+        ("a", None),
+        ("b", goal_b),
+        ("c", goal_c),
+    )
+    for k, (name, goal_deg) in enumerate(rotation_goals):
+        label = f"{name} (not controlled)" if goal_deg is None else name
         ax.plot(t, trajectory.hole_pose[:, 3 + k], color=_COLOURS[k], label=label)
         if goal is not None:
             ax.axhline(

@@ -102,11 +102,12 @@ def _frame(root: etree._Element) -> RobotFrame:
             extra[name] = MappingProxyType(dict(attrib)) if attrib else (child.text or "")
     if ipoc is None:
         raise ProtocolError("missing IPOC")
-    return RobotFrame(
+    # typed holds one value per optional field, in field order: mypy cannot count a list.
+    return RobotFrame(  # type: ignore[call-arg]
         ipoc,
         type_attribute(root),
         *typed,  # type: ignore[arg-type]
-        MappingProxyType(extra) if extra else EMPTY_MAPPING,  # type: ignore[arg-type]
+        MappingProxyType(extra) if extra else EMPTY_MAPPING,
     )
 
 

@@ -41,7 +41,7 @@ def judge_attempt(
     detected = bool(found) and t_cam_hole is not None and bool(np.all(np.isfinite(t_cam_hole)))
     quality = float(quality) if detected and math.isfinite(quality) else 0.0
     pos_err = axis_err = None
-    if detected and truth is not None:
+    if detected and truth is not None and t_cam_hole is not None:
         pos_err = float(np.linalg.norm(t_cam_hole[:3, 3] - truth[:3, 3]))
         axis_err = angle_between_deg(t_cam_hole[:3, 2], truth[:3, 2])
     return Attempt(

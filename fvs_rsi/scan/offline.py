@@ -13,7 +13,7 @@ from __future__ import annotations
 import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 
@@ -39,10 +39,13 @@ class TruthFrame(Protocol):
     def t_cam_hole(self) -> np.ndarray | None: ...
 
 
-class ViewpointCamera(Protocol):
+_Frame_co = TypeVar("_Frame_co", bound=TruthFrame, covariant=True)
+
+
+class ViewpointCamera(Protocol[_Frame_co]):
     """``count`` fresh frames seen from ``t_base_cam`` (metres), deterministic for ``seed``."""
 
-    def __call__(self, t_base_cam: np.ndarray, count: int, seed: int) -> Sequence[TruthFrame]: ...
+    def __call__(self, t_base_cam: np.ndarray, count: int, seed: int) -> Sequence[_Frame_co]: ...
 
 
 ResultCallback = Callable[[int, ViewpointResult], None]

@@ -83,7 +83,7 @@ def largest_good_box(
     for (a0, b0), (a1, b1) in itertools.product(
         zip(lo0, hi0, strict=True), zip(lo1, hi1, strict=True)
     ):
-        block_good = g[a0 : b0 + 1, a1 : b1 + 1].all(axis=(0, 1))
+        block_good = np.asarray(g[a0 : b0 + 1, a1 : b1 + 1].all(axis=(0, 1)))
         if not block_good.any():
             continue
         bad_prefix = _prefix(~block_good)

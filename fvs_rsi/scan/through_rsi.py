@@ -40,7 +40,7 @@ import numpy as np
 from fvs_rsi.config import ScanConfig
 from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.pose import angle_between_deg, invert
-from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
+from fvs_rsi.scan.attempts import Attempt, ViewpointResult, judge_attempt, summarise
 from fvs_rsi.scan.grid import Grid, Viewpoint
 from fvs_rsi.scan.robot_watch import RobotWatch
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
@@ -185,7 +185,8 @@ class RsiScanner:
         """T_base_hole from the first good detections, and the TCP pose at the start."""
         self._progress(0, "localising the hole")
         deadline = time.monotonic() + 5.0 + 3.0 * LOCALISE_FRAMES / self.fps
-        centres, axes = [], []
+        centres: list[np.ndarray] = []
+        axes: list[np.ndarray] = []
         seen = 0
         while len(centres) < LOCALISE_FRAMES:
             self._robot_problem()
@@ -252,7 +253,7 @@ class RsiScanner:
             self._arrival_error(vp, since)
         frames = self.scan.frames
         deadline = since + 5.0 + 3.0 * frames / self.fps
-        attempts = []
+        attempts: list[Attempt] = []
         while len(attempts) < frames and time.monotonic() < deadline:
             await self._news(deadline)
             self._robot_problem()

@@ -355,7 +355,7 @@ class _Run:
         rejected: list[_Candidate] = []
         regions: list[int] = []
         cut = False
-        for i in np.nonzero((sizes >= 3) & (sizes <= hs * ws_ // 4))[0]:
+        for i in np.nonzero((sizes >= 3) & (sizes <= hs * ws_ // 4))[0].tolist():
             if i == 0:
                 continue
             box = boxes[i - 1]

@@ -17,11 +17,11 @@ returns None and tries again next time. Reading one slot costs a few microsecond
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing as mp
 import struct
 import zlib
-from multiprocessing.sharedctypes import SynchronizedBase
 
 import numpy as np
 
@@ -101,7 +101,7 @@ class _Seqlock:
 class Handoff:
     """The shared block and both channels; one instance per process, around the same memory."""
 
-    def __init__(self, shared: SynchronizedBase | None = None) -> None:
+    def __init__(self, shared: ctypes.Array[ctypes.c_ubyte] | None = None) -> None:
         self.shared = shared if shared is not None else mp.get_context("spawn").RawArray("B", _SIZE)
         if len(self.shared) != _SIZE:
             raise ValueError("shared block has the wrong size for this handoff")
@@ -119,7 +119,7 @@ class Handoff:
         return {"shared": self.shared}
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(state["shared"])
+        Handoff.__init__(self, state["shared"])
 
     # -- observations (worker writes, service reads) ----------------------------------------------
     def publish_observation(self, obs: HoleObservation) -> None:

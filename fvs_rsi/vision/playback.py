@@ -54,7 +54,8 @@ class PlaybackSource:
             return None
         ok, frames = self._pipeline.try_wait_for_frames(_WAIT_MS)
         if not ok:
-            if self._playback.current_status() == rs.playback_status.stopped:
+            playback = self._playback  # set by start() together with the pipeline
+            if playback is not None and playback.current_status() == rs.playback_status.stopped:
                 self._finished = True
             return None
         depth = frames.get_depth_frame()

@@ -74,6 +74,7 @@ class PlaybackFactory:
     def __call__(self) -> FrameSource:
         from fvs_rsi.vision.playback import PlaybackSource
 
+        assert self.path is not None  # [vision] requires playback_file for this source
         return PlaybackSource(self.path, real_time=self.real_time)
 
 
@@ -279,7 +280,7 @@ def _run(
                 )
             )
             frames += 1
-            if det.found and det.score >= min_quality:
+            if det.found and det.t_cam_hole is not None and det.score >= min_quality:
                 found += 1
                 previous = (frame.capture_time_s, det.t_cam_hole)
             now = time.monotonic()

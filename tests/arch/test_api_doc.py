@@ -17,6 +17,18 @@ def test_the_documented_names_are_the_top_level_api() -> None:
     assert issubclass(FvsRsiError, Exception) and "ServiceCore" in fvs_rsi.__all__
 
 
+def test_every_listed_name_of_every_package_is_there() -> None:
+    import importlib
+
+    for package in ("fvs_rsi", *(f"fvs_rsi.{p}" for p in ("analysis", "control", "protocol"))):
+        module = importlib.import_module(package)
+        assert all(getattr(module, name) is not None for name in module.__all__), package
+    for package in ("scan", "service", "vision"):
+        module = importlib.import_module(f"fvs_rsi.{package}")
+        assert module.__all__ == sorted(dir(module)) and module.__all__
+        assert all(getattr(module, name) is not None for name in module.__all__), package
+
+
 def test_the_usage_example_runs(capsys) -> None:
     blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
     assert len(blocks) == 2
