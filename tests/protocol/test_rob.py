@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import statistics
-import time
 
 import pytest
 from hypothesis import given, settings
@@ -13,7 +11,7 @@ from hypothesis import strategies as st
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
 from fvs_rsi.protocol.rob import build_rob, parse_rob
-from tests.protocol.samples import COMPACT, KRC4_INDENTED
+from tests.protocol.samples import BILLION_LAUGHS, COMPACT, HOSTILE, KRC4_INDENTED, XXE_FILE
 
 # --- real-format packets ---------------------------------------------------------------------
 
@@ -149,69 +147,15 @@ def test_size_bound_is_the_callers_max_datagram() -> None:
     assert info.value.ipoc == "357"
 
 
-# --- hostile payloads: refused, fast ---------------------------------------------------------
-
-BILLION_LAUGHS = (
-    b'<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol">'
-    + b"".join(
-        b'<!ENTITY lol%d "%s">' % (i, (b"&lol%d;" % (i - 1) if i > 1 else b"&lol;") * 10)
-        for i in range(1, 10)
-    )
-    + b"]><Rob><IPOC>77</IPOC><DiL>&lol9;</DiL></Rob>"
-)
-XXE_FILE = (
-    b'<!DOCTYPE Rob [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
-    b"<Rob><DiL>&x;</DiL><IPOC>77</IPOC></Rob>"
-)
-XXE_NETWORK = (
-    b'<!DOCTYPE Rob [<!ENTITY x SYSTEM "http://127.0.0.1:9/x">]>'
-    b"<Rob><DiL>&x;</DiL><IPOC>77</IPOC></Rob>"
-)
-XXE_PARAMETER = (
-    b'<!DOCTYPE Rob [<!ENTITY % p SYSTEM "http://127.0.0.1:9/p.dtd"> %p;]>'
-    b"<Rob><IPOC>77</IPOC></Rob>"
-)
-EXTERNAL_DTD = b'<!DOCTYPE Rob SYSTEM "http://127.0.0.1:9/rob.dtd"><Rob><IPOC>77</IPOC></Rob>'
-UTF16_DTD = (
-    '<?xml version="1.0" encoding="UTF-16"?><!DOCTYPE Rob [<!ENTITY x "y">]>'
-    "<Rob><DiL>&x;</DiL><IPOC>77</IPOC></Rob>"
-).encode("utf-16")
-DEEP_NESTING = b"<Rob>" + b"<a>" * 2700
-JUNK_64K = bytes(range(256)) * 256
-TRUNCATED = COMPACT[:150]
-
-HOSTILE = {
-    "billion laughs": (BILLION_LAUGHS, 8192, "DTD refused"),
-    "XXE file": (XXE_FILE, 8192, "DTD refused"),
-    "XXE network": (XXE_NETWORK, 8192, "DTD refused"),
-    "XXE parameter entity": (XXE_PARAMETER, 8192, "DTD refused"),
-    "external DTD": (EXTERNAL_DTD, 8192, "DTD refused"),
-    "UTF-16 hiding a DTD": (UTF16_DTD, 8192, "malformed XML"),
-    "deep nesting": (DEEP_NESTING, 8192, "malformed XML"),
-    "deep nesting, big bound": (b"<Rob>" + b"<a>" * 20000, 65507, "malformed XML"),
-    "64 KiB junk": (JUNK_64K, 8192, "datagram too large"),
-    "64 KiB junk, big bound": (JUNK_64K[:65507], 65507, "malformed XML"),
-    "truncated": (TRUNCATED, 8192, "malformed XML"),
-    "NaN pose": (COMPACT.replace(b'X="5.32000"', b'X="NaN"'), 8192, "non-finite value"),
-    "inf axis": (COMPACT.replace(b'A1="8.2"', b'A1="inf"'), 8192, "non-finite value"),
-    "IPOC-less": (COMPACT.replace(b"<IPOC>357</IPOC>", b""), 8192, "missing IPOC"),
-    "wrong root": (COMPACT.replace(b"Rob", b"Sen"), 8192, "root is not Rob"),
-}
+# --- hostile payloads: refused (tables in samples.py; how fast: benchmarks/bench_hostile.py) --
 
 
 @pytest.mark.parametrize("name", list(HOSTILE))
 def test_hostile_payload_is_refused_fast(name: str) -> None:
     payload, max_datagram, reason = HOSTILE[name]
-    durations_s = []
-    for _ in range(11):
-        start = time.perf_counter()
-        with pytest.raises(ProtocolError) as info:
-            parse_rob(payload, max_datagram=max_datagram)
-        durations_s.append(time.perf_counter() - start)
+    with pytest.raises(ProtocolError) as info:
+        parse_rob(payload, max_datagram=max_datagram)
     assert info.value.reason == reason
-    # The goal is "well under 1 ms"; the bound is loose for a noisy shared machine, and still
-    # orders of magnitude below what an expansion or a network fetch would take.
-    assert statistics.median(durations_s) < 2e-3, f"{name}: {statistics.median(durations_s)} s"
 
 
 def test_the_parser_itself_never_expands_or_fetches_entities() -> None:

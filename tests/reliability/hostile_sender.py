@@ -11,7 +11,7 @@ import sys
 import time
 from collections import Counter
 
-from tests.protocol.test_rob import HOSTILE
+from tests.protocol.samples import HOSTILE
 
 UDP_MAX = 65507
 

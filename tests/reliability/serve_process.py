@@ -8,6 +8,7 @@ import contextlib
 import json
 import socket
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,13 @@ class ServeProcess:
         hit = found()
         assert hit is not None
         return hit
+
+    async def wait_until(
+        self, done: Callable[[list[dict[str, Any]]], bool], timeout_s: float = START_TIMEOUT_S
+    ) -> None:
+        """Until ``done(events)`` holds for the log lines so far (checked as each one comes)."""
+        async with self._seen:
+            await asyncio.wait_for(self._seen.wait_for(lambda: done(self.events)), timeout_s)
 
     @property
     def pid(self) -> int:

@@ -21,11 +21,11 @@ from fvs_rsi.service.bundled import demo_settings
 from fvs_rsi.service.core import CycleRecord, ServiceCore
 from fvs_rsi.service.runner import Service
 from sim import paper_scenario
-from tests.protocol.test_rob import HOSTILE
+from tests.protocol.samples import HOSTILE
 from tests.reliability import checks
 from tests.reliability.hostile_sender import payloads
 from tests.reliability.udp_runs import Session, run_sessions
-from tests.timing_floor import LATE_CYCLES_FLOOR
+from tests.timing_floor import late_cycles_floor
 
 # SCHED_FIFO where permitted (root here and in CI), as a cell runs it: the flood must not cost
 # the robot a cycle, and without it this VM's scheduler alone does.
@@ -104,7 +104,9 @@ async def test_datagrams_from_addresses_not_allowed_are_ignored_and_counted(figu
         robot.sendto(ROB % 1000, service.local_addr)
         answer = parse_sen(await asyncio.wait_for(loop.sock_recv(robot, 2048), 2.0))
         assert answer.ipoc == "1000"
-        await asyncio.sleep(0.2)
+        # The stranger's datagrams came first and were handled in order, before the robot's:
+        # all of them dropped; an answer to any would be in its loopback buffer by now.
+        assert service.protocol is not None and service.protocol.dropped_not_allowed == 51
         with pytest.raises(BlockingIOError):
             stranger.recv(2048)  # not one answer to the stranger
     finally:
@@ -164,7 +166,7 @@ async def test_hostile_burst_interleaved_with_the_robot(tmp_path: Path, figures)
     assert totals["packets"] == emu["cycles"] + seen
     # Every good packet answered within its cycle, with its own IPOC: but for this VM's own
     # floor of late cycles, which a bare echo shows too (tests/timing_floor.py).
-    assert emu["late"] <= LATE_CYCLES_FLOOR, emu
+    assert emu["late"] <= late_cycles_floor(emu["cycles"]), emu
     assert emu["answered"] + emu["late"] == emu["cycles"]
     assert set(emu["invalid"]) <= {"stale_ipoc"} and not emu["protocol_errors"]
     steps = checks.sent_steps(run.records, SETTINGS)

@@ -15,7 +15,9 @@ import json
 import os
 import signal
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -38,6 +40,17 @@ async def start_emulator(
     cmd = emulator_command(port, seconds, out, SETTINGS.control.cycle_s, "base", start, extra)
     with (out / "emulator.log").open("wb") as log:  # the child keeps its own copy
         return await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
+
+
+def tracking(events: list[dict[str, Any]]) -> bool:
+    """The service's log shows the servo tracking."""
+    return any(e.get("state") == "tracking" for e in events)
+
+
+def summaries_beyond(events: list[dict[str, Any]]) -> Callable[[list[dict[str, Any]]], bool]:
+    """One more once-a-second summary than ``events`` hold now: a second has gone by."""
+    seen = sum(e.get("event") == "summary" for e in events)
+    return lambda now: sum(e.get("event") == "summary" for e in now) > seen
 
 
 def summary(out: Path) -> dict:
@@ -81,13 +94,8 @@ async def test_service_killed_and_restarted_mid_run(tmp_path: Path, figures) -> 
         start1 = paper_scenario.FLANGE_START_MM_DEG
         emu1 = await start_emulator(port, tmp_path / "session0", 8.0, start1)
         # Let the servo get going, then crash the service.
-        await first.wait_for("summary")
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            if any(e.get("state") == "tracking" for e in first.events):
-                break
-            await asyncio.sleep(0.1)
-        await asyncio.sleep(1.0)
+        await first.wait_until(tracking, 30)
+        await first.wait_until(summaries_beyond(first.events))
         t_kill = time.monotonic()
         os.kill(first.pid, signal.SIGKILL)
         await second.start()
@@ -111,7 +119,8 @@ async def test_service_killed_and_restarted_mid_run(tmp_path: Path, figures) -> 
         await second.wait_for("vision worker started")
         start2 = tuple(s1["final_pose"])
         emu2 = await start_emulator(port, tmp_path / "session1", 6.0, start2)
-        await asyncio.sleep(4.5)
+        await second.wait_until(tracking, 30)  # a second of tracking, then a clean stop
+        await second.wait_until(summaries_beyond(second.events))
         second.proc.send_signal(signal.SIGTERM)  # a clean stop: Stop = 1, then exit 0
         code2 = await asyncio.wait_for(emu2.wait(), 30)
         assert await second.finish() == 0

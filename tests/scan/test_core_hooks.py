@@ -15,20 +15,11 @@ from fvs_rsi.protocol.sen import parse_sen
 from fvs_rsi.scan.grid import Viewpoint
 from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
-
-CYCLE_S = 0.004
-MOUNT = paper_scenario.mount_matrix()
-HOLE = paper_scenario.hole_in_base()
+from tests.helpers import CYCLE_S, HOLE, MOUNT, paper_settings
 
 
 def scan_settings() -> Settings:
-    s = Settings()
-    return s.model_copy(
-        update={
-            "camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT}),
-            "control": s.control.model_copy(update={"beta_p": 0.01, "beta_r": 0.01}),
-        }
-    )
+    return paper_settings(control={"beta_p": 0.01, "beta_r": 0.01})
 
 
 class Robot:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fvs_rsi.service.bundled import demo_settings, judge, run_demo
-from tests.timing_floor import LATE_CYCLES_FLOOR
+from tests.timing_floor import late_cycles_floor
 
 DURATION_S = 10.0  # 2,500 cycles at 4 ms
 
@@ -29,7 +29,7 @@ async def test_emulator_drives_the_service_without_a_late_cycle(tmp_path: Path) 
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the test process is left as it was
     assert emu["cycles"] >= 2000
     # The goal is 0 late; this VM misses it by itself (tests/timing_floor.py): allow its floor.
-    assert emu["late"] <= LATE_CYCLES_FLOOR, emu
+    assert emu["late"] <= late_cycles_floor(emu["cycles"]), emu
     assert emu["answered"] + emu["late"] == emu["cycles"]  # every IPOC echoed right
     # Nothing malformed, no wrong IPOC: at most the late answers, arriving after their cycle.
     assert set(emu["invalid"]) <= {"stale_ipoc"} and not emu["protocol_errors"]

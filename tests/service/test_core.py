@@ -11,42 +11,18 @@ from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.pose import (
     angle_between_deg,
     invert,
-    matrix_to_pose,
     pose_to_matrix,
     rotation_angle_deg,
 )
-from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
-from fvs_rsi.protocol.rob import build_rob
+from fvs_rsi.protocol.messages import CartesianPose
 from fvs_rsi.protocol.sen import parse_sen
 from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
+from tests.helpers import CYCLE_S, MOUNT, seen
+from tests.helpers import paper_settings as settings
+from tests.helpers import rob_packet as packet
 
-CYCLE_S = 0.004
 WIRE_M = 0.5e-6  # what the wire's 4-decimal resolution can add to a camera step
-MOUNT = paper_scenario.mount_matrix()
-HOLE = paper_scenario.hole_in_base()
-
-
-def settings(**updates) -> Settings:
-    s = Settings()
-    s = s.model_copy(
-        update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})}
-    )
-    for table, values in updates.items():
-        s = s.model_copy(update={table: getattr(s, table).model_copy(update=values)})
-    return s
-
-
-def packet(ipoc: int, t_base_tcp: np.ndarray | None) -> bytes:
-    rist = None
-    if t_base_tcp is not None:
-        x, y, z, a, b, c = matrix_to_pose(t_base_tcp)
-        rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
-    return build_rob(RobotFrame(ipoc=str(ipoc), rist=rist, delay=0))
-
-
-def seen(t_base_tcp: np.ndarray) -> np.ndarray:
-    return invert(t_base_tcp @ MOUNT) @ HOLE
 
 
 def apply(t: np.ndarray, korr: CartesianPose, frame: str) -> np.ndarray:

@@ -89,14 +89,13 @@ def test_reads_across_processes_are_never_torn():
     assert h.latest_observation().seq == 200_000
 
 
-def test_reading_is_a_few_microseconds():
+def test_reading_again_gives_the_same_observation_and_version():
+    # How long a read takes (a few µs; the 4 ms loop's budget is ~10 µs) is measured by
+    # benchmarks/bench_vision_worker.py (poll), not asserted here: a wall clock is no unit test.
     h = Handoff()
     h.publish_observation(obs(1))
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        h.latest_observation()
-        h.observation_version()
-    per_read_us = (time.perf_counter() - t0) / n * 1e6
-    # ~5 µs measured; the 4 ms loop's budget for it is ~10 µs (a loose bound for a busy CI).
-    assert per_read_us < 50
+    first, version = h.latest_observation(), h.observation_version()
+    for _ in range(100):
+        again = h.latest_observation()
+        assert again is not None and first is not None and again.seq == first.seq == 1
+        assert h.observation_version() == version
