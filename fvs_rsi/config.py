@@ -64,6 +64,9 @@ class PoscorrLimits(_Model):
         return self
 
 
+ANY_ROBOT = "*"  # allowed_robots = ["*"]: answer any sender (an empty list refuses a real host)
+
+
 class RsiConfig(_Model):
     host: str = "0.0.0.0"
     port: Annotated[int, Field(ge=0, le=65535)] = 49152  # 0 = any free port (tests, demo)
@@ -85,6 +88,10 @@ class RsiConfig(_Model):
     @field_validator("allowed_robots")
     @classmethod
     def _robots_are_ips(cls, v: list[str]) -> list[str]:
+        if ANY_ROBOT in v:  # the explicit "answer every sender"; never mixed with addresses
+            if len(v) != 1:
+                raise ValueError(f'"{ANY_ROBOT}" (any robot) must be the only entry')
+            return v
         return [str(ipaddress.ip_address(item)) for item in v]
 
     @field_validator("sentype")
@@ -146,7 +153,11 @@ class SyntheticVisionConfig(_Model):
 
 
 class VisionConfig(_Model):
-    source: Literal["realsense", "playback", "synthetic"] = "synthetic"
+    # The live camera by default: a simulated one would drive a real robot toward a hole that
+    # is not there. synthetic/playback answer only loopback robots unless the next key says so.
+    source: Literal["realsense", "playback", "synthetic"] = "realsense"
+    simulated_camera_with_real_robot: bool = False
+    serial: Annotated[str, Field(pattern=r"^[0-9A-Za-z]*$", max_length=32)] = ""  # "" = any
     fusion: Literal["base", "camera"] = "base"
     max_age_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.2
     fps: Literal[6, 15, 30, 60, 90] = 30
@@ -258,7 +269,7 @@ def load_settings(path: str | os.PathLike[str] | None = None, **overrides: Any) 
     if path is not None:
         file = Path(path)
         if not file.exists():
-            raise ConfigError(f"config error: {where}: file not found")
+            raise ConfigError(_not_found(where))
         if not file.is_file():
             raise ConfigError(f"config error: {where}: not a regular file")
         try:
@@ -281,6 +292,20 @@ def load_settings(path: str | os.PathLike[str] | None = None, **overrides: Any) 
         raise ConfigError(f"config error: {where}: {exc}") from None
     finally:
         _toml_path_for_load = None
+
+
+# The image sets FVS_CONTAINER=1 and FVS_CONFIG=/etc/fvs-rsi/config.toml and bakes no config in:
+# the cell's own file has to be mounted there.
+_CONTAINER_HINT = (
+    "docker run --network host -v /path/to/cell.toml:/etc/fvs-rsi/config.toml:ro fvs-rsi serve"
+)
+
+
+def _not_found(where: str) -> str:
+    message = f"config file {where} not found"
+    if os.environ.get("FVS_CONTAINER") == "1":
+        message += f"\nmount your cell's config: {_CONTAINER_HINT}"
+    return message
 
 
 def _first_problem(exc: ValidationError) -> str:

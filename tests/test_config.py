@@ -93,10 +93,7 @@ def test_unreadable_toml(tmp_path: Path, content: str | bytes, problem: str) -> 
 
 
 def test_missing_file_and_directory(tmp_path: Path) -> None:
-    assert (
-        config_error(tmp_path / "nope.toml")
-        == f"config error: {tmp_path}/nope.toml: file not found"
-    )
+    assert config_error(tmp_path / "nope.toml") == f"config file {tmp_path}/nope.toml not found"
     assert config_error(tmp_path) == f"config error: {tmp_path}: not a regular file"
 
 

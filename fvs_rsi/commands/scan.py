@@ -44,6 +44,7 @@ from fvs_rsi.scan.report import summary_dict, target_toml, write_csv, write_summ
 from fvs_rsi.scan.through_rsi import ObservationTap, ProgressCallback, RsiScanner, RsiScanResult
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
 from fvs_rsi.service.runner import Service
+from fvs_rsi.service.safety_checks import UnsafeStart, check_serve_start
 from sim.scan_cell import SyntheticViewpointCamera, kr120_reach
 
 # flag -> [scan] key it overrides. Named like the keys (with their units): a bare --l would
@@ -147,6 +148,10 @@ def run(args: argparse.Namespace) -> int:
         _check_bundled_workspace(settings, grid, truth, start)
     else:
         mode = "through RSI, external robot"  # its workspace is checked once it has started
+        try:
+            check_serve_start(settings, with_vision=True)
+        except UnsafeStart as exc:
+            raise CommandError(str(exc)) from None
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

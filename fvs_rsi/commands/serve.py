@@ -12,6 +12,7 @@ from fvs_rsi.commands import CommandError
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.logs import LogFormat
 from fvs_rsi.service.runner import Service
+from fvs_rsi.service.safety_checks import UnsafeStart, check_serve_start
 from fvs_rsi.vision.worker import VisionWorker
 from sim.synthetic_camera import SyntheticSourceFactory
 
@@ -65,6 +66,10 @@ def make_service(
 
 def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
+    try:
+        check_serve_start(settings, with_vision=not args.no_vision)
+    except UnsafeStart as exc:
+        raise CommandError(str(exc)) from None
     service = make_service(settings, args.record, not args.no_vision, args.log_format)
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:

@@ -26,17 +26,22 @@ from typing import Any
 
 import numpy as np
 
-from fvs_rsi.config import Settings
+from fvs_rsi.config import ANY_ROBOT, Settings
 from fvs_rsi.control.supervisor import State
 from fvs_rsi.logs import get_logger
 from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.safety_checks import simulated_with_real_robot
 from fvs_rsi.service.telemetry import TelemetryWriter
 from fvs_rsi.service.udp import RsiDatagramProtocol
 
 log = get_logger("fvs_rsi.service")
 
 SUMMARY_PERIOD_S = 1.0
+SIMULATED_CAMERA_WARNING = (
+    "SIMULATED CAMERA serving a non-loopback robot "
+    "([vision] simulated_camera_with_real_robot = true)"
+)
 # A restarted worker is given this long to come up before the next restart attempt.
 WORKER_RESTART_BACKOFF_S = 2.0
 
@@ -83,6 +88,12 @@ class Service:
         self.gc_watch = GcWatch()
         self.answer_times_ns: deque[int] = deque(maxlen=1_000_000)
         self.worker_restarts = 0
+        # Said in every summary line: a simulated camera may be steering a real robot.
+        self._warning: dict[str, str] = (
+            {"warning": SIMULATED_CAMERA_WARNING}
+            if simulated_with_real_robot(settings, vision is not None)
+            else {}
+        )
 
     def stop(self) -> None:
         self._stop.set()
@@ -93,7 +104,9 @@ class Service:
         if self.vision is not None:
             self.vision.start()
         transport, protocol = await loop.create_datagram_endpoint(
-            lambda: RsiDatagramProtocol(self.core, self.vision, frozenset(rsi.allowed_robots)),
+            lambda: RsiDatagramProtocol(
+                self.core, self.vision, frozenset(rsi.allowed_robots) - {ANY_ROBOT}
+            ),
             local_addr=(rsi.host, rsi.port),
         )
         self.protocol = protocol
@@ -202,6 +215,7 @@ class Service:
             state=self.core.state.value,
             reason=self.core.supervisor.reason,
             gc_max_pause_us=round(self.gc_watch.max_pause_us, 1),
+            **self._warning,
         )
 
     def totals(self) -> dict[str, Any]:

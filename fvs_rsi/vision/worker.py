@@ -57,11 +57,12 @@ class RealSenseFactory:
     def __init__(self, vision: VisionConfig) -> None:
         self.width, self.height, self.fps = vision.width, vision.height, vision.fps
         self.filters = tuple(vision.filters)
+        self.serial = vision.serial
 
     def __call__(self) -> FrameSource:
         from fvs_rsi.vision.realsense import RealSenseSource
 
-        return RealSenseSource(self.width, self.height, self.fps, self.filters)
+        return RealSenseSource(self.width, self.height, self.fps, self.filters, self.serial)
 
 
 class PlaybackFactory:

@@ -253,6 +253,9 @@ allowed_robots = ["127.0.0.1"]
 x = 0.08
 b = 90.0
 
+[vision]
+source = "synthetic"
+
 [vision.synthetic.hole]
 """
         + "".join(f"{k} = {getattr(hole, k)!r}\n" for k in "xyzabc")
@@ -276,7 +279,9 @@ b = 90.0
 
 def test_no_robot_ends_the_scan_with_the_reason(tmp_path) -> None:
     cfg = tmp_path / "cell.toml"
-    cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = {free_udp_port()}\n')
+    cfg.write_text(
+        f'[rsi]\nhost = "127.0.0.1"\nport = {free_udp_port()}\n[vision]\nsource = "synthetic"\n'
+    )
     out = tmp_path / "out"
     args = ["scan", "--through-rsi", "--robot-external", "--config", str(cfg), "--out", str(out)]
     assert main([*QUIET, *args, "--connect-timeout", "0.5"]) == 1

@@ -126,3 +126,60 @@ def test_port_in_use_is_a_clear_error(tmp_path: Path) -> None:
         busy.close()
     assert r.returncode == 2
     assert f"127.0.0.1:{port}" in r.stderr and "Traceback" not in r.stderr
+
+
+def run_serve(tmp_path: Path, toml: str, *flags: str, env: dict[str, str] | None = None):
+    cfg = tmp_path / "cell.toml"
+    cfg.write_text(toml)
+    return subprocess.run(
+        [sys.executable, "-m", "fvs_rsi", "serve", *flags, "--config", str(cfg)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
+
+
+def test_default_host_without_allowed_robots_refuses_to_start(tmp_path: Path) -> None:
+    r = run_serve(tmp_path, "[safety]\nstop_cycles = 5\n", "--no-vision")
+    assert r.returncode == 2
+    assert "[rsi] allowed_robots" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_synthetic_camera_for_any_robot_refuses_to_start(tmp_path: Path) -> None:
+    r = run_serve(tmp_path, '[rsi]\nallowed_robots = ["*"]\n[vision]\nsource = "synthetic"\n')
+    assert r.returncode == 2
+    assert "simulated_camera_with_real_robot" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_realsense_without_a_camera_exits_2_in_one_line(tmp_path: Path) -> None:
+    from fvs_rsi.vision.devices import list_realsense
+
+    if list_realsense():
+        return  # a camera is plugged in: nothing to refuse
+    r = run_serve(tmp_path, '[rsi]\nhost = "127.0.0.1"\nport = 0\n')
+    assert r.returncode == 2
+    assert "RealSense camera" in r.stderr and "--no-vision" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_missing_config_file_names_it_and_in_a_container_the_mount(tmp_path: Path) -> None:
+    import os
+
+    missing = tmp_path / "cell.toml"
+    cmd = [sys.executable, "-m", "fvs_rsi", "serve"]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("FVS_")}
+    r = subprocess.run(
+        [*cmd, "--config", str(missing)], capture_output=True, text=True, timeout=60, env=env
+    )
+    assert r.returncode == 2
+    assert r.stderr.strip() == f"fvs-rsi serve: config file {missing} not found"
+    env.update(FVS_CONTAINER="1", FVS_CONFIG="/etc/fvs-rsi/config.toml")
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert lines[0] == "fvs-rsi serve: config file /etc/fvs-rsi/config.toml not found"
+    assert lines[1].endswith(
+        "docker run --network host -v /path/to/cell.toml:/etc/fvs-rsi/config.toml:ro fvs-rsi serve"
+    )

@@ -56,7 +56,7 @@ def wait_for(predicate, timeout_s: float = 10.0) -> bool:
 
 
 def test_synthetic_worker_observes_the_hole_and_survives_a_kill():
-    vision = VisionConfig(fps=30)
+    vision = VisionConfig(source="synthetic", fps=30)
     worker = VisionWorker(vision, MOUNT, source_factory=SyntheticSourceFactory(vision))
     try:
         assert worker.poll() is None and not worker.alive
