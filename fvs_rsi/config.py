@@ -12,13 +12,23 @@ or ``FVS_CONFIG``), the defaults below.
 from __future__ import annotations
 
 import ipaddress
+import json
 import os
 import re
 import tomllib
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 from pydantic_settings import (
     BaseSettings,
     PydanticBaseSettingsSource,
@@ -26,11 +36,34 @@ from pydantic_settings import (
     TomlConfigSettingsSource,
 )
 
+from fvs_rsi.files import MAX_TEXT_BYTES, FileRefused, read_bounded
+
 _XML_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+
+def _bounds(unit: str, lo: float, hi: float, *, above: bool = False) -> Any:
+    """A finite value in [lo, hi] (``above``: in (lo, hi]), its unit named in the message.
+    Plausibility, not taste: a bound keeps a mistyped 1e300 or 1e-300 out of the servo."""
+    return Field(
+        gt=lo if above else None,
+        ge=None if above else lo,
+        le=hi,
+        allow_inf_nan=False,
+        json_schema_extra={"unit": unit},
+    )
+
+
+# The D435's usable depth range (its minimum distance at 848x480 is about 0.1 m, and beyond 3 m
+# its depth error passes 2 % of the distance): a target outside it can never be observed.
+CAMERA_RANGE_M = (0.1, 3.0)
+# RSI's POSCORR blueprint bounds only the sign of its limits (LowerLim <= 0 <= UpperLim); a
+# camera-guided correction larger than this is a typo, not an approach (a KR 120 R2700 reaches
+# 2.7 m in all).
+POSCORR_MAX_M = 2.0
 
 
 class _Model(BaseModel):
@@ -40,21 +73,32 @@ class _Model(BaseModel):
 class PoseConfig(_Model):
     """A KUKA-style frame: x y z in metres, a b c in degrees (R = Rz(a)·Ry(b)·Rx(c))."""
 
-    x: FiniteFloat = 0.0
-    y: FiniteFloat = 0.0
-    z: FiniteFloat = 0.0
-    a: FiniteFloat = 0.0
-    b: FiniteFloat = 0.0
-    c: FiniteFloat = 0.0
+    x: Annotated[float, _bounds("m", -10.0, 10.0)] = 0.0
+    y: Annotated[float, _bounds("m", -10.0, 10.0)] = 0.0
+    z: Annotated[float, _bounds("m", -10.0, 10.0)] = 0.0
+    a: Annotated[float, _bounds("deg", -360.0, 360.0)] = 0.0
+    b: Annotated[float, _bounds("deg", -360.0, 360.0)] = 0.0
+    c: Annotated[float, _bounds("deg", -360.0, 360.0)] = 0.0
+
+
+class MountConfig(PoseConfig):
+    """The camera on the tool: a bracket more than 1 m from the TCP is a typo (mm for m)."""
+
+    x: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
+    y: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
+    z: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
+
+
+PoscorrLim = Annotated[float, _bounds("m", -POSCORR_MAX_M, POSCORR_MAX_M)]
 
 
 class PoscorrLimits(_Model):
     """The robot-side POSCORR limits on the *accumulated* correction, mirrored here so the
     service stops cleanly (Stop = 1) before the robot would clamp or fault."""
 
-    lower_m: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (-0.5, -0.5, -0.5)
-    upper_m: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.5, 0.5, 0.5)
-    max_rot_deg: Annotated[float, Field(gt=0.0, le=180.0)] = 45.0
+    lower_m: tuple[PoscorrLim, PoscorrLim, PoscorrLim] = (-0.5, -0.5, -0.5)
+    upper_m: tuple[PoscorrLim, PoscorrLim, PoscorrLim] = (0.5, 0.5, 0.5)
+    max_rot_deg: Annotated[float, _bounds("deg", 0.0, 180.0, above=True)] = 45.0
 
     @model_validator(mode="after")
     def _ordered(self) -> PoscorrLimits:
@@ -78,6 +122,15 @@ class RsiConfig(_Model):
     realtime_priority: Annotated[int, Field(ge=0, le=99)] = 0
     cpu_affinity: list[Annotated[int, Field(ge=0)]] = Field(default_factory=list)
     poscorr: PoscorrLimits = PoscorrLimits()
+    # The robot program sets $TOOL = TOOL_DATA[tool_number] and $BASE = BASE_DATA[base_number]
+    # before RSI starts: RIst, RefCorrSys and [camera.mount] all mean these two frames.
+    tool_number: Annotated[int, Field(ge=1, le=16)] = 1
+    base_number: Annotated[int, Field(ge=1, le=32)] = 1
+    # Before RSI_ON the program waits for $IN[sensor_ready_input] (the sensor PC sets it when
+    # serve answers); 0: no such input wired, the program HALTs and asks the operator instead.
+    sensor_ready_input: Annotated[int, Field(ge=0, le=8192)] = 0
+    # ETHERNET object Timeout: late answers before RSI stops with KSS29002 RSITimeout.
+    ethernet_timeout_packets: Annotated[int, Field(ge=1, le=1000)] = 100
 
     @field_validator("host")
     @classmethod
@@ -114,29 +167,32 @@ class RsiConfig(_Model):
 
 
 class ControlConfig(_Model):
-    cycle_s: Annotated[float, Field(gt=0.0, le=0.1)] = 0.004
-    v_max: Annotated[float, Field(gt=0.0, le=2.0)] = 0.05
-    w_max: Annotated[float, Field(gt=0.0, le=360.0)] = 40.0
-    beta_p: Annotated[float, Field(gt=0.0, le=1.0)] = 0.001
-    beta_r: Annotated[float, Field(gt=0.0, le=1.0)] = 0.001
+    cycle_s: Annotated[float, _bounds("s", 0.001, 0.1)] = 0.004
+    v_max: Annotated[float, _bounds("m/s", 1e-4, 2.0)] = 0.05
+    w_max: Annotated[float, _bounds("deg/s", 0.01, 360.0)] = 40.0
+    beta_p: Annotated[float, _bounds("(gain)", 1e-6, 1.0)] = 0.001
+    beta_r: Annotated[float, _bounds("(gain)", 1e-6, 1.0)] = 0.001
     limiter: Literal["paper", "coupled"] = "paper"
-    axis_length: Annotated[float, Field(gt=0.0, le=2.0)] = 0.1
-    a_max: PositiveFloat | None = None
-    alpha_max: PositiveFloat | None = None
+    axis_length: Annotated[float, _bounds("m", 0.01, 2.0)] = 0.1
+    a_max: Annotated[float, _bounds("m/s²", 1e-3, 50.0)] | None = None
+    alpha_max: Annotated[float, _bounds("deg/s²", 0.1, 36000.0)] | None = None
 
 
 class TargetConfig(_Model):
     """The desired hole pose in the camera frame (T_des): x y z in m, b c in deg."""
 
-    x: FiniteFloat = 0.0
-    y: FiniteFloat = 0.15
-    z: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.6
+    x: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
+    y: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.15
+    z: Annotated[float, _bounds("m (the camera's depth range)", *CAMERA_RANGE_M)] = 0.6
     b: Annotated[float, Field(ge=-89.0, le=89.0)] = 0.0
     c: Annotated[float, Field(ge=-89.0, le=89.0)] = 0.0
 
 
 class CameraConfig(_Model):
-    mount: PoseConfig = PoseConfig()
+    mount: MountConfig = MountConfig()
+
+
+WallSide = Annotated[float, _bounds("m", 0.05, 20.0)]
 
 
 class SyntheticVisionConfig(_Model):
@@ -148,7 +204,7 @@ class SyntheticVisionConfig(_Model):
     seed: int = 0
     # The wall around the hole (width, height in m, centred on it) and the back wall seen through
     # the hole, in m behind the wall's front surface (None: nothing behind, no depth there).
-    wall_size_m: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
+    wall_size_m: tuple[WallSide, WallSide] = (2.0, 2.0)
     back_wall_m: Annotated[float, Field(gt=0.02, le=10.0)] | None = 0.5
 
 
@@ -159,7 +215,7 @@ class VisionConfig(_Model):
     simulated_camera_with_real_robot: bool = False
     serial: Annotated[str, Field(pattern=r"^[0-9A-Za-z]*$", max_length=32)] = ""  # "" = any
     fusion: Literal["base", "camera"] = "base"
-    max_age_s: Annotated[float, Field(gt=0.0, le=5.0)] = 0.2
+    max_age_s: Annotated[float, _bounds("s", 0.001, 5.0)] = 0.2
     fps: Literal[6, 15, 30, 60, 90] = 30
     width: Annotated[int, Field(ge=64, le=1280)] = 848
     height: Annotated[int, Field(ge=48, le=720)] = 480
@@ -168,8 +224,8 @@ class VisionConfig(_Model):
     # librealsense post-processing before the detector (live camera); no hole filling, on purpose
     filters: tuple[Literal["decimation", "spatial", "temporal"], ...] = ()
     min_quality: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
-    max_jump_m: PositiveFloat = 0.02
-    max_jump_deg: PositiveFloat = 3.0
+    max_jump_m: Annotated[float, _bounds("m", 1e-4, 0.5)] = 0.02
+    max_jump_deg: Annotated[float, _bounds("deg", 0.01, 90.0)] = 3.0
     synthetic: SyntheticVisionConfig = SyntheticVisionConfig()
 
     @model_validator(mode="after")
@@ -182,13 +238,14 @@ class VisionConfig(_Model):
 class SafetyConfig(_Model):
     """How the supervisor brings the step down when it stops trusting the hole pose."""
 
-    decel: Annotated[float, Field(gt=0.0, le=20.0)] = 0.5  # m/s², translation ramp-down
-    alpha_decel: Annotated[float, Field(gt=0.0, le=3600.0)] = 400.0  # deg/s², rotation ramp-down
+    decel: Annotated[float, _bounds("m/s²", 1e-3, 20.0)] = 0.5  # translation ramp-down
+    alpha_decel: Annotated[float, _bounds("deg/s²", 0.1, 3600.0)] = 400.0  # rotation ramp-down
     stop_cycles: Annotated[int, Field(ge=1, le=1000)] = 10
 
 
 # [min, max, step]: every value min, min + step, ... up to max (inclusive).
-RangeTriple = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+_RangeValue = Annotated[float, _bounds("m or deg", -360.0, 360.0)]
+RangeTriple = tuple[_RangeValue, _RangeValue, _RangeValue]
 
 
 class ScanConfig(_Model):
@@ -270,11 +327,10 @@ def load_settings(path: str | os.PathLike[str] | None = None, **overrides: Any) 
         file = Path(path)
         if not file.exists():
             raise ConfigError(_not_found(where))
-        if not file.is_file():
-            raise ConfigError(f"config error: {where}: not a regular file")
         try:
-            with file.open("rb") as fh:
-                tomllib.load(fh)
+            data = tomllib.loads(read_bounded(file, MAX_TEXT_BYTES).decode("utf-8"))
+        except FileRefused as exc:
+            raise ConfigError(f"config error: {exc}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"config error: {where}: not valid TOML: {exc}") from None
         except UnicodeDecodeError as exc:  # tomllib decodes first; that error is not its own
@@ -283,6 +339,7 @@ def load_settings(path: str | os.PathLike[str] | None = None, **overrides: Any) 
             ) from None
         except OSError as exc:
             raise ConfigError(f"config error: {where}: cannot read: {exc.strerror}") from None
+        _check_file_types(data, where)
         _toml_path_for_load = file
     try:
         return Settings(**overrides)
@@ -308,6 +365,40 @@ def _not_found(where: str) -> str:
     return message
 
 
+# Pydantic's type errors: the value is of the wrong kind (strict mode reports these only).
+_TYPE_ERRORS = frozenset({"int_type", "float_type", "bool_type", "string_type", "int_from_float"})
+
+
+def _check_file_types(data: dict[str, Any], where: str) -> None:
+    """TOML has types, so the file's values are taken strictly: ``port = true`` or
+    ``v_max = "0.05"`` is a mistake, not a 1 or a 0.05 (an environment variable is always a
+    string and still converts). Only type errors are reported here; every other problem is
+    reported by the full load, where the environment may still complete a table."""
+    for table, value in data.items():
+        field = Settings.model_fields.get(table)
+        if field is None:
+            continue  # an unknown table: the full load names it
+        try:
+            _adapter(table).validate_json(json.dumps(value, default=str), strict=True)
+        except ValidationError as exc:
+            for err in exc.errors(include_url=False):
+                if err["type"] in _TYPE_ERRORS:
+                    key = ".".join(str(part) for part in (table, *err["loc"]))
+                    raise ConfigError(
+                        f"config error: {where}: {key}: {err['msg']} "
+                        f"(got {err.get('input')!r:.40}); TOML values are not converted"
+                    ) from None
+
+
+def _adapter(table: str) -> TypeAdapter[Any]:
+    if table not in _ADAPTERS:
+        _ADAPTERS[table] = TypeAdapter(Settings.model_fields[table].annotation)
+    return _ADAPTERS[table]
+
+
+_ADAPTERS: dict[str, TypeAdapter[Any]] = {}
+
+
 def _first_problem(exc: ValidationError) -> str:
     problems = []
     for err in exc.errors(include_url=False):
@@ -319,10 +410,43 @@ def _first_problem(exc: ValidationError) -> str:
         if err["type"] == "extra_forbidden":
             msg = "unknown key"
         elif not isinstance(err.get("input"), dict | list):
+            unit = _unit(err["loc"]) if err["type"] in _BOUND_ERRORS else None
+            msg += f" {unit}" if unit else ""
             msg += f" (got {err.get('input')!r:.40})"
         problems.append(f"{key}: {msg}")
     more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
     return problems[0] + more
+
+
+_BOUND_ERRORS = frozenset({"greater_than", "greater_than_equal", "less_than", "less_than_equal"})
+
+
+def _unit(loc: tuple[int | str, ...]) -> str | None:
+    """The unit _bounds() gave the field at ``loc`` (a tuple's items share their field's)."""
+    model: Any = Settings
+    unit = None
+    for part in loc:
+        fields = getattr(model, "model_fields", None)
+        if not isinstance(part, str) or fields is None or part not in fields:
+            continue
+        info = fields[part]
+        model = info.annotation
+        unit = _unit_in(info.annotation, info.json_schema_extra)
+    return unit
+
+
+def _unit_in(annotation: Any, extra: Any) -> str | None:
+    if isinstance(extra, dict) and "unit" in extra:
+        return str(extra["unit"])
+    for arg in typing.get_args(annotation):  # tuple[X, X, X], X | None, Annotated[float, ...]
+        for meta in getattr(arg, "__metadata__", ()):
+            found = _unit_in(None, getattr(meta, "json_schema_extra", None))
+            if found:
+                return found
+        found = _unit_in(arg, None)
+        if found:
+            return found
+    return None
 
 
 def _env_source(loc: tuple[int | str, ...]) -> str | None:

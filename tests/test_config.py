@@ -52,11 +52,35 @@ def config_error(path: Path | str | None) -> str:
         ("[vision.synthetic.hole]\nq = 3\n", "vision.synthetic.hole.q", "unknown key"),
         ('[rsi]\nport = "high"\n', "rsi.port", "valid integer"),
         ("[rsi]\nport = 70000\n", "rsi.port", "less than or equal to 65535"),
-        ("[control]\nbeta_p = -0.1\n", "control.beta_p", "greater than 0"),
+        ("[control]\nbeta_p = -0.1\n", "control.beta_p", "greater than or equal to 0.000001"),
         ('[rsi]\nhost = "robot.local"\n', "rsi.host", "does not appear to be an IPv4 or IPv6"),
         ('[rsi]\ncorrection_frame = "world"\n', "rsi.correction_frame", "'base' or 'tool'"),
         ("[rsi.poscorr]\nlower_m = [0.1, -0.5, -0.5]\n", "rsi.poscorr", "lower_m < 0 < upper_m"),
         ("[target]\nz = nan\n", "target.z", "finite number"),
+        # Issue #12: TOML values are taken strictly (no bool or string for a number) ...
+        ("[rsi]\nport = true\n", "rsi.port", "valid integer (got True); TOML values are not"),
+        ('[control]\nv_max = "0.05"\n', "control.v_max", "valid number (got '0.05'"),
+        ("[safety]\ndecel = true\n", "safety.decel", "valid number (got True"),
+        ('[safety]\nstop_cycles = "10"\n', "safety.stop_cycles", "valid integer (got '10'"),
+        ("[rsi]\nport = 49152.0\n", "rsi.port", "valid integer"),
+        ("[vision]\nnoise = 1\n", "vision.noise", "unknown key"),
+        ("[vision.synthetic]\nnoise = 1\n", "vision.synthetic.noise", "valid boolean"),
+        # ... and plausible, with the unit in the message
+        ("[target]\nz = 1e-300\n", "target.z", "0.1 m (the camera's depth range)"),
+        ("[target]\nz = 5.0\n", "target.z", "less than or equal to 3 m"),
+        ("[camera.mount]\nx = 10.0\n", "camera.mount.x", "less than or equal to 1 m (got 10.0)"),
+        ("[camera.mount]\nx = 1e300\n", "camera.mount.x", "less than or equal to 1 m"),
+        ("[vision]\nmax_jump_m = 1e300\n", "vision.max_jump_m", "less than or equal to 0.5 m"),
+        ("[vision]\nmax_jump_deg = 1e-300\n", "vision.max_jump_deg", "0.01 deg"),
+        ("[vision]\nmax_age_s = 1e-300\n", "vision.max_age_s", "0.001 s"),
+        ("[rsi.poscorr]\nupper_m = [100.0, 0.5, 0.5]\n", "rsi.poscorr.upper_m.0", "2 m"),
+        ("[rsi.poscorr]\nlower_m = [-0.5, -100.0, -0.5]\n", "rsi.poscorr.lower_m.1", "-2 m"),
+        ("[control]\na_max = 1e300\n", "control.a_max", "50 m/s²"),
+        ("[safety]\ndecel = 1e-300\n", "safety.decel", "0.001 m/s²"),
+        ("[vision.synthetic.hole]\nx = 1e300\n", "vision.synthetic.hole.x", "10 m"),
+        ("[scan]\nd_m = [0.3, 1e300, 0.3]\n", "scan.d_m.1", "360 m or deg"),
+        ("[rsi]\ntool_number = 0\n", "rsi.tool_number", "greater than or equal to 1"),
+        ("[rsi]\nbase_number = 33\n", "rsi.base_number", "less than or equal to 32"),
     ],
 )
 def test_bad_value_names_file_key_and_problem(
@@ -94,7 +118,9 @@ def test_unreadable_toml(tmp_path: Path, content: str | bytes, problem: str) -> 
 
 def test_missing_file_and_directory(tmp_path: Path) -> None:
     assert config_error(tmp_path / "nope.toml") == f"config file {tmp_path}/nope.toml not found"
-    assert config_error(tmp_path) == f"config error: {tmp_path}: not a regular file"
+    assert config_error(tmp_path) == (
+        f"config error: {tmp_path}: a directory, not a regular file: refused"
+    )
 
 
 def test_env_overrides_file_and_merges_with_its_table(
@@ -194,3 +220,18 @@ def test_cli_exits_2_with_one_line_and_no_traceback(
     assert lines[0].startswith(f"fvs-rsi rsi-config: {expected}")
     assert not (tmp_path / "d").exists()
     assert result.stdout == ""
+
+
+def test_environment_strings_still_convert(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The environment has only strings: there "0.05" is the number, as it always was.
+    monkeypatch.setenv("FVS_CONTROL__V_MAX", "0.07")
+    monkeypatch.setenv("FVS_SAFETY__STOP_CYCLES", "12")
+    path = write(tmp_path, "[rsi]\nport = 49153\n")
+    settings = load_settings(path)
+    assert settings.control.v_max == 0.07 and settings.safety.stop_cycles == 12
+    assert settings.rsi.port == 49153
+
+
+def test_integers_where_floats_belong_are_fine(tmp_path: Path) -> None:
+    settings = load_settings(write(tmp_path, "[control]\nv_max = 1\n[target]\nz = 1\n"))
+    assert settings.control.v_max == 1.0 and settings.target.z == 1.0

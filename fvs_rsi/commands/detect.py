@@ -19,6 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from fvs_rsi.commands import CommandError
+from fvs_rsi.files import (
+    MAX_IMAGE_BYTES,
+    MAX_RECORDING_BYTES,
+    MAX_TEXT_BYTES,
+    FileRefused,
+    check_regular,
+    read_bounded,
+    read_npy,
+    read_png,
+)
 from fvs_rsi.vision.detector import HoleDetection, detect_hole
 from fvs_rsi.vision.intrinsics import D435_848X480, Intrinsics
 from fvs_rsi.vision.playback import RECORDING_SUFFIXES, read_recorded_frame
@@ -74,8 +84,12 @@ def _load(args: argparse.Namespace) -> tuple[np.ndarray, float, Intrinsics]:
     suffix = path.suffix.lower()
     if suffix not in _IMAGE_SUFFIXES + RECORDING_SUFFIXES:
         raise CommandError(f"{path}: not a .png, .npy, .db3 or .bag file")
-    if not path.is_file():
-        raise CommandError(f"{path}: file not found")
+    try:
+        check_regular(
+            path, MAX_RECORDING_BYTES if suffix in RECORDING_SUFFIXES else MAX_IMAGE_BYTES
+        )
+    except FileRefused as exc:
+        raise CommandError(str(exc)) from None
     if suffix in RECORDING_SUFFIXES:
         if args.intrinsics is not None or args.depth_units is not None:
             raise CommandError("a recording carries its own intrinsics and depth units")
@@ -95,16 +109,10 @@ def _load(args: argparse.Namespace) -> tuple[np.ndarray, float, Intrinsics]:
 
 
 def _read_png(path: Path) -> np.ndarray:
-    from PIL import Image, UnidentifiedImageError
-
     try:
-        with Image.open(path) as img:
-            mode = img.mode
-            if mode not in ("I;16", "I;16B", "I;16L", "I"):
-                raise CommandError(f"{path}: not a 16-bit single-channel PNG (mode {mode})")
-            depth = np.array(img)
-    except (UnidentifiedImageError, OSError, SyntaxError) as exc:
-        raise CommandError(f"{path}: cannot read as PNG: {exc}") from None
+        depth = read_png(path, ("I;16", "I;16B", "I;16L", "I"))
+    except FileRefused as exc:
+        raise CommandError(str(exc)) from None
     if depth.min(initial=0) < 0 or depth.max(initial=0) > 65535:
         raise CommandError(f"{path}: depth values outside 0..65535")
     return depth.astype(np.uint16)
@@ -112,11 +120,9 @@ def _read_png(path: Path) -> np.ndarray:
 
 def _read_npy(path: Path) -> np.ndarray:
     try:
-        depth = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
-        raise CommandError(f"{path}: cannot read as .npy: {exc}") from None
-    if depth.ndim != 2:
-        raise CommandError(f"{path}: expected a 2-D depth image, got shape {depth.shape}")
+        depth = read_npy(path)  # header (shape, dtype) checked before the array is allocated
+    except FileRefused as exc:
+        raise CommandError(str(exc)) from None
     if np.issubdtype(depth.dtype, np.integer):
         if depth.size and (depth.min() < 0 or depth.max() > 65535):
             raise CommandError(f"{path}: integer depth outside 0..65535")
@@ -133,10 +139,10 @@ def _intrinsics(path: Path | None, shape: tuple[int, ...]) -> Intrinsics:
             raise CommandError(f"image is {w}x{h}: give --intrinsics (only 848x480 has a default)")
         return D435_848X480
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(read_bounded(path, MAX_TEXT_BYTES))
         intr = Intrinsics.from_mapping(data)
-    except OSError as exc:
-        raise CommandError(f"{path}: cannot read intrinsics: {exc.strerror}") from None
+    except FileRefused as exc:
+        raise CommandError(f"cannot read intrinsics: {exc}") from None
     except json.JSONDecodeError as exc:
         raise CommandError(f"{path}: not valid JSON: {exc}") from None
     except ValueError as exc:

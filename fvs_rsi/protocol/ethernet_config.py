@@ -20,10 +20,10 @@ import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 from lxml import etree
 
+from fvs_rsi.files import FileRefused, read_bounded
 from fvs_rsi.protocol.xml_write import escape
 
 ELEMENT_TYPES = ("BOOL", "STRING", "LONG", "DOUBLE")
@@ -175,11 +175,9 @@ def read_ethernet_config(path: str | os.PathLike[str]) -> EthernetConfig:
     """Read a user's RSI_EthernetConfig.xml; EthernetConfigError names the file and problem."""
     where = str(path)
     try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise EthernetConfigError(f"{where}: file not found") from None
-    except OSError as exc:
-        raise EthernetConfigError(f"{where}: cannot read: {exc.strerror}") from None
+        data = read_bounded(path, MAX_FILE_BYTES)  # regular files only, size checked first
+    except FileRefused as exc:
+        raise EthernetConfigError(str(exc)) from None
     return parse_ethernet_config(data, where)
 
 

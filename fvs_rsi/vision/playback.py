@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pyrealsense2 as rs
 
+from fvs_rsi.files import MAX_RECORDING_BYTES, check_regular
 from fvs_rsi.vision.frames import DepthFrame, PoseGetter, depth_frame_to_array
 
 RECORDING_SUFFIXES = (".db3", ".bag")
@@ -28,8 +29,8 @@ class PlaybackSource:
         self._finished = False
 
     def start(self) -> None:
-        if not self.path.is_file():
-            raise ValueError(f"{self.path}: recording not found")
+        # Regular and bounded before librealsense opens it (a FIFO would block it forever).
+        check_regular(self.path, MAX_RECORDING_BYTES)
         if self.path.suffix.lower() not in RECORDING_SUFFIXES:
             raise ValueError(f"{self.path}: not a .db3 or .bag recording")
         config = rs.config()

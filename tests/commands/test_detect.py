@@ -112,7 +112,7 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, capsys, frame):
         ((not_png,), "cannot read as PNG"),
         ((small,), "give --intrinsics"),
         ((cube,), "2-D depth image"),
-        ((texts,), "integers or floats"),
+        ((texts,), "not a number type"),
         ((good, "--intrinsics", wrong_size), "intrinsics are for 640x480, the image is 848x480"),
         ((good, "--intrinsics", bad_json), "not valid JSON"),
         ((good, "--intrinsics", missing_key), "missing fx"),
@@ -128,3 +128,18 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, capsys, frame):
         assert rc == 2, argv
         assert message in err, (argv, err)
         assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_forged_headers_exit_2_without_allocating(tmp_path, capsys) -> None:
+    from tests.test_files import npy_declaring, png_declaring
+
+    cases = [
+        (png_declaring(tmp_path / "bomb60k.png", 60000, 60000), "declares 60000x60000 pixels"),
+        (png_declaring(tmp_path / "bomb12k.png", 12000, 12000), "declares 12000x12000 pixels"),
+        (npy_declaring(tmp_path / "forged.npy", (100000, 100000), "<f8", b""), "100000x100000"),
+        (npy_declaring(tmp_path / "short.npy", (480, 848), "<u2", b"\0" * 10), "holds 10"),
+    ]
+    for path, message in cases:
+        rc, _, err = detect(capsys, path)
+        assert rc == 2, path
+        assert message in err and "Traceback" not in err and err.count("\n") == 1

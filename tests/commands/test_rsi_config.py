@@ -145,3 +145,28 @@ def test_existing_files_are_not_overwritten_without_force(
     assert (tmp_path / "d" / "fvs_rsi.src").read_text() == "user's edits"
     assert main([*args, "--force"]) == 0
     assert "RSI_MOVECORR()" in (tmp_path / "d" / "fvs_rsi.src").read_text()
+
+
+@pytest.mark.parametrize("special", ["/dev/zero", "fifo"])
+def test_check_refuses_devices_and_fifos_at_once(
+    tmp_path: Path, config_file: Path, special: str
+) -> None:
+    # Before: /dev/zero grew without bound (6 GB in 20 s) and a FIFO hung the command.
+    target = special
+    if special == "fifo":
+        import os
+
+        os.mkfifo(tmp_path / "pipe.xml")
+        target = str(tmp_path / "pipe.xml")
+    result = run_cli("rsi-config", "--config", str(config_file), "--check", target, cwd=tmp_path)
+    assert result.returncode == 2
+    assert "not a regular file" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_check_refuses_a_200_mb_file_unread(tmp_path: Path, config_file: Path) -> None:
+    big = tmp_path / "big.xml"
+    with big.open("wb") as fh:
+        fh.truncate(200 * 2**20)
+    result = run_cli("rsi-config", "--config", str(config_file), "--check", str(big), cwd=tmp_path)
+    assert result.returncode == 2 and "209715200 bytes, more than" in result.stderr

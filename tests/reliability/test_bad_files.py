@@ -84,7 +84,7 @@ def record(path: Path, frames: int) -> None:
 @pytest.mark.parametrize(
     ("name", "content", "message"),
     [
-        ("none.db3", None, "recording not found"),
+        ("none.db3", None, "file not found"),
         ("junk.db3", b"not a recording", "cannot play back a depth stream"),
         ("depth.txt", b"x", "not a .db3 or .bag recording"),
     ],
