@@ -167,7 +167,7 @@ class RsiConfig(_Model):
 
 
 class ControlConfig(_Model):
-    cycle_s: Annotated[float, _bounds("s", 0.001, 0.1)] = 0.004
+    cycle_s: Annotated[float, _bounds("s", 1e-4, 0.1)] = 0.004
     v_max: Annotated[float, _bounds("m/s", 1e-4, 2.0)] = 0.05
     w_max: Annotated[float, _bounds("deg/s", 0.01, 360.0)] = 40.0
     beta_p: Annotated[float, _bounds("(gain)", 1e-6, 1.0)] = 0.001
@@ -175,14 +175,14 @@ class ControlConfig(_Model):
     limiter: Literal["paper", "coupled"] = "paper"
     axis_length: Annotated[float, _bounds("m", 0.01, 2.0)] = 0.1
     a_max: Annotated[float, _bounds("m/s²", 1e-3, 50.0)] | None = None
-    alpha_max: Annotated[float, _bounds("deg/s²", 0.1, 36000.0)] | None = None
+    alpha_max: Annotated[float, _bounds("deg/s²", 0.01, 36000.0)] | None = None
 
 
 class TargetConfig(_Model):
     """The desired hole pose in the camera frame (T_des): x y z in m, b c in deg."""
 
-    x: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
-    y: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.15
+    x: Annotated[float, _bounds("m", -CAMERA_RANGE_M[1], CAMERA_RANGE_M[1])] = 0.0
+    y: Annotated[float, _bounds("m", -CAMERA_RANGE_M[1], CAMERA_RANGE_M[1])] = 0.15
     z: Annotated[float, _bounds("m (the camera's depth range)", *CAMERA_RANGE_M)] = 0.6
     b: Annotated[float, Field(ge=-89.0, le=89.0)] = 0.0
     c: Annotated[float, Field(ge=-89.0, le=89.0)] = 0.0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import resource
 import struct
 import subprocess
 import sys
@@ -91,16 +90,16 @@ def test_a_12000_px_png_costs_no_memory(tmp_path: Path) -> None:
     # (12000 x 12000 x 16 bit = 288 MB before numpy copied them; 1 GB measured before the fix).
     path = png_declaring(tmp_path / "bomb.png", 12000, 12000)
     code = (
-        "import resource, sys\n"
+        "import sys\n"
         "from fvs_rsi.files import FileRefused, read_png\n"
         "try:\n    read_png(sys.argv[1], ('I;16',))\nexcept FileRefused:\n    pass\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        # VmHWM, not ru_maxrss: the latter keeps the forked parent's peak across exec
+        "print(next(l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')))\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", code, str(path)], capture_output=True, text=True, check=True
     )
     assert int(out.stdout) < 200_000  # kB: the interpreter with numpy and PIL, no image
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss > 0
 
 
 def test_a_good_png_reads(tmp_path: Path) -> None:

@@ -1,9 +1,11 @@
-"""Write the robot-side RSI files (RSI_EthernetConfig.xml, fvs_rsi.src, notes), or check one.
+"""Write the robot-side RSI files (Ethernet file, context, fvs_rsi.src, notes), or check them.
 
-`fvs-rsi rsi-config --out DIR` writes the three files from the service's config: the robot must
-send to the sensor PC's address (--sensor-ip, else [rsi] host when it is a real address), on
-[rsi] port, with SENTYPE [rsi] sentype. `fvs-rsi rsi-config --check FILE` reads a user's own
-RSI_EthernetConfig.xml and says what the robot sends and reads and what does not match.
+`fvs-rsi rsi-config --out DIR [--rsi-version 3|4|5]` writes them from the service's config: the
+robot must send to the sensor PC's address (--sensor-ip, else [rsi] host when it is a real
+address), on [rsi] port, with SENTYPE [rsi] sentype; the context (fvs_rsi.rsix for RSI 4/5, the
+fvs_rsi.rsi trio for RSI 3) wires ETHERNET to POSCORR and STOP with the [rsi.poscorr] limits.
+`fvs-rsi rsi-config --check DIR_OR_FILE` reads a user's files: an Ethernet file alone, or a
+context and the Ethernet file its ConfigFile names, checked as a pair.
 """
 
 from __future__ import annotations
@@ -21,20 +23,42 @@ from fvs_rsi.protocol.ethernet_config import (
     render_ethernet_config,
     service_config,
 )
-from fvs_rsi.protocol.krl_program import ipo_mode, render_krl_program
+from fvs_rsi.protocol.krl_program import RSI_VERSIONS, ipo_mode, render_krl_program
 from fvs_rsi.protocol.robot_notes import render_robot_notes
+from fvs_rsi.protocol.rsi3_context import render_rsi_diagram, render_rsi_model, render_rsi_xml
+from fvs_rsi.protocol.rsi_context import CONTEXT_NAME, ETHERNET, render_rsix, service_context
+from fvs_rsi.protocol.rsi_context_check import ContextError, check_pair, read_context
 
 ETHERNET_CONFIG_FILE = "RSI_EthernetConfig.xml"
 KRL_FILE = "fvs_rsi.src"
 NOTES_FILE = "fvs_rsi_robot_notes.txt"
 RKORR_TAGS = tuple(f"RKorr.{axis}" for axis in "XYZABC")
+# The context files per RSI version; the first is the one the controller runs.
+CONTEXT_FILES = {
+    3: (f"{CONTEXT_NAME}.rsi.xml", f"{CONTEXT_NAME}.rsi", f"{CONTEXT_NAME}.rsi.diagram"),
+    4: (f"{CONTEXT_NAME}.rsix",),
+    5: (f"{CONTEXT_NAME}.rsix",),
+}
+CONTEXT_SUFFIXES = (".rsix", ".rsi.xml")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config file (default: $FVS_CONFIG)")
     job = parser.add_mutually_exclusive_group(required=True)
     job.add_argument("--out", type=Path, help="directory to write the three files into")
-    job.add_argument("--check", type=Path, metavar="FILE", help="read a user's config file")
+    job.add_argument(
+        "--check",
+        type=Path,
+        metavar="DIR_OR_FILE",
+        help="check a user's files: a directory, a context (.rsix, .rsi.xml) or an Ethernet file",
+    )
+    parser.add_argument(
+        "--rsi-version",
+        type=int,
+        choices=RSI_VERSIONS,
+        default=5,
+        help="the controller's RSI: 4/5 load an .rsix, 3 the .rsi trio (default 5)",
+    )
     parser.add_argument(
         "--sensor-ip", help="the service PC's address on the robot network (IP_NUMBER)"
     )
@@ -45,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
     if args.check is not None:
         return _check(args.check, settings)
-    return _write(args.out, _sensor_ip(args.sensor_ip, settings.rsi.host), settings, args.force)
+    sensor_ip = _sensor_ip(args.sensor_ip, settings.rsi.host)
+    return _write(args.out, sensor_ip, settings, args.force, args.rsi_version)
 
 
 def _sensor_ip(flag: str | None, host: str) -> str:
@@ -64,7 +89,7 @@ def _sensor_ip(flag: str | None, host: str) -> str:
     return str(address)
 
 
-def _write(out: Path, sensor_ip: str, settings: Settings, force: bool) -> int:
+def _write(out: Path, sensor_ip: str, settings: Settings, force: bool, rsi_version: int) -> int:
     rsi = settings.rsi
     try:
         mode = ipo_mode(settings.control.cycle_s)
@@ -76,10 +101,16 @@ def _write(out: Path, sensor_ip: str, settings: Settings, force: bool) -> int:
         ethernet = service_config(sensor_ip, rsi.port, rsi.sentype, rsi.extra_answer)
     except EthernetConfigError as exc:
         raise CommandError(str(exc)) from None
+    context_files = CONTEXT_FILES[rsi_version]
     files = {
         ETHERNET_CONFIG_FILE: render_ethernet_config(ethernet),
-        KRL_FILE: render_krl_program(mode),
-        NOTES_FILE: render_robot_notes(rsi, ethernet, mode),
+        **context_texts(settings, rsi_version),
+        KRL_FILE: render_krl_program(
+            mode, rsi_version, rsi.tool_number, rsi.base_number, rsi.sensor_ready_input
+        ),
+        NOTES_FILE: render_robot_notes(
+            rsi, ethernet, mode, rsi_version, context_files, ETHERNET_CONFIG_FILE
+        ),
     }
     existing = [name for name in files if (out / name).exists()]
     if existing and not force:
@@ -92,27 +123,80 @@ def _write(out: Path, sensor_ip: str, settings: Settings, force: bool) -> int:
             (out / name).write_text(text, encoding="ascii", newline=newline)
     except OSError as exc:
         raise CommandError(f"{out}: cannot write: {exc.strerror}") from None
-    # Read back what was written: the file on disk is what the robot will get.
-    try:
-        read_ethernet_config(out / ETHERNET_CONFIG_FILE)
-    except EthernetConfigError as exc:
-        raise CommandError(f"written file does not read back: {exc}") from None
+    # Read back what was written: the files on disk are what the robot will get.
+    problems = check_files(out / context_files[0], settings)[1]
+    if problems:
+        raise CommandError(f"written files do not check: {problems[0]}")
     for name in files:
         print(out / name)
     return 0
 
 
-def _check(path: Path, settings: Settings) -> int:
+def context_texts(settings: Settings, rsi_version: int) -> dict[str, str]:
+    """File name -> text of the context for this RSI version."""
+    objects = service_context(settings.rsi, ETHERNET_CONFIG_FILE)
+    if rsi_version == 3:
+        names = CONTEXT_FILES[3]
+        return {
+            names[0]: render_rsi_xml(objects),
+            names[1]: render_rsi_model(objects),
+            names[2]: render_rsi_diagram(objects),
+        }
+    return {CONTEXT_FILES[rsi_version][0]: render_rsix(objects, rsi_version)}
+
+
+def find_files(target: Path) -> tuple[Path | None, Path]:
+    """(context or None, Ethernet file) for a directory, a context or an Ethernet file."""
+    if target.is_dir():
+        contexts = sorted(p for p in target.iterdir() if p.name.endswith(CONTEXT_SUFFIXES))
+        if len(contexts) > 1:
+            names = ", ".join(p.name for p in contexts)
+            raise CommandError(f"{target}: several contexts ({names}): name the one to check")
+        if not contexts:
+            return None, target / ETHERNET_CONFIG_FILE
+        target = contexts[0]
+    elif target.name.endswith(".rsi"):  # the RSI 3 model: the controller runs its .rsi.xml
+        target = target.with_name(target.name + ".xml")
+    if not target.name.endswith(CONTEXT_SUFFIXES):
+        return None, target
     try:
-        ethernet = read_ethernet_config(path)
+        objects = read_context(target)
+    except ContextError as exc:
+        raise CommandError(str(exc)) from None
+    config_file = next(
+        (o.values.get("ConfigFile", "") for o in objects if o.blueprint is ETHERNET), ""
+    )
+    # ConfigFile is a name in the controller's SensorInterface folder: look beside the context.
+    return target, target.with_name(Path(config_file.replace("\\", "/")).name or "?")
+
+
+def check_files(target: Path, settings: Settings) -> tuple[list[str], list[str]]:
+    """(lines describing the files, problems) for ``--check``."""
+    context, ethernet_path = find_files(target)
+    try:
+        ethernet = read_ethernet_config(ethernet_path)
     except EthernetConfigError as exc:
         raise CommandError(str(exc)) from None
-    print(
-        f"{path}: robot sends to {ethernet.ip_number}:{ethernet.port}, SENTYPE {ethernet.sentype}"
-    )
-    print(f"  sends: {', '.join(ethernet.sent_elements) or '(nothing but IPOC)'}")
-    print(f"  reads: {', '.join(ethernet.read_elements) or '(nothing)'}")
+    lines = [
+        f"{ethernet_path}: robot sends to {ethernet.ip_number}:{ethernet.port}, "
+        f"SENTYPE {ethernet.sentype}",
+        f"  sends: {', '.join(ethernet.sent_elements) or '(nothing but IPOC)'}",
+        f"  reads: {', '.join(ethernet.read_elements) or '(nothing)'}",
+    ]
     problems = mismatches(ethernet, settings)
+    if context is None:
+        lines.append("  (no context file: only the Ethernet file is checked)")
+        return lines, problems
+    objects = read_context(context)
+    lines.append(f"{context}: " + ", ".join(f"{o.obj_id} ({o.obj_type})" for o in objects))
+    problems += check_pair(objects, ethernet, ethernet_path.name, settings.rsi)
+    return lines, problems
+
+
+def _check(target: Path, settings: Settings) -> int:
+    lines, problems = check_files(target, settings)
+    for line in lines:
+        print(line)
     for problem in problems:
         print(f"  problem: {problem}")
     return 1 if problems else 0

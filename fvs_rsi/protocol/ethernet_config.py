@@ -48,6 +48,19 @@ class EthernetConfigError(ValueError):
     """A malformed RSI_EthernetConfig.xml; the message names the file and the problem."""
 
 
+def parse_xml_file(data: bytes, where: str) -> etree._Element:
+    """A robot-side XML file's root (no DTD, no entities); EthernetConfigError if malformed."""
+    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
+        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
+    try:
+        root = etree.fromstring(data, _FILE_PARSER)
+    except (etree.LxmlError, ValueError) as exc:
+        raise EthernetConfigError(f"{where}: not well-formed XML: {exc}") from None
+    if root.getroottree().docinfo.doctype:  # a DOCTYPE the byte scan missed (UTF-16 file)
+        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
+    return root
+
+
 @dataclass(frozen=True, slots=True)
 class ConfigElement:
     """One <ELEMENT TAG=.. TYPE=.. INDX=.. [HOLDON=..]/> of SEND or RECEIVE."""
@@ -184,14 +197,7 @@ def read_ethernet_config(path: str | os.PathLike[str]) -> EthernetConfig:
 def parse_ethernet_config(data: bytes, where: str = "RSI_EthernetConfig.xml") -> EthernetConfig:
     if len(data) > MAX_FILE_BYTES:
         raise EthernetConfigError(f"{where}: larger than {MAX_FILE_BYTES} bytes")
-    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
-        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
-    try:
-        root = etree.fromstring(data, _FILE_PARSER)
-    except (etree.LxmlError, ValueError) as exc:
-        raise EthernetConfigError(f"{where}: not well-formed XML: {exc}") from None
-    if root.getroottree().docinfo.doctype:  # a DOCTYPE the byte scan missed (UTF-16 file)
-        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
+    root = parse_xml_file(data, where)
     if root.tag != "ROOT":
         raise EthernetConfigError(f"{where}: root element is <{root.tag}>, expected <ROOT>")
     cfg = _one(root, "CONFIG", where)

@@ -192,6 +192,10 @@ class Service:
             await asyncio.sleep(self.settings.control.cycle_s)
 
     def _log_summary(self) -> None:
+        log.info("summary", **self.summary_fields())
+
+    def summary_fields(self) -> dict[str, Any]:
+        """One summary line: this window's answer times (taken out of the window) and state."""
         p = self.protocol
         assert p is not None
         window = p.answer_times_ns
@@ -200,8 +204,7 @@ class Service:
         p50, p99, pmax = percentiles_us(window, (50, 99, 100))
         c = self.core.counters
         s = self.core.session
-        log.info(
-            "summary",
+        return dict(
             packets=len(window),
             cycles=c.cycles,
             robot_delay=s.last_delay,

@@ -33,14 +33,14 @@ def config_file(tmp_path: Path) -> Path:
     return path
 
 
-def test_writes_three_files_that_match_the_config(
+def test_writes_the_files_that_match_the_config(
     tmp_path: Path, config_file: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "robot"
     argv = ["rsi-config", "--config", str(config_file), "--out", str(out)]
     assert main([*argv, "--sensor-ip", "172.31.1.10"]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "RSI_EthernetConfig.xml", "fvs_rsi.src", "fvs_rsi_robot_notes.txt",
+        "RSI_EthernetConfig.xml", "fvs_rsi.rsix", "fvs_rsi.src", "fvs_rsi_robot_notes.txt",
     ]  # fmt: skip
     assert str(out / "fvs_rsi.src") in capsys.readouterr().out
 
@@ -56,18 +56,52 @@ def test_writes_three_files_that_match_the_config(
     assert b"RSI_ON(#RELATIVE, #IPO_FAST)\r\n" in krl
 
     notes = (out / "fvs_rsi_robot_notes.txt").read_text()
-    assert "RefCorrSys  = Tool" in notes
-    assert "LowerLimX = -400.0 mm   UpperLimX = 350.0 mm" in notes
-    assert "LowerLimZ = -200.0 mm   UpperLimZ = 200.0 mm" in notes
-    assert "MaxRotAngle = 30.0 deg" in notes
-    assert "Timeout    = 100" in notes
+    assert "RefCorrSys = Tool" in notes
+    assert "LowerLimX = -400 mm   UpperLimX = 350 mm" in notes
+    assert "LowerLimZ = -200 mm   UpperLimZ = 200 mm" in notes
+    assert "MaxRotAngle = 30 deg" in notes
+    assert "Timeout = 100" in notes
     # POSCORRMON must sit above what POSCORR can reach (|(400, 300, 200)| = 538.5 mm).
-    assert "MaxTrans    = 593 mm" in notes
+    assert "MaxTrans = 593 mm" in notes
 
     # The check mode reads the file back and finds nothing wrong with it.
     check = ["rsi-config", "--config", str(config_file), "--check"]
     assert main([*check, str(out / "RSI_EthernetConfig.xml")]) == 0
     assert "reads: EStr, RKorr, Stop" in capsys.readouterr().out
+    # ... and the directory as a pair: context + the Ethernet file its ConfigFile names.
+    assert main([*check, str(out)]) == 0
+    assert "POSCORR1 (PosCorr)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("version", "files", "create"),
+    [
+        (3, ["fvs_rsi.rsi", "fvs_rsi.rsi.diagram", "fvs_rsi.rsi.xml"], 'RSI_CREATE("fvs_rsi.rsi"'),
+        (4, ["fvs_rsi.rsix"], 'RSI_CREATE("fvs_rsi"'),
+    ],
+)
+def test_rsi_version_picks_the_context_files_and_the_create_call(
+    tmp_path: Path, config_file: Path, version: int, files: list[str], create: str
+) -> None:
+    out = tmp_path / "robot"
+    argv = [
+        "rsi-config",
+        "--config",
+        str(config_file),
+        "--out",
+        str(out),
+        "--sensor-ip",
+        "10.0.0.2",
+    ]
+    assert main([*argv, "--rsi-version", str(version)]) == 0
+    context = sorted(p.name for p in out.iterdir() if p.name.startswith("fvs_rsi.rsi"))
+    assert context == files
+    assert create in (out / "fvs_rsi.src").read_text()
+    check = ["rsi-config", "--config", str(config_file), "--check"]
+    assert main([*check, str(out)]) == 0
+    # the pair is checked against the config: other POSCORR limits are a problem
+    config_file.write_text(CONFIG.replace("max_rot_deg = 30.0", "max_rot_deg = 20.0"))
+    assert main([*check, str(out)]) == 1
 
 
 def test_host_is_used_when_it_is_a_real_address(tmp_path: Path, config_file: Path) -> None:

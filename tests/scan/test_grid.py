@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from fvs_rsi.config import ScanConfig
+from fvs_rsi.config import CAMERA_RANGE_M, ScanConfig
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.pose import angle_between_deg, invert, matrix_to_pose
 from fvs_rsi.scan.grid import (
@@ -70,9 +70,9 @@ def test_viewpoint_pose_is_d_in_front_l_aside_and_turned_by_theta_then_phi() -> 
 )
 def test_target_is_exactly_the_viewpoint(d: float, l_m: float, theta: float, phi: float) -> None:
     vp = Viewpoint(d, l_m, theta, phi)
-    # Only a viewpoint that has the hole ahead of the camera is a [target] (z > 0); a large tilt
-    # with a large offset can turn the hole behind it (d 0.3, l -0.5, θ -31°).
-    assume(vp.t_cam_hole()[2, 3] > 0.0)
+    # Only a viewpoint that has the hole within the camera's depth range is a [target]; a large
+    # tilt with a large offset can turn the hole behind it (d 0.3, l -0.5, θ -31°).
+    assume(vp.t_cam_hole()[2, 3] >= CAMERA_RANGE_M[0])
     np.testing.assert_allclose(vp.t_hole_cam() @ vp.t_cam_hole(), np.eye(4), atol=1e-12)
     _, _, _, a, b, c = matrix_to_pose(vp.t_cam_hole())
     assert a == pytest.approx(0.0, abs=1e-9)  # the servo sets no a: nothing is lost

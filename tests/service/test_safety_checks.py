@@ -85,21 +85,13 @@ def test_missing_camera_is_named() -> None:
 
 @pytest.mark.parametrize(("real", "warned"), [(True, True), (False, False)])
 def test_every_summary_line_warns_of_a_simulated_camera_for_a_real_robot(
-    capsys: pytest.CaptureFixture[str], real: bool, warned: bool
+    real: bool, warned: bool
 ) -> None:
-    import json
-
-    from fvs_rsi.logs import configure_logging
     from fvs_rsi.service.runner import SIMULATED_CAMERA_WARNING, Service
     from fvs_rsi.service.udp import RsiDatagramProtocol
 
-    configure_logging("json", "info")
     s = settings("0.0.0.0", ["192.168.1.10"], "synthetic", real=real)
     service = Service(s, vision=object())  # a stand-in: only "is there a camera" matters here
     service.protocol = RsiDatagramProtocol(service.core, None, frozenset())
-    capsys.readouterr()
-    for _ in range(3):
-        service._log_summary()
-    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
-    assert len(lines) == 3
+    lines = [service.summary_fields() for _ in range(3)]
     assert all((line.get("warning") == SIMULATED_CAMERA_WARNING) is warned for line in lines)
