@@ -206,6 +206,9 @@ def mismatches(ethernet: EthernetConfig, settings: Settings) -> list[str]:
     """What in a robot's config keeps the service from working, one phrase each."""
     rsi = settings.rsi
     problems = []
+    host = ipaddress.ip_address(rsi.host)
+    if not host.is_unspecified and ipaddress.ip_address(ethernet.ip_number) != host:
+        problems.append(f"IP_NUMBER {ethernet.ip_number} but the service listens on {rsi.host}")
     if ethernet.port != rsi.port:
         problems.append(f"PORT {ethernet.port} but the service listens on [rsi] port {rsi.port}")
     if ethernet.sentype != rsi.sentype:
