@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import uuid
 
-from fvs_rsi.protocol.rsi_context import RsiObject, param_value
+from fvs_rsi.protocol.rsi_context import RsiObject, param_value, render_objects
 from fvs_rsi.protocol.xml_write import escape
 
 _PARAM_TYPES = {"String": "System.FileName", "Int": "System.Int32", "Double": "System.Double"}
@@ -29,28 +29,7 @@ def render_rsi_xml(objects: tuple[RsiObject, ...]) -> str:
         '<RSIObjects xsi:noNamespaceSchemaLocation="/Roboter/Config/System/Common/Schemes/'
         'RSIContext.xsd" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance">',
     ]
-    for obj in objects:
-        bp = obj.blueprint
-        lines.append(
-            f'  <RSIObject ObjType="{bp.rsi3_name}" ObjTypeID="{bp.type_id}" ObjID="{obj.obj_id}">'
-        )
-        if obj.inputs:
-            lines.append("    <Inputs>")
-            lines += [
-                f'      <Input InIdx="{w.in_idx + 1}" OutObjID="{w.out_obj}" '
-                f'OutIdx="{w.out_idx + 1}" />'
-                for w in obj.inputs
-            ]
-            lines.append("    </Inputs>")
-        lines.append("    <Parameters>")
-        for name, value in obj.values.items():
-            p = bp.param(name)
-            runtime = "" if p.runtime else ' IsRuntime="false"'
-            lines.append(
-                f'      <Parameter Name="{name}" ParamID="{p.index + 1}" '
-                f'ParamValue="{escape(param_value(p, value))}"{runtime} />'
-            )
-        lines += ["    </Parameters>", "  </RSIObject>"]
+    lines += render_objects(objects, rsi3=True)
     lines.append("</RSIObjects>")
     return "\n".join(lines) + "\n"
 

@@ -225,33 +225,60 @@ def render_rsix(objects: tuple[RsiObject, ...], rsi_version: int) -> str:
         'xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xmlns="RsiContext">',
         '   <RsiObjects xmlns="RsiDriver">',
     ]
-    for obj in objects:
-        bp = obj.blueprint
-        lines.append(
-            f'      <RsiObject ObjTypeId="{bp.type_id}" ObjType="{bp.name}" ObjId="{obj.obj_id}">'
-        )
-        if obj.inputs:
-            lines.append("         <Inputs>")
-            lines += [
-                f'            <Input InIdx="{w.in_idx}" OutObjId="{w.out_obj}" '
-                f'OutIdx="{w.out_idx}" />'
-                for w in obj.inputs
-            ]
-            lines.append("         </Inputs>")
-        lines.append("         <Parameters>")
-        for name, value in obj.values.items():
-            p = bp.param(name)
-            runtime = "" if p.runtime else 'IsRuntime="false" '
-            lines.append(
-                f'            <Parameter {runtime}Name="{name}" ParamId="{p.index}" '
-                f'ParamValue="{escape(param_value(p, value))}" />'
-            )
-        lines += ["         </Parameters>", "      </RsiObject>"]
+    lines += render_objects(objects, rsi3=False)
     lines.append("   </RsiObjects>")
     lines += _blueprints(objects)
     lines += _constructs(objects)
     lines.append("</RsiContext>")
     return "\n".join(lines) + "\n"
+
+
+def render_objects(objects: tuple[RsiObject, ...], rsi3: bool) -> list[str]:
+    """The object list both formats share. RSI 4/5 (.rsix): 0-based indices, ``...Id``
+    attributes, the per-type ParamId; RSI 3 (.rsi.xml): 1-based, ``...ID``, ParamId + 1."""
+    ind, step = ("  ", "  ") if rsi3 else ("      ", "   ")
+    id_, base = ("ID", 1) if rsi3 else ("Id", 0)
+    lines = []
+    for obj in objects:
+        bp = obj.blueprint
+        kind = (
+            f'ObjType="{bp.rsi3_name}" ObjTypeID="{bp.type_id}"'
+            if rsi3
+            else (f'ObjTypeId="{bp.type_id}" ObjType="{bp.name}"')
+        )
+        tag = "RSIObject" if rsi3 else "RsiObject"
+        lines.append(f'{ind}<{tag} {kind} Obj{id_}="{obj.obj_id}">')
+        if obj.inputs:
+            lines.append(f"{ind}{step}<Inputs>")
+            lines += [
+                f'{ind}{step * 2}<Input InIdx="{w.in_idx + base}" OutObj{id_}="{w.out_obj}" '
+                f'OutIdx="{w.out_idx + base}" />'
+                for w in obj.inputs
+            ]
+            lines.append(f"{ind}{step}</Inputs>")
+        lines.append(f"{ind}{step}<Parameters>")
+        for name, value in obj.values.items():
+            p = bp.param(name)
+            runtime = "" if p.runtime else 'IsRuntime="false" '
+            lines.append(
+                f'{ind}{step * 2}<Parameter {runtime}Name="{name}" Param{id_}="{p.index + base}" '
+                f'ParamValue="{escape(param_value(p, value))}" />'
+            )
+        lines += [f"{ind}{step}</Parameters>", f"{ind}</{tag}>"]
+    return lines
+
+
+def _ports(tag: str, names: tuple[str, ...], extra: str) -> list[str]:
+    if not names:
+        return []
+    return [
+        f"               <{tag}s>",
+        *(
+            f'                  <{tag} Name="{n}" Index="{i}"{extra} />'
+            for i, n in enumerate(names)
+        ),
+        f"               </{tag}s>",
+    ]
 
 
 def _blueprints(objects: tuple[RsiObject, ...]) -> list[str]:
@@ -270,20 +297,8 @@ def _blueprints(objects: tuple[RsiObject, ...]) -> list[str]:
         dynamic = ' IsDynamic="true" DynamicCopiesCount="64"' if bp.dynamic_ports else ""
         inputs = bp.inputs[:1] if bp.dynamic_ports else bp.inputs
         outputs = bp.outputs[:1] if bp.dynamic_ports else bp.outputs
-        if inputs:
-            lines.append("               <Inputs>")
-            lines += [
-                f'                  <Input Name="{n}" Index="{i}" IsMandatory="false"{dynamic} />'
-                for i, n in enumerate(inputs)
-            ]
-            lines.append("               </Inputs>")
-        if outputs:
-            lines.append("               <Outputs>")
-            lines += [
-                f'                  <Output Name="{n}" Index="{i}"{dynamic} />'
-                for i, n in enumerate(outputs)
-            ]
-            lines.append("               </Outputs>")
+        lines += _ports("Input", inputs, ' IsMandatory="false"' + dynamic)
+        lines += _ports("Output", outputs, dynamic)
         lines.append("               <Parameters>")
         for p in bp.params:
             runtime = "" if p.runtime else ' CanBeSetAtRuntime="false"'
