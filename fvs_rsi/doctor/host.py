@@ -27,9 +27,11 @@ def check_realtime(rsi: RsiConfig) -> Check:
     """May this process get SCHED_FIFO at [rsi] realtime_priority? (root, or RLIMIT_RTPRIO)"""
     soft, _ = resource.getrlimit(resource.RLIMIT_RTPRIO)
     wanted = rsi.realtime_priority
-    allowed = os.geteuid() == 0 or soft == resource.RLIM_INFINITY or soft >= max(wanted, 1)
+    allowed = _try_fifo(max(wanted, 1))
     limit = "unlimited" if soft == resource.RLIM_INFINITY else str(soft)
-    detail = f"SCHED_FIFO {'permitted' if allowed else 'not permitted'} (rtprio limit {limit}"
+    detail = (
+        f"SCHED_FIFO {'permitted' if allowed else 'not permitted'} (tried; rtprio limit {limit}"
+    )
     detail += ", root)" if os.geteuid() == 0 else ")"
     if wanted == 0:
         return Check(
@@ -47,6 +49,18 @@ def check_realtime(rsi: RsiConfig) -> Check:
             "CAP_SYS_NICE; in Docker: --cap-add SYS_NICE --ulimit rtprio=99)",
         )
     return Check("realtime", "ok", detail + f"; priority {wanted}")
+
+
+def _try_fifo(priority: int) -> bool:
+    """Ask for SCHED_FIFO at ``priority`` and give it back at once: the real answer, whatever
+    rlimits, capabilities or a container's seccomp policy say."""
+    before = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError):
+        return False
+    os.sched_setscheduler(0, before[0], before[1])
+    return True
 
 
 def check_cpus(rsi: RsiConfig) -> Check:

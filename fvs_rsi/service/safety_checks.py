@@ -82,7 +82,12 @@ def check_camera_present(vision: VisionConfig) -> None:
         return
     from fvs_rsi.vision.devices import list_realsense  # librealsense only when it is needed
 
-    serials = [device.serial for device in list_realsense()]
+    try:
+        serials = [device.serial for device in list_realsense()]
+    except (ImportError, RuntimeError) as exc:  # e.g. libusb-1.0 missing
+        raise UnsafeStart(
+            f"[vision] source = 'realsense': librealsense cannot run: {exc}"
+        ) from None
     if vision.serial:
         if vision.serial not in serials:
             found = ", ".join(serials) or "none"
