@@ -85,7 +85,7 @@ DECL INT CONTID
 ; The frames RSI works in ([rsi] tool_number, base_number): RIst is this tool's TCP in this base.
 $TOOL = TOOL_DATA[{tool_number}]
 $BASE = BASE_DATA[{base_number}]
-$IPO_MODE = #BASE
+$IPO_MODE = #BASE  ; the robot carries camera and tool (an external TCP would need #TCP)
 
 ; Move to the approach start pose here (the camera must see the hole), e.g. PTP XSTART.
 PTP $POS_ACT
