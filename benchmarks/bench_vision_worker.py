@@ -28,7 +28,7 @@ MOUNT = PoseConfig(b=90.0)
 
 
 def run(fps: int, seconds: float) -> None:
-    vision = VisionConfig(fps=fps)
+    vision = VisionConfig(source="synthetic", fps=fps)
     worker = VisionWorker(vision, MOUNT, source_factory=SyntheticSourceFactory(vision))
     t_tcp = make_transform(R_BASE_CAM, (1.8, 0.05, 1.1)) @ invert(worker.t_tcp_cam)
     worker.start()
