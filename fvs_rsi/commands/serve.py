@@ -11,6 +11,7 @@ import uvloop
 from fvs_rsi.commands import CommandError
 from fvs_rsi.config import load_settings
 from fvs_rsi.service.app import make_service
+from fvs_rsi.service.safety_checks import UnsafeStart, check_serve_start
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
-    # SetupError (a FvsRsiError) reaches the CLI as one line and exit 2.
+    try:
+        check_serve_start(settings, with_vision=not args.no_vision)
+    except UnsafeStart as exc:
+        raise CommandError(str(exc)) from None
     service = make_service(settings, args.record, not args.no_vision, args.log_format)
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:

@@ -20,11 +20,11 @@ import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 from lxml import etree
 
 from fvs_rsi.errors import FvsRsiError
+from fvs_rsi.files import FileRefused, read_bounded
 from fvs_rsi.protocol.xml_write import escape
 
 ELEMENT_TYPES = ("BOOL", "STRING", "LONG", "DOUBLE")
@@ -47,6 +47,19 @@ _FILE_PARSER = etree.XMLParser(
 
 class EthernetConfigError(FvsRsiError, ValueError):
     """A malformed RSI_EthernetConfig.xml; the message names the file and the problem."""
+
+
+def parse_xml_file(data: bytes, where: str) -> etree._Element:
+    """A robot-side XML file's root (no DTD, no entities); EthernetConfigError if malformed."""
+    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
+        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
+    try:
+        root = etree.fromstring(data, _FILE_PARSER)
+    except (etree.LxmlError, ValueError) as exc:
+        raise EthernetConfigError(f"{where}: not well-formed XML: {exc}") from None
+    if root.getroottree().docinfo.doctype:  # a DOCTYPE the byte scan missed (UTF-16 file)
+        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
+    return root
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,25 +189,16 @@ def read_ethernet_config(path: str | os.PathLike[str]) -> EthernetConfig:
     """Read a user's RSI_EthernetConfig.xml; EthernetConfigError names the file and problem."""
     where = str(path)
     try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise EthernetConfigError(f"{where}: file not found") from None
-    except OSError as exc:
-        raise EthernetConfigError(f"{where}: cannot read: {exc.strerror}") from None
+        data = read_bounded(path, MAX_FILE_BYTES)  # regular files only, size checked first
+    except FileRefused as exc:
+        raise EthernetConfigError(str(exc)) from None
     return parse_ethernet_config(data, where)
 
 
 def parse_ethernet_config(data: bytes, where: str = "RSI_EthernetConfig.xml") -> EthernetConfig:
     if len(data) > MAX_FILE_BYTES:
         raise EthernetConfigError(f"{where}: larger than {MAX_FILE_BYTES} bytes")
-    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
-        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
-    try:
-        root = etree.fromstring(data, _FILE_PARSER)
-    except (etree.LxmlError, ValueError) as exc:
-        raise EthernetConfigError(f"{where}: not well-formed XML: {exc}") from None
-    if root.getroottree().docinfo.doctype:  # a DOCTYPE the byte scan missed (UTF-16 file)
-        raise EthernetConfigError(f"{where}: DTDs and entity declarations are refused")
+    root = parse_xml_file(data, where)
     if root.tag != "ROOT":
         raise EthernetConfigError(f"{where}: root element is <{root.tag}>, expected <ROOT>")
     cfg = _one(root, "CONFIG", where)

@@ -27,12 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from fvs_rsi.config import Settings
+from fvs_rsi.config import ANY_ROBOT, Settings
 from fvs_rsi.control.supervisor import State
 from fvs_rsi.logs import get_logger
 from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.events import RecordSink
+from fvs_rsi.service.safety_checks import simulated_with_real_robot
 from fvs_rsi.service.telemetry import TelemetryWriter
 from fvs_rsi.service.udp import ReplyListener, RsiDatagramProtocol
 from fvs_rsi.stats import summary_us
@@ -40,6 +41,10 @@ from fvs_rsi.stats import summary_us
 log = get_logger("fvs_rsi.service")
 
 SUMMARY_PERIOD_S = 1.0
+SIMULATED_CAMERA_WARNING = (
+    "SIMULATED CAMERA serving a non-loopback robot "
+    "([vision] simulated_camera_with_real_robot = true)"
+)
 # A restarted worker is given this long to come up before the next restart attempt.
 WORKER_RESTART_BACKOFF_S = 2.0
 
@@ -89,6 +94,12 @@ class Service:
         self.gc_watch = GcWatch()
         self.answer_times_ns: deque[int] = deque(maxlen=1_000_000)
         self.worker_restarts = 0
+        # Said in every summary line: a simulated camera may be steering a real robot.
+        self._warning: dict[str, str] = (
+            {"warning": SIMULATED_CAMERA_WARNING}
+            if simulated_with_real_robot(settings, vision is not None)
+            else {}
+        )
 
     def stop(self) -> None:
         self._stop.set()
@@ -105,7 +116,10 @@ class Service:
             self.vision.start()
         transport, protocol = await loop.create_datagram_endpoint(
             lambda: RsiDatagramProtocol(
-                self.core, self.vision, frozenset(rsi.allowed_robots), self.listeners
+                self.core,
+                self.vision,
+                frozenset(rsi.allowed_robots) - {ANY_ROBOT},
+                self.listeners,
             ),
             local_addr=(rsi.host, rsi.port),
         )
@@ -193,6 +207,10 @@ class Service:
             await asyncio.sleep(self.settings.control.cycle_s)
 
     def _log_summary(self) -> None:
+        log.info("summary", **self.summary_fields())
+
+    def summary_fields(self) -> dict[str, Any]:
+        """One summary line: this window's answer times (taken out of the window) and state."""
         p = self.protocol
         assert p is not None
         window = p.answer_times_ns
@@ -200,8 +218,7 @@ class Service:
         self.answer_times_ns.extend(window)
         c = self.core.counters
         s = self.core.session_counters
-        log.info(
-            "summary",
+        return dict(
             packets=len(window),
             cycles=c.cycles,
             robot_delay=s.last_delay,
@@ -215,6 +232,7 @@ class Service:
             state=self.core.state.value,
             reason=self.core.reason,
             gc_max_pause_us=round(self.gc_watch.max_pause_us, 1),
+            **self._warning,
         )
 
     def totals(self) -> dict[str, Any]:
