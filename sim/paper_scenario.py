@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from fvs_rsi.config import PoseConfig
+from fvs_rsi.config import MountConfig, PoseConfig
 from fvs_rsi.pose import make_transform, matrix_to_pose, pose_to_matrix
 
 PAPER_START_HOLE_IN_CAMERA = (0.11, 0.005, 0.9, 0.0, 8.0, 27.0)  # m, deg
 FLANGE_START_MM_DEG = (1400.0, 0.0, 1200.0, 0.0, 0.0, 0.0)
-CAMERA_MOUNT = PoseConfig(x=0.08, y=0.0, z=0.0, a=0.0, b=90.0, c=0.0)
+CAMERA_MOUNT = MountConfig(x=0.08, y=0.0, z=0.0, a=0.0, b=90.0, c=0.0)
 REFERENCE_DIR_BASE = np.array([0.0, 0.0, -1.0])
 
 

@@ -17,29 +17,20 @@ from pathlib import Path
 from fvs_rsi.commands import CommandError
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.protocol.ethernet_config import (
-    EthernetConfig,
     EthernetConfigError,
-    read_ethernet_config,
     render_ethernet_config,
     service_config,
 )
 from fvs_rsi.protocol.krl_program import RSI_VERSIONS, ipo_mode, render_krl_program
 from fvs_rsi.protocol.robot_notes import render_robot_notes
-from fvs_rsi.protocol.rsi3_context import render_rsi_diagram, render_rsi_model, render_rsi_xml
-from fvs_rsi.protocol.rsi_context import CONTEXT_NAME, ETHERNET, render_rsix, service_context
-from fvs_rsi.protocol.rsi_context_check import ContextError, check_pair, read_context
-
-ETHERNET_CONFIG_FILE = "RSI_EthernetConfig.xml"
-KRL_FILE = "fvs_rsi.src"
-NOTES_FILE = "fvs_rsi_robot_notes.txt"
-RKORR_TAGS = tuple(f"RKorr.{axis}" for axis in "XYZABC")
-# The context files per RSI version; the first is the one the controller runs.
-CONTEXT_FILES = {
-    3: (f"{CONTEXT_NAME}.rsi.xml", f"{CONTEXT_NAME}.rsi", f"{CONTEXT_NAME}.rsi.diagram"),
-    4: (f"{CONTEXT_NAME}.rsix",),
-    5: (f"{CONTEXT_NAME}.rsix",),
-}
-CONTEXT_SUFFIXES = (".rsix", ".rsi.xml")
+from fvs_rsi.protocol.rsi_files import (
+    CONTEXT_FILES,
+    ETHERNET_CONFIG_FILE,
+    KRL_FILE,
+    NOTES_FILE,
+    check_files,
+    context_texts,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -132,67 +123,6 @@ def _write(out: Path, sensor_ip: str, settings: Settings, force: bool, rsi_versi
     return 0
 
 
-def context_texts(settings: Settings, rsi_version: int) -> dict[str, str]:
-    """File name -> text of the context for this RSI version."""
-    objects = service_context(settings.rsi, ETHERNET_CONFIG_FILE)
-    if rsi_version == 3:
-        names = CONTEXT_FILES[3]
-        return {
-            names[0]: render_rsi_xml(objects),
-            names[1]: render_rsi_model(objects),
-            names[2]: render_rsi_diagram(objects),
-        }
-    return {CONTEXT_FILES[rsi_version][0]: render_rsix(objects, rsi_version)}
-
-
-def find_files(target: Path) -> tuple[Path | None, Path]:
-    """(context or None, Ethernet file) for a directory, a context or an Ethernet file."""
-    if target.is_dir():
-        contexts = sorted(p for p in target.iterdir() if p.name.endswith(CONTEXT_SUFFIXES))
-        if len(contexts) > 1:
-            names = ", ".join(p.name for p in contexts)
-            raise CommandError(f"{target}: several contexts ({names}): name the one to check")
-        if not contexts:
-            return None, target / ETHERNET_CONFIG_FILE
-        target = contexts[0]
-    elif target.name.endswith(".rsi"):  # the RSI 3 model: the controller runs its .rsi.xml
-        target = target.with_name(target.name + ".xml")
-    if not target.name.endswith(CONTEXT_SUFFIXES):
-        return None, target
-    try:
-        objects = read_context(target)
-    except ContextError as exc:
-        raise CommandError(str(exc)) from None
-    config_file = next(
-        (o.values.get("ConfigFile", "") for o in objects if o.blueprint is ETHERNET), ""
-    )
-    # ConfigFile is a name in the controller's SensorInterface folder: look beside the context.
-    return target, target.with_name(Path(config_file.replace("\\", "/")).name or "?")
-
-
-def check_files(target: Path, settings: Settings) -> tuple[list[str], list[str]]:
-    """(lines describing the files, problems) for ``--check``."""
-    context, ethernet_path = find_files(target)
-    try:
-        ethernet = read_ethernet_config(ethernet_path)
-    except EthernetConfigError as exc:
-        raise CommandError(str(exc)) from None
-    lines = [
-        f"{ethernet_path}: robot sends to {ethernet.ip_number}:{ethernet.port}, "
-        f"SENTYPE {ethernet.sentype}",
-        f"  sends: {', '.join(ethernet.sent_elements) or '(nothing but IPOC)'}",
-        f"  reads: {', '.join(ethernet.read_elements) or '(nothing)'}",
-    ]
-    problems = mismatches(ethernet, settings)
-    if context is None:
-        lines.append("  (no context file: only the Ethernet file is checked)")
-        return lines, problems
-    objects = read_context(context)
-    lines.append(f"{context}: " + ", ".join(f"{o.obj_id} ({o.obj_type})" for o in objects))
-    problems += check_pair(objects, ethernet, ethernet_path.name, settings.rsi)
-    return lines, problems
-
-
 def _check(target: Path, settings: Settings) -> int:
     lines, problems = check_files(target, settings)
     for line in lines:
@@ -200,29 +130,3 @@ def _check(target: Path, settings: Settings) -> int:
     for problem in problems:
         print(f"  problem: {problem}")
     return 1 if problems else 0
-
-
-def mismatches(ethernet: EthernetConfig, settings: Settings) -> list[str]:
-    """What in a robot's config keeps the service from working, one phrase each."""
-    rsi = settings.rsi
-    problems = []
-    host = ipaddress.ip_address(rsi.host)
-    if not host.is_unspecified and ipaddress.ip_address(ethernet.ip_number) != host:
-        problems.append(f"IP_NUMBER {ethernet.ip_number} but the service listens on {rsi.host}")
-    if ethernet.port != rsi.port:
-        problems.append(f"PORT {ethernet.port} but the service listens on [rsi] port {rsi.port}")
-    if ethernet.sentype != rsi.sentype:
-        problems.append(f"SENTYPE {ethernet.sentype} but [rsi] sentype is {rsi.sentype}")
-    if ethernet.onlysend:
-        problems.append("ONLYSEND TRUE: the robot ignores every answer")
-    if "RIst" not in ethernet.sent_elements:
-        problems.append("DEF_RIst is not sent: the service needs the actual TCP pose")
-    holdon = ethernet.holdon
-    for tag in RKORR_TAGS:
-        if tag not in holdon:
-            problems.append(f"{tag} is not read: the correction cannot reach POSCORR")
-        elif holdon[tag] != 0:
-            problems.append(f"{tag} HOLDON is not 0: a late answer would repeat the increment")
-    if "Stop" not in holdon:
-        problems.append("Stop is not read: the service cannot end RSI_MOVECORR() cleanly")
-    return problems

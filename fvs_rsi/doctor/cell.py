@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fvs_rsi.commands import CommandError
 from fvs_rsi.config import ANY_ROBOT, ConfigError, Settings, load_settings
 from fvs_rsi.doctor.result import Check
+from fvs_rsi.errors import FvsRsiError
+from fvs_rsi.protocol.rsi_files import check_files
 from fvs_rsi.service.safety_checks import UnsafeStart, check_serve_safety
 
 
@@ -31,8 +32,6 @@ def check_config(path: Path | None) -> tuple[Check, Settings | None]:
 
 
 def check_robot_files(rsi_dir: Path | None, settings: Settings) -> Check:
-    from fvs_rsi.commands.rsi_config import check_files
-
     if rsi_dir is None:
         return Check(
             "robot files",
@@ -42,7 +41,7 @@ def check_robot_files(rsi_dir: Path | None, settings: Settings) -> Check:
         )
     try:
         lines, problems = check_files(rsi_dir, settings)
-    except CommandError as exc:
+    except FvsRsiError as exc:
         return Check("robot files", "fail", str(exc), "write them: fvs-rsi rsi-config --out DIR")
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""

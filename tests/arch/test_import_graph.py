@@ -17,7 +17,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 TOP = {"cli", "__main__", "commands"}
-MIDDLE = {"service", "scan", "analysis"}
+MIDDLE = {"service", "scan", "analysis", "doctor"}
 GROUND_ROOMS = {"protocol", "control", "vision"}
 
 
