@@ -174,6 +174,13 @@ class SafetyConfig(_Model):
     decel: Annotated[float, Field(gt=0.0, le=20.0)] = 0.5  # m/s², translation ramp-down
     alpha_decel: Annotated[float, Field(gt=0.0, le=3600.0)] = 400.0  # deg/s², rotation ramp-down
     stop_cycles: Annotated[int, Field(ge=1, le=1000)] = 10
+    # An RIst beyond these is implausible (a doubt: hold the last plausible pose, ramp down):
+    # farther from the BASE origin than the robot reaches, or moved faster than it can.
+    reach_m: Annotated[float, Field(gt=0.1, le=20.0)] = 4.0
+    robot_speed: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0  # m/s, fastest TCP motion
+    robot_turn_rate: Annotated[float, Field(gt=0.0, le=3600.0)] = 360.0  # deg/s
+    # A new hole (a confirmed jump of the estimate): this long at rest before approaching it.
+    settle_s: Annotated[float, Field(ge=0.0, le=5.0)] = 0.1
 
 
 # [min, max, step]: every value min, min + step, ... up to max (inclusive).

@@ -15,8 +15,13 @@ a velocity change of at most ``decel·τ`` per cycle, i.e. an acceleration bound
   applied no correction then and stands still, so the ramp starts again from zero
   (``robot_stood_still``, told by the core) — resuming at the last step sent would be a jump
   from rest to up to v_max in one cycle.
-- STOPPING: the next step would leave the robot-side POSCORR envelope, or the service is shutting
-  down: the answer carries Stop = 1 and a zero correction for ``stop_cycles`` cycles, then STOPPED.
+- STOPPING: the robot-side POSCORR envelope is near (the core reserves the braking distance),
+  or the service is shutting down: the step first ramps down at ``decel`` from the last one sent
+  (no jerk), and only at rest does the answer carry Stop = 1 with a zero correction, for
+  ``stop_cycles`` cycles, then STOPPED. A *hard* stop (a non-finite output, an internal error)
+  skips the ramp: Stop = 1 at once.
+- The core tells what was actually sent (``sent``: after the smoothing stage, the velocity fit
+  and the last check), so every ramp starts from the robot's real step.
 
 Time is an argument (the cycle period); no clock is read here.
 """
@@ -73,12 +78,29 @@ class Supervisor:
         self._stop_left = 0
         self._stop_message = None
 
-    def request_stop(self, message: str) -> None:
+    def request_stop(self, message: str, hard: bool = False) -> None:
+        """Stop: ramp down first, then Stop = 1; ``hard``: Stop = 1 from the next answer."""
+        if hard:
+            self._last_dp = _ZERO3
+            self._last_drot = _ZERO3
         if self.state not in (State.STOPPING, State.STOPPED):
             self.state = State.STOPPING
             self._stop_left = self._stop_cycles
             self._stop_message = message
             self.reason = message
+
+    def sent(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> None:
+        """The step that actually went out this cycle (what the next ramp continues from)."""
+        self._last_dp = dp_m
+        self._last_drot = drot_rad
+
+    @property
+    def sending_stop(self) -> bool:
+        """Whether answers now carry Stop = 1 (a stop that has finished braking)."""
+        if self.state is State.STOPPED:
+            return True
+        braking = bool(self._last_dp.any() or self._last_drot.any())
+        return self.state is State.STOPPING and not braking
 
     def robot_stood_still(self) -> None:
         """The robot applied zero in the cycles before this one (late answers, HOLDON = 0):
@@ -112,8 +134,11 @@ class Supervisor:
         return self._send(dp, drot)
 
     def _stopping(self) -> Decision:
-        self._last_dp = _ZERO3
-        self._last_drot = _ZERO3
+        if self._last_dp.any() or self._last_drot.any():  # still moving: brake first
+            dp = _shrunk(self._last_dp, self._dv_m)
+            drot = _shrunk(self._last_drot, self._dw_rad)
+            self._last_dp, self._last_drot = dp, drot
+            return Decision(dp, drot, False, self._stop_message)
         if self._stop_left > 0:
             self._stop_left -= 1
             if self._stop_left == 0:

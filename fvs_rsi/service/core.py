@@ -2,9 +2,12 @@
 
 This is what ``datagram_received`` calls inline, once per robot packet (every 4 ms):
 
-    parse <Rob> → IPOC bookkeeping → RIst into the pose history → fused T_cam_hole →
-    FeatureServo step → supervisor (trust, ramps, stop) → camera step as RKorr (BASE/TOOL) →
-    POSCORR envelope → last check (finite, ≤ v_max·τ / w_max·τ as sent) → <Sen> bytes
+    parse <Rob> → IPOC bookkeeping → RIst plausible? (rist_gate) into the pose history →
+    fused T_cam_hole → new hole? (new_hole) → FeatureServo step → supervisor (trust, ramps,
+    stops that brake) → fit into v_max·τ / w_max·τ → smoothing (the step changes by at most
+    decel·τ² a cycle, whatever the cause) → camera step as RKorr (BASE/TOOL) → POSCORR envelope
+    with the braking distance reserved → last check (finite, ≤ v_max·τ / w_max·τ as sent) →
+    <Sen> bytes
 
 No socket, no clock, no asyncio: the adapter passes the receive time and the vision
 observations in, and sends what comes out. Every packet whose IPOC can be read gets an answer:
@@ -24,12 +27,15 @@ import numpy as np
 from fvs_rsi.config import Settings, TargetConfig
 from fvs_rsi.control.correction import camera_step_to_rkorr
 from fvs_rsi.control.fusion import FusedPose, Fusion
+from fvs_rsi.control.new_hole import NewHoleGate
+from fvs_rsi.control.rist_gate import RistGate
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.control.servo import FeatureServo
+from fvs_rsi.control.smoothing import StepSmoother
 from fvs_rsi.control.supervisor import State, Supervisor
-from fvs_rsi.pose import abc_to_matrix, invert, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.pose import abc_to_matrix, invert, matrix_to_pose, pose_to_matrix, rotation_angle_deg
 from fvs_rsi.protocol.errors import ProtocolError
-from fvs_rsi.protocol.messages import CartesianPose, RobotFrame, SensorAnswer
+from fvs_rsi.protocol.messages import CartesianPose, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob
 from fvs_rsi.protocol.sen import build_sen
 from fvs_rsi.protocol.session import CycleKind, RsiSession
@@ -46,6 +52,12 @@ SESSION_GAP_S = 0.5
 _WIRE_DECIMALS = 4
 
 _ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+_ZERO3 = np.zeros(3)
+
+# The proposal is fitted this far inside v_max·τ / w_max·τ before smoothing, so the wire's
+# rounding (< 0.1 µm per component) never pushes the sent step over the limit: the last check
+# then passes as it is and the change bound is not broken by a late rescale.
+_FIT = 0.998
 
 
 @dataclass(slots=True)
@@ -55,7 +67,10 @@ class CoreCounters:
     unanswerable: int = 0  # malformed and no IPOC to answer with
     vetoed: int = 0  # steps the last check refused (sent as zero instead)
     sessions: int = 0
-    envelope_stops: int = 0
+    envelope_stops: int = 0  # stops begun because the braking distance reached the envelope
+    hard_stops: int = 0  # Stop = 1 at once, without a ramp: non-finite output, internal error
+    implausible_rist: int = 0  # cycles answered on the last plausible pose instead
+    new_holes: int = 0  # confirmed jumps of the hole estimate: stopped, settled, approached anew
     max_step_mm: float = 0.0
     max_step_deg: float = 0.0
 
@@ -103,6 +118,12 @@ class ServiceCore:
         self.servo = FeatureServo(ctl, settings.target)
         s = settings.safety
         self.supervisor = Supervisor(ctl.cycle_s, s.decel, s.alpha_decel, s.stop_cycles)
+        self.smoother = StepSmoother(ctl.cycle_s, s.decel, s.alpha_decel)
+        self.rist_gate = RistGate(s.reach_m, s.robot_speed, s.robot_turn_rate, ctl.cycle_s)
+        self.new_hole = NewHoleGate(
+            v.max_jump_m, v.max_jump_deg, math.ceil(s.settle_s / ctl.cycle_s)
+        )
+        self._sent_dp = self._sent_drot = _ZERO3  # the camera step sent last cycle
         self.session = RsiSession()
         self.counters = CoreCounters()
         # The correction summed since the session started, as the robot's POSCORR sums it.
@@ -121,8 +142,13 @@ class ServiceCore:
     ) -> str:
         return self.fusion.on_observation(capture_time_s, found, t_cam_hole, quality)
 
-    def request_stop(self, message: str) -> None:
-        self.supervisor.request_stop(message)
+    def request_stop(self, message: str, hard: bool = False) -> None:
+        """Brake at the configured deceleration, then Stop = 1 (``hard``: Stop = 1 at once,
+        for faults only; counted)."""
+        if hard:
+            self.counters.hard_stops += 1
+            self.smoother.robot_stood_still()
+        self.supervisor.request_stop(message, hard)
 
     def set_target(self, target: TargetConfig) -> None:
         """Drive to a new desired hole pose from the next cycle on (``fvs-rsi scan`` moves the
@@ -150,9 +176,10 @@ class ServiceCore:
                 self.counters.unanswerable += 1
                 return None
             if kind is CycleKind.NEW and self.session.restarts == restarts:
-                # The robot's next cycle, answered with zero: it stands still in it. (An IPOC
-                # from another sequence is junk from elsewhere, not the robot's cycle.)
-                self.supervisor.robot_stood_still()
+                # The robot's next cycle, unreadable: a doubt like an implausible RIst, so the
+                # step ramps down on the last plausible pose. (An IPOC from another sequence is
+                # junk from elsewhere, not the robot's cycle: answered zero, ignored there.)
+                return self._cycle(err.ipoc, None, now_s, f"unreadable packet: {err}")
             return self._zero_reply(err.ipoc, None)
         self._note_packet(now_s)
         seen = (self.session.delay_rises, self.session.missed)
@@ -160,12 +187,14 @@ class ServiceCore:
         if (self.session.delay_rises, self.session.missed) != seen:
             # The robot missed answers (its Delay D rose, or its packets never came): with
             # HOLDON = 0 it applied nothing in those cycles and stands still.
-            self.supervisor.robot_stood_still()
-        if kind is not CycleKind.NEW or frame.rist is None:
-            if kind is CycleKind.NEW:
-                self.supervisor.robot_stood_still()  # this cycle's answer is zero
+            self._stood_still()
+        if kind is not CycleKind.NEW:
             return self._zero_reply(frame.ipoc, None)
-        return self._cycle(frame, now_s)
+        return self._cycle(frame.ipoc, frame.rist, now_s, None)
+
+    def _stood_still(self) -> None:
+        self.supervisor.robot_stood_still()
+        self.smoother.robot_stood_still()
 
     def _note_packet(self, now_s: float) -> None:
         """A well-formed robot packet: after a silence longer than SESSION_GAP_S it opens a
@@ -177,43 +206,62 @@ class ServiceCore:
         self._last_packet_s = now_s
 
     # -- one new cycle ------------------------------------------------------------------------
-    def _cycle(self, frame: RobotFrame, now_s: float) -> Reply:
-        r = frame.rist
-        assert r is not None
-        t_base_tcp = pose_to_matrix(
-            r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3, r.a_deg, r.b_deg, r.c_deg
-        )
-        self.fusion.history.add(now_s, t_base_tcp)
+    def _cycle(
+        self, ipoc: str, rist: CartesianPose | None, now_s: float, doubt: str | None
+    ) -> Reply:
+        """One new robot cycle; ``rist`` None (an IPOC-only or unreadable packet) or
+        ``doubt`` set: the step ramps down on the last plausible pose."""
+        t_base_tcp, rist_doubt = self._plausible_pose(rist, now_s)
+        rist_doubt = doubt or rist_doubt
+        if t_base_tcp is None:  # no plausible pose yet this session: nothing to steer from
+            self._stood_still()
+            return self._zero_reply(ipoc, None)
         fused = self.fusion.current(now_s, t_base_tcp)
         if self._held_hole is not None:
             fused = FusedPose(invert(t_base_tcp @ self._t_tcp_cam) @ self._held_hole, None, None)
         self.last_vision_age_s = fused.age_s
         error: tuple[float, ...] = ()
         dp = drot = None
-        doubt = fused.doubt
+        doubt = rist_doubt or fused.doubt
         if fused.t_cam_hole is not None:
+            seen = self.new_hole.new_holes
+            hole_doubt = self.new_hole.check(
+                t_base_tcp @ self._t_tcp_cam @ fused.t_cam_hole, self.smoother.at_rest
+            )
+            self.counters.new_holes += self.new_hole.new_holes - seen
             step = self.servo.step(fused.t_cam_hole)
             error = step.error
             if step.problem is None:
                 self.last_error_norm = math.sqrt(sum(e * e for e in error))
             dp, drot = step.dp_m, step.drot_rad
-            doubt = doubt or step.problem
+            doubt = doubt or step.problem or hole_doubt
         decision = self.supervisor.decide(dp, drot, doubt)
-        korr = _ZERO_KORR
-        if not decision.stop:
-            korr = self._to_wire(decision.dp_m, decision.drot_rad, t_base_tcp)
+        korr = self._smooth_to_wire(decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp)
         if korr is not _ZERO_KORR:
             acc_t = self._applied(self._acc_t, korr)
-            if self._inside_envelope(acc_t):
-                self._acc_t = acc_t
-            else:
+            if not self._inside_envelope(self._braked_to_rest(acc_t, korr)):
+                # Brake now: the braking distance from this step no longer fits; the one from
+                # the last step was reserved a cycle ago.
                 self.counters.envelope_stops += 1
                 self.supervisor.request_stop("POSCORR envelope reached: correction stopped")
+                smoother = self.smoother
+                smoother.last_dp_m, smoother.last_drot_rad = self._sent_dp, self._sent_drot
+                self.supervisor.sent(self._sent_dp, self._sent_drot)
                 decision = self.supervisor.decide(None, None, None)
-                korr = _ZERO_KORR
+                korr = self._smooth_to_wire(
+                    decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp
+                )
+                acc_t = self._applied(self._acc_t, korr)
+            if self._inside_envelope(acc_t):
+                self._acc_t = acc_t
+            else:  # the reserve did not hold (the step turned): refuse the step outright
+                korr = self._hard_fault("POSCORR envelope exceeded while braking")
+                decision = self.supervisor.decide(None, None, None)
+        self._sent_dp, self._sent_drot = self.smoother.last_dp_m, self.smoother.last_drot_rad
+        self.supervisor.sent(self._sent_dp, self._sent_drot)
         self.counters.cycles += 1
         answer = SensorAnswer(
-            ipoc=frame.ipoc,
+            ipoc=ipoc,
             rkorr=korr,
             estr=decision.message,
             stop=decision.stop,
@@ -221,11 +269,13 @@ class ServiceCore:
             sen_type=self._sentype,
         )
         if self.records is not None:
+            # The pose steered from: RIst, or the last plausible one instead.
+            used = rist.as_tuple() if rist is not None and not rist_doubt else None
             self.records.append(
                 CycleRecord(
                     now_s,
-                    frame.ipoc,
-                    (r.x_mm, r.y_mm, r.z_mm, r.a_deg, r.b_deg, r.c_deg),
+                    ipoc,
+                    used or _wire_pose(t_base_tcp),
                     error,
                     (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg),
                     fused.age_s,
@@ -234,21 +284,98 @@ class ServiceCore:
             )
         return Reply(build_sen(answer, self._sentype), t_base_tcp)
 
+    def _plausible_pose(
+        self, r: CartesianPose | None, now_s: float
+    ) -> tuple[np.ndarray | None, str | None]:
+        """The TCP pose to steer from this cycle: RIst if plausible (and then into the pose
+        history), else the last plausible one with the doubt (counted)."""
+        if r is None:
+            return self.rist_gate.last_t, "no RIst in this packet"
+        t = pose_to_matrix(r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3, r.a_deg, r.b_deg, r.c_deg)
+        anchored = self.rist_gate.reanchored
+        why = self.rist_gate.check(now_s, t)
+        if why is not None:
+            self.counters.implausible_rist += 1
+            return self.rist_gate.last_t, why
+        if self.rist_gate.reanchored != anchored:
+            # The robot is really elsewhere: camera frames taken before the jump are placed
+            # with poses that no longer interpolate, so they start over.
+            self.fusion.reset()
+            self.new_hole.reset()
+        self.fusion.history.add(now_s, t)
+        return t, None
+
+    def _smooth_to_wire(
+        self, dp_m: np.ndarray, drot_rad: np.ndarray, stop: bool, t_base_tcp: np.ndarray
+    ) -> CartesianPose:
+        """The supervised step fitted into the limits, smoothed, as the RKorr that is sent."""
+        if stop:
+            self.smoother.robot_stood_still()
+            self._wire_rest = [0.0] * 6
+            return _ZERO_KORR
+        fitted = self._fit(dp_m, drot_rad, t_base_tcp)
+        if fitted is None:
+            return self._hard_fault("the step could not be fitted into the limits")
+        korr = self._to_wire(*self.smoother.step(*fitted), t_base_tcp)
+        if korr is None:
+            return self._hard_fault("the last check refused the step")
+        return korr
+
+    def _hard_fault(self, why: str) -> CartesianPose:
+        self.counters.vetoed += 1
+        self._wire_rest = [0.0] * 6
+        self.request_stop(f"internal fault: {why}", hard=True)
+        return _ZERO_KORR
+
+    def _fit(
+        self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The step scaled (direction kept) until camera and TCP fit within _FIT of v_max·τ
+        and w_max·τ, unrounded; None if it cannot be (non-finite)."""
+        if not (dp_m.any() or drot_rad.any()):
+            return _ZERO3, _ZERO3
+        scale = 1.0
+        for _ in range(4):
+            dxyz_mm, dabc_deg = camera_step_to_rkorr(
+                dp_m * scale, drot_rad * scale, t_base_tcp, self._t_tcp_cam, self._frame
+            )
+            worst = self._worst(CartesianPose(*dxyz_mm, *dabc_deg), t_base_tcp)
+            if worst <= _FIT:
+                return dp_m * scale, drot_rad * scale
+            if not math.isfinite(worst):
+                return None
+            scale *= _FIT * 0.999 / worst
+        return None
+
+    def _worst(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> float:
+        """The largest of camera, TCP and rotation motion of ``korr``, over its limit."""
+        camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
+        tcp_mm = math.hypot(korr.x_mm, korr.y_mm, korr.z_mm)
+        limit_mm = self._max_step_m * 1e3
+        return max(camera_mm / limit_mm, tcp_mm / limit_mm, step_deg / self._max_step_deg)
+
+    def _braked_to_rest(self, acc_t: np.ndarray, korr: CartesianPose) -> np.ndarray:
+        """Where the accumulated correction ends if the ramps brake from this step on: the
+        step shrinks by decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel
+        about (n + 1)/2 steps more (small rotations add up linearly)."""
+        k = (self.smoother.brake_cycles() + 1) / 2
+        more = CartesianPose(*(v * k for v in korr.as_tuple()))
+        return self._applied(acc_t, more)
+
     def _to_wire(
         self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray
-    ) -> CartesianPose:
+    ) -> CartesianPose | None:
         """The supervised camera step as the RKorr that is sent, or zero if it fails the check.
 
         Both the camera (the frame the servo and its limiter work in) and the TCP that RIst
         reports (the flange, unless the robot has the camera as its tool) must stay within
         v_max·τ and w_max·τ. With a camera mounted off the TCP a rotation swings one of them
         further than the other; then the whole step is scaled down (direction kept) until both
-        fit, as sent on the wire.
+        fit, as sent on the wire. None when it cannot be (non-finite): a hard fault.
         """
         if not (dp_m.any() or drot_rad.any()):
             self._wire_rest = [0.0] * 6  # holding still: nothing left over is owed
             return _ZERO_KORR
-        limit_mm = self._max_step_m * 1e3
         scale = 1.0
         for _ in range(3):
             dxyz_mm, dabc_deg = camera_step_to_rkorr(
@@ -256,21 +383,18 @@ class ServiceCore:
             )
             wanted = [v + r for v, r in zip((*dxyz_mm, *dabc_deg), self._wire_rest, strict=True)]
             korr = CartesianPose(*(round(v, _WIRE_DECIMALS) for v in wanted))
-            camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
-            tcp_mm = math.hypot(korr.x_mm, korr.y_mm, korr.z_mm)
-            worst = max(camera_mm / limit_mm, tcp_mm / limit_mm, step_deg / self._max_step_deg)
+            worst = self._worst(korr, t_base_tcp)
             if worst <= 1.0:
+                camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
                 c = self.counters
-                c.max_step_mm = max(c.max_step_mm, camera_mm, tcp_mm)
+                c.max_step_mm = max(c.max_step_mm, camera_mm, math.hypot(*korr.as_tuple()[:3]))
                 c.max_step_deg = max(c.max_step_deg, step_deg)
                 self._wire_rest = [w - k for w, k in zip(wanted, korr.as_tuple(), strict=True)]
                 return korr
             if not math.isfinite(worst):
                 break
             scale *= 0.999 / worst  # 0.1 % under the limit leaves room for the wire's rounding
-        self.counters.vetoed += 1
-        self._wire_rest = [0.0] * 6
-        return _ZERO_KORR
+        return None
 
     def _camera_motion(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> tuple[float, float]:
         """How far (mm) and how much (deg) the camera moves if the robot applies ``korr``.
@@ -305,7 +429,7 @@ class ServiceCore:
 
     def _zero_reply(self, ipoc: str, t_base_tcp: np.ndarray | None) -> Reply:
         self.counters.zero_answers += 1
-        stop = self.supervisor.state in (State.STOPPING, State.STOPPED)
+        stop = self.supervisor.sending_stop
         answer = SensorAnswer(
             ipoc=ipoc,
             rkorr=_ZERO_KORR,
@@ -324,7 +448,17 @@ class ServiceCore:
         self._wire_rest = [0.0] * 6
         self.session.new_sequence()
         self.fusion.history.clear()
+        self.smoother.robot_stood_still()
+        self._sent_dp = self._sent_drot = _ZERO3
+        self.rist_gate.reset()
+        self.new_hole.reset()
 
     @property
     def state(self) -> State:
         return self.supervisor.state
+
+
+def _wire_pose(t: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """T_base_tcp (metres) as RIst's X Y Z mm, A B C deg."""
+    x, y, z, a, b, c = matrix_to_pose(t)
+    return (x * 1e3, y * 1e3, z * 1e3, a, b, c)

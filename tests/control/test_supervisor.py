@@ -66,13 +66,51 @@ def test_loss_of_trust_ramps_down_at_decel_then_holds_and_resumes() -> None:
 
 def test_stop_sends_stop_for_the_configured_cycles() -> None:
     sup = make()
-    sup.decide(FULL, ROT, None)
+    sup.decide(FULL, ROT, None)  # a step of decel·τ²: one braking cycle
     sup.request_stop("envelope")
+    braking = sup.decide(FULL, ROT, None)
+    assert not braking.stop and not braking.dp_m.any() and braking.message == "envelope"
     flags = [sup.decide(FULL, ROT, None) for _ in range(7)]
     assert all(d.stop and not d.dp_m.any() and d.message == "envelope" for d in flags)
     assert sup.state is State.STOPPED
     sup.reset()
     assert sup.state is State.WAITING
+
+
+def test_a_stop_at_speed_brakes_at_decel_before_stop_is_sent() -> None:
+    sup = make()
+    for _ in range(60):
+        sup.decide(FULL, ROT, None)
+    sup.request_stop("fvs-rsi shutting down")
+    sizes, stops = [norm(FULL)], []
+    while len(stops) < 5:
+        d = sup.decide(FULL, ROT, None)
+        if d.stop:
+            stops.append(d)
+            continue
+        sizes.append(norm(d.dp_m))
+    falls = [a - b for a, b in itertools.pairwise(sizes)]
+    assert sizes[-1] == 0.0 and len(sizes) == 26  # 0.2 mm in 8 µm decrements: 25 cycles
+    assert all(0.0 <= f <= DV_M + 1e-15 for f in falls)
+    assert all(not d.dp_m.any() for d in stops) and sup.state is State.STOPPED
+
+
+def test_a_hard_stop_skips_the_ramp() -> None:
+    sup = make()
+    for _ in range(60):
+        sup.decide(FULL, ROT, None)
+    sup.request_stop("internal fault", hard=True)
+    d = sup.decide(FULL, ROT, None)
+    assert d.stop and not d.dp_m.any() and sup.sending_stop
+
+
+def test_ramps_continue_from_what_was_sent() -> None:
+    sup = make()
+    for _ in range(60):
+        sup.decide(FULL, ROT, None)
+    sup.sent(FULL / 2, ROT / 2)
+    d = sup.decide(FULL, ROT, "doubt")
+    assert math.isclose(norm(d.dp_m), norm(FULL) / 2 - DV_M)
 
 
 @settings(max_examples=200, deadline=None)

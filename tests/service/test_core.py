@@ -146,7 +146,7 @@ def test_envelope_stop_sends_stop_and_a_message() -> None:
     assert np.all(np.abs(t[:3, 3] - paper_scenario.flange_start_matrix()[:3, 3]) <= 0.01 + 1e-9)
 
 
-def test_duplicate_stale_and_malformed_packets_get_zero_answers() -> None:
+def test_duplicate_stale_and_malformed_packets_are_not_new_steps() -> None:
     core = ServiceCore(settings())
     t = paper_scenario.flange_start_matrix()
     for k in range(100):
@@ -163,7 +163,11 @@ def test_duplicate_stale_and_malformed_packets_get_zero_answers() -> None:
         b'<Rob Type="KUKA"><RIst X="nan" Y="0" Z="0" A="0" B="0" C="0"/><IPOC>404</IPOC></Rob>',
         0.404,
     )
-    assert parse_sen(bad.payload).ipoc == "404" and parse_sen(bad.payload).rkorr.x_mm == 0.0
+    # The robot's own next cycle, unreadable: not a jump to zero but the first cycle of a
+    # ramp-down on the last plausible pose (issue #13).
+    ramp = parse_sen(bad.payload)
+    assert ramp.ipoc == "404" and not ramp.stop
+    assert 0.0 < math.hypot(*ramp.rkorr.as_tuple()[:3]) <= math.hypot(*moving.rkorr.as_tuple()[:3])
     assert core.on_datagram(b"<Rob><RIst/></Rob>", 0.405) is None
     assert core.counters.unanswerable == 1
     assert core.session.duplicates == 1 and core.session.stale == 1

@@ -1,0 +1,85 @@
+"""The last smoothness stage: the commanded step vector changes by at most decel·τ² a cycle.
+
+Every cause upstream (a new target, a new hole estimate, an implausible RIst, the supervisor's
+ramps and stops, the envelope, a shutdown signal) only proposes a camera-frame step; this stage
+decides how much of the *change* from the step sent in the previous cycle is let through:
+
+    Δ = proposed − previous,   s = min(1, dv/|Δ_t|, dw/|Δ_r|),   sent = previous + s·Δ
+
+with dv = decel·τ² (m per cycle per cycle, 8 µm at 0.5 m/s² and 4 ms) and dw = alpha_decel·τ²
+(rad). The common factor s keeps the direction of the 6-vector change, so a reversal becomes a
+straight line through zero at the configured deceleration, never a turn at speed. Translation
+and rotation are the camera's own (current camera frame), the quantities the robot's motion
+per cycle is judged by.
+
+Both ends lie inside the velocity limits (the caller fits the proposal first), and the limits
+are balls, so every point between them does too: the sent step satisfies the speed limit *and*
+the change bound. After a cycle the robot did not apply (a late or zero answer, HOLDON = 0)
+the previous step is zero: ``robot_stood_still()``.
+
+Pure: no clock, plain numpy vectors in, out.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_ZERO3 = np.zeros(3)
+
+
+class StepSmoother:
+    """Rate limit on the change of the camera step; keeps the last step it let through."""
+
+    __slots__ = ("_dv_m", "_dw_rad", "last_dp_m", "last_drot_rad")
+
+    def __init__(self, cycle_s: float, decel: float, alpha_decel_deg: float) -> None:
+        self._dv_m = decel * cycle_s * cycle_s
+        self._dw_rad = math.radians(alpha_decel_deg) * cycle_s * cycle_s
+        self.last_dp_m = _ZERO3
+        self.last_drot_rad = _ZERO3
+
+    @property
+    def max_change_m(self) -> float:
+        return self._dv_m
+
+    @property
+    def max_change_rad(self) -> float:
+        return self._dw_rad
+
+    @property
+    def at_rest(self) -> bool:
+        return not (self.last_dp_m.any() or self.last_drot_rad.any())
+
+    def robot_stood_still(self) -> None:
+        self.last_dp_m = _ZERO3
+        self.last_drot_rad = _ZERO3
+
+    def brake_cycles(self) -> int:
+        """Cycles from the last step down to rest at the configured rate."""
+        n_t = _norm(self.last_dp_m) / self._dv_m
+        n_r = _norm(self.last_drot_rad) / self._dw_rad
+        return math.ceil(max(n_t, n_r))
+
+    def step(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The step to send: ``(dp_m, drot_rad)`` moved towards by at most the bound."""
+        d_t = dp_m - self.last_dp_m
+        d_r = drot_rad - self.last_drot_rad
+        s = min(1.0, _room(_norm(d_t), self._dv_m), _room(_norm(d_r), self._dw_rad))
+        if s >= 1.0:
+            out_t, out_r = dp_m, drot_rad
+        else:
+            out_t = self.last_dp_m + s * d_t
+            out_r = self.last_drot_rad + s * d_r
+        self.last_dp_m = out_t
+        self.last_drot_rad = out_r
+        return out_t, out_r
+
+
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(float(v @ v))
+
+
+def _room(change: float, bound: float) -> float:
+    return bound / change if change > bound else 1.0
