@@ -26,6 +26,8 @@ from pydantic_settings import (
     TomlConfigSettingsSource,
 )
 
+from fvs_rsi.service.binding import format_robot, parse_robot
+
 _XML_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -85,7 +87,8 @@ class RsiConfig(_Model):
     @field_validator("allowed_robots")
     @classmethod
     def _robots_are_ips(cls, v: list[str]) -> list[str]:
-        return [str(ipaddress.ip_address(item)) for item in v]
+        # "ip" (any port) or "ip:port" / "[v6]:port" (that source only); see service.binding
+        return [format_robot(*parse_robot(item)) for item in v]
 
     @field_validator("sentype")
     @classmethod

@@ -93,7 +93,7 @@ class Service:
         if self.vision is not None:
             self.vision.start()
         transport, protocol = await loop.create_datagram_endpoint(
-            lambda: RsiDatagramProtocol(self.core, self.vision, frozenset(rsi.allowed_robots)),
+            lambda: RsiDatagramProtocol(self.core, self.vision, rsi.allowed_robots),
             local_addr=(rsi.host, rsi.port),
         )
         self.protocol = protocol
@@ -225,6 +225,7 @@ class Service:
             "parse_errors": s.parse_errors,
             "robot_max_delay": s.max_delay,
             "dropped_not_allowed": p.dropped_not_allowed if p is not None else 0,
+            "dropped_not_owner": p.dropped_not_owner if p is not None else 0,
             "send_errors": p.send_errors if p is not None else 0,
             "vision_frames": p.vision_frames if p is not None else 0,
             "vision": dict(self.core.fusion.counts),

@@ -3,18 +3,24 @@
 No task, queue or await per packet (as aioquic's adapter does it): ``datagram_received`` reads
 the newest vision observation from the shared-memory handoff, calls the pure core with the
 receive time, sends the answer to the packet's source address, and only then hands the TCP pose
-to the camera worker and notes how long the answer took.
+to the camera worker and notes how long the answer took. Datagrams from a source other than the
+session's robot (service.binding) are dropped before any of that.
 """
 
 from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Iterable
 from typing import Protocol
 
 import numpy as np
 
-from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.logs import get_logger
+from fvs_rsi.service.binding import RobotBinding, format_robot
+from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
+
+log = get_logger("fvs_rsi.service")
 
 
 class ObservationSource(Protocol):
@@ -30,18 +36,25 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         self,
         core: ServiceCore,
         vision: ObservationSource | None,
-        allowed_robots: frozenset[str],
+        allowed_robots: Iterable[str],
     ) -> None:
         self.core = core
         self.vision = vision
-        self._allowed = allowed_robots
+        self.binding = RobotBinding(allowed_robots, SESSION_GAP_S)
         self.transport: asyncio.DatagramTransport | None = None
         self.robot_addr: tuple[str, int] | None = None
-        self.dropped_not_allowed = 0
         self.send_errors = 0
         self.vision_frames = 0
         self.answer_times_ns: list[int] = []  # this summary window's answer times
         self.last_packet_s: float | None = None
+
+    @property
+    def dropped_not_allowed(self) -> int:
+        return self.binding.dropped_not_allowed
+
+    @property
+    def dropped_not_owner(self) -> int:
+        return self.binding.dropped_not_owner
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         # uvloop's UDPTransport has the DatagramTransport methods without subclassing it.
@@ -49,8 +62,18 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
 
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         t0_ns = time.perf_counter_ns()
-        if self._allowed and addr[0] not in self._allowed:
-            self.dropped_not_allowed += 1
+        now_s = time.monotonic()
+        binding = self.binding
+        if not binding.admit(addr[:2], now_s):
+            if binding.warning_due(now_s):
+                owner = binding.owner
+                log.warning(
+                    "datagram dropped: not the session's robot",
+                    source=format_robot(addr[0], addr[1]),
+                    robot=format_robot(*owner) if owner else None,
+                    dropped_not_allowed=binding.dropped_not_allowed,
+                    dropped_not_owner=binding.dropped_not_owner,
+                )
             return
         vision = self.vision
         if vision is not None:
@@ -58,7 +81,6 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
             if obs is not None:
                 self.vision_frames += 1
                 self.core.on_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)
-        now_s = time.monotonic()
         reply = self.core.on_datagram(data, now_s)
         if reply is None:
             return
