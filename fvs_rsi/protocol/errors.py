@@ -14,13 +14,22 @@ class ProtocolError(ValueError):
 
     reason: short and fixed per kind of problem ("DTD refused", "datagram too large", ...), so
         counters can be keyed on it; detail: the specific element, value or parser message.
-    ipoc: the IPOC text of the bad packet when it could be read, else None.
+    ipoc: the IPOC text of the bad packet when it could be read unambiguously, else None.
+    candidates: every IPOC-looking value in an ambiguous packet (two IPOCs, one in a comment,
+        CDATA or a nested element), for the service to find the robot's own among; else ().
     """
 
-    __slots__ = ("detail", "ipoc", "reason")
+    __slots__ = ("candidates", "detail", "ipoc", "reason")
 
-    def __init__(self, reason: str, detail: str | None = None, ipoc: str | None = None) -> None:
+    def __init__(
+        self,
+        reason: str,
+        detail: str | None = None,
+        ipoc: str | None = None,
+        candidates: tuple[str, ...] = (),
+    ) -> None:
         self.reason = reason
         self.detail = detail
         self.ipoc = ipoc
+        self.candidates = candidates
         super().__init__(reason if detail is None else f"{reason}: {detail}")

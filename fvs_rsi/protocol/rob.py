@@ -23,9 +23,11 @@ from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import EMPTY_MAPPING, CartesianPose, RobotFrame
 from fvs_rsi.protocol.xml_read import (
     DEFAULT_MAX_DATAGRAM,
+    ambiguous_ipoc,
+    ipoc_candidates,
+    read_counter_ipoc,
     read_datagram,
     read_int,
-    read_ipoc,
     read_numbers,
     type_attribute,
 )
@@ -67,14 +69,21 @@ _READERS = (
 
 
 def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFrame:
-    """One robot datagram as a RobotFrame; ProtocolError (with .ipoc when readable) if bad."""
+    """One robot datagram as a RobotFrame; ProtocolError (with .ipoc when readable) if bad.
+
+    The IPOC comes from exactly one place, the ``<IPOC>`` child of ``<Rob>``: a datagram with a
+    second IPOC tag anywhere (a duplicate, one in a comment or a nested element) or with CDATA
+    is refused as ambiguous, its IPOC-looking values in ``candidates``.
+    """
+    if len(data) <= max_datagram and ambiguous_ipoc(data):
+        raise ProtocolError("ambiguous IPOC", candidates=ipoc_candidates(data))
     return read_datagram(data, max_datagram, _frame)
 
 
 def _frame(root: etree._Element) -> RobotFrame:
     tag = root.tag
     if tag == "IPOC":  # the bare IPOC-only first packet
-        return RobotFrame(ipoc=read_ipoc(root), rob_type="")
+        return RobotFrame(ipoc=read_counter_ipoc(root), rob_type="")
     if tag != "Rob":
         raise ProtocolError("root is not Rob", str(tag)[:32])
     typed: list[object] = [None] * len(_TYPED)
@@ -94,7 +103,7 @@ def _frame(root: etree._Element) -> RobotFrame:
         elif name == "IPOC":
             if ipoc is not None:
                 raise ProtocolError("duplicate element", name)
-            ipoc = read_ipoc(child)
+            ipoc = read_counter_ipoc(child)
         else:
             if name in extra:
                 raise ProtocolError("duplicate element", name)

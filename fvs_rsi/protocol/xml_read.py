@@ -40,12 +40,27 @@ _PARSER = etree.XMLParser(
 )
 
 # The error path's cheap look for the IPOC: exact tag, digits only (a bad packet's IPOC is only
-# worth echoing when it is unambiguous).
-_IPOC_SCAN = re.compile(rb"<IPOC>\s*(\d{1,%d})\s*</IPOC>" % MAX_IPOC_CHARS)
+# worth echoing when it is unambiguous); zero is no cycle of the robot's counter.
+_IPOC_SCAN = re.compile(rb"<IPOC>\s*(?=\d*[1-9])(\d{1,%d})\s*</IPOC>" % MAX_IPOC_CHARS)
+
+
+def ipoc_candidates(data: bytes) -> tuple[str, ...]:
+    """Every ``<IPOC>digits</IPOC>`` in the bytes, wherever it stands (comments, CDATA, nested
+    elements included)."""
+    return tuple(m.decode("ascii") for m in _IPOC_SCAN.findall(data))
+
+
+def ambiguous_ipoc(data: bytes) -> bool:
+    """More than one IPOC tag anywhere in the bytes, or CDATA (which could hide one, and which
+    no RSI packet carries): then no single IPOC is the packet's."""
+    return data.count(b"IPOC") > 2 or b"<![CDATA[" in data
 
 
 def scan_ipoc(data: bytes) -> str | None:
-    """The IPOC digits of a (possibly bad) datagram, or None when they cannot be read."""
+    """The IPOC digits of a (possibly bad) datagram, or None when they cannot be read or are
+    ambiguous."""
+    if ambiguous_ipoc(data):
+        return None
     match = _IPOC_SCAN.search(data)
     return match.group(1).decode("ascii") if match else None
 
@@ -137,6 +152,16 @@ def read_ipoc(element: etree._Element) -> str:
         raise ProtocolError("empty IPOC")
     if len(text) > MAX_IPOC_CHARS:
         raise ProtocolError("bad IPOC", f"{len(text)} characters")
+    return text
+
+
+def read_counter_ipoc(element: etree._Element) -> str:
+    """The robot's IPOC: plain ASCII digits, not zero, at most MAX_IPOC_CHARS, XML whitespace
+    around it allowed (no sign, point, exponent or underscore: "+5", "5.0", "-5" and "0" are
+    not cycles of the robot's counter)."""
+    text = read_ipoc(element)
+    if not (text.isascii() and text.isdigit()) or not text.strip("0"):
+        raise ProtocolError("bad IPOC", repr(text))
     return text
 
 

@@ -171,7 +171,11 @@ class ServiceCore:
         except ProtocolError as err:
             # Junk neither starts an RSI session nor keeps one alive (see _note_packet).
             restarts = self.session.restarts
-            kind = self.session.on_parse_error(err)
+            if err.ipoc is None and err.candidates:
+                # Ambiguous: answerable only if exactly one candidate is the robot's next IPOC.
+                own = {c for c in err.candidates if self.session.plausible_next(c, now_s)}
+                err.ipoc = own.pop() if len(own) == 1 else None
+            kind = self.session.on_parse_error(err, now_s)
             if err.ipoc is None:
                 self.counters.unanswerable += 1
                 return None
@@ -183,12 +187,12 @@ class ServiceCore:
             return self._zero_reply(err.ipoc, None)
         self._note_packet(now_s)
         seen = (self.session.delay_rises, self.session.missed)
-        kind = self.session.on_frame(frame)
+        kind = self.session.on_frame(frame, now_s)
         if (self.session.delay_rises, self.session.missed) != seen:
             # The robot missed answers (its Delay D rose, or its packets never came): with
             # HOLDON = 0 it applied nothing in those cycles and stands still.
             self._stood_still()
-        if kind is not CycleKind.NEW:
+        if kind is not CycleKind.NEW:  # a duplicate, a stale or a jumped IPOC: nothing new
             return self._zero_reply(frame.ipoc, None)
         return self._cycle(frame.ipoc, frame.rist, now_s, None)
 

@@ -109,7 +109,6 @@ def test_reordered_attributes_still_read_by_name() -> None:
         (b'<Rob><Delay D="x"/><IPOC>8</IPOC></Rob>', "non-numeric value"),
         (b"<Rob><Delay/><IPOC>8</IPOC></Rob>", "missing value"),
         (b'<Rob><Delay D="1"/><Delay D="2"/><IPOC>8</IPOC></Rob>', "duplicate element"),
-        (b"<Rob><IPOC>8</IPOC><IPOC>9</IPOC></Rob>", "duplicate element"),
         (b"<Rob><DiL>1</DiL><DiL>2</DiL><IPOC>8</IPOC></Rob>", "duplicate element"),
         (b"<Rob><DiL><x/></DiL><IPOC>8</IPOC></Rob>", "nesting too deep"),
         (b"<Sen><IPOC>8</IPOC></Sen>", "root is not Rob"),
@@ -255,7 +254,7 @@ six = st.tuples(finite, finite, finite, finite, finite, finite)
 
 
 @settings(max_examples=200, deadline=None)
-@given(pose=six, axes=six, ipoc=st.integers(min_value=0, max_value=10**15))
+@given(pose=six, axes=six, ipoc=st.integers(min_value=1, max_value=10**15))
 def test_any_finite_frame_round_trips_to_four_decimals(
     pose: tuple[float, ...], axes: tuple[float, ...], ipoc: int
 ) -> None:
@@ -291,3 +290,37 @@ def test_mutated_packets_raise_only_protocol_error(start: int, length: int, junk
     except ProtocolError:
         return
     assert frame.ipoc
+
+
+# --- the IPOC comes from exactly one place (issue #13) -----------------------------------------
+
+RIST = b'<RIst X="1" Y="2" Z="3" A="4" B="5" C="6"/>'
+
+
+@pytest.mark.parametrize(
+    ("packet", "candidates"),
+    [
+        (b"<Rob><IPOC>8</IPOC><IPOC>9</IPOC></Rob>", ("8", "9")),
+        (b"<Rob>" + RIST + b"<!-- <IPOC>5</IPOC> --><IPOC>8</IPOC></Rob>", ("5", "8")),
+        (
+            b"<Rob>" + RIST + b"<DiL><![CDATA[<IPOC>5</IPOC>]]></DiL><IPOC>8</IPOC></Rob>",
+            ("5", "8"),
+        ),
+        (b"<Rob>" + RIST + b"<IPOC><![CDATA[8]]></IPOC></Rob>", ()),
+        (b"<Rob>" + RIST + b"<DiL><IPOC>5</IPOC></DiL><IPOC>8</IPOC></Rob>", ("5", "8")),
+        (b"<Rob>" + RIST + b"<DiL>IPOC</DiL><IPOC>8</IPOC></Rob>", ("8",)),
+    ],
+)
+def test_an_ipoc_in_a_comment_cdata_nested_or_twice_is_ambiguous(packet, candidates) -> None:
+    with pytest.raises(ProtocolError) as info:
+        parse_rob(packet)
+    assert info.value.reason == "ambiguous IPOC"
+    assert info.value.ipoc is None  # never echo one of them
+    assert info.value.candidates == candidates
+
+
+@pytest.mark.parametrize("text", [b"0", b"000", b"-5", b"+5", b"5.0", b"1_0", b"5e3", b"\xd9\xa3"])
+def test_an_ipoc_is_plain_ascii_digits_and_not_zero(text: bytes) -> None:
+    with pytest.raises(ProtocolError) as info:
+        parse_rob(b"<Rob>" + RIST + b"<IPOC>" + text + b"</IPOC></Rob>")
+    assert info.value.reason == "bad IPOC"

@@ -151,22 +151,22 @@ def test_duplicate_stale_and_malformed_packets_are_not_new_steps() -> None:
     t = paper_scenario.flange_start_matrix()
     for k in range(100):
         core.on_observation(k * CYCLE_S, True, seen(t), 0.95)
-        core.on_datagram(packet(4 * k, t), k * CYCLE_S)
-    moving = parse_sen(core.on_datagram(packet(400, t), 0.4).payload)
+        core.on_datagram(packet(4 + 4 * k, t), k * CYCLE_S)  # IPOC 0 is no robot cycle
+    moving = parse_sen(core.on_datagram(packet(404, t), 0.4).payload)
     assert moving.rkorr != CartesianPose(0, 0, 0, 0, 0, 0)
-    dup = parse_sen(core.on_datagram(packet(400, t), 0.4001).payload)
-    stale = parse_sen(core.on_datagram(packet(396, t), 0.4002).payload)
+    dup = parse_sen(core.on_datagram(packet(404, t), 0.4001).payload)
+    stale = parse_sen(core.on_datagram(packet(400, t), 0.4002).payload)
     for a in (dup, stale):
         assert a.rkorr == CartesianPose(0, 0, 0, 0, 0, 0)
-    assert dup.ipoc == "400" and stale.ipoc == "396"
+    assert dup.ipoc == "404" and stale.ipoc == "400"
     bad = core.on_datagram(
-        b'<Rob Type="KUKA"><RIst X="nan" Y="0" Z="0" A="0" B="0" C="0"/><IPOC>404</IPOC></Rob>',
+        b'<Rob Type="KUKA"><RIst X="nan" Y="0" Z="0" A="0" B="0" C="0"/><IPOC>408</IPOC></Rob>',
         0.404,
     )
     # The robot's own next cycle, unreadable: not a jump to zero but the first cycle of a
     # ramp-down on the last plausible pose (issue #13).
     ramp = parse_sen(bad.payload)
-    assert ramp.ipoc == "404" and not ramp.stop
+    assert ramp.ipoc == "408" and not ramp.stop
     assert 0.0 < math.hypot(*ramp.rkorr.as_tuple()[:3]) <= math.hypot(*moving.rkorr.as_tuple()[:3])
     assert core.on_datagram(b"<Rob><RIst/></Rob>", 0.405) is None
     assert core.counters.unanswerable == 1

@@ -152,3 +152,86 @@ def test_any_sequence_keeps_the_step_change_bound(events, hole_shift_m) -> None:
     loop = Loop(settings(), packets=packets, hole=hole, before=before)
     loop.run(300)
     loop.assert_smooth()
+
+
+# -- the IPOC from exactly one place ------------------------------------------------------------
+
+RIST_XML = b'<RIst X="1400" Y="0" Z="1200" A="0" B="90" C="0"/>'
+
+
+def malformed_variants(ipoc: int) -> list[bytes]:
+    """Datagrams from the robot's own source that must not be taken as a cycle of its own (the
+    IPOC in a comment, in CDATA, nested, twice, or not plain digits), plus one far ahead."""
+    own, other = str(ipoc).encode(), str(ipoc + 400).encode()
+    return [
+        b"<Rob>"
+        + RIST_XML
+        + b"<!-- <IPOC>"
+        + other
+        + b"</IPOC> --><IPOC>"
+        + own
+        + b"</IPOC></Rob>",
+        b"<Rob>" + RIST_XML + b"<IPOC><![CDATA[" + own + b"]]></IPOC></Rob>",
+        b"<Rob>"
+        + RIST_XML
+        + b"<DiL><IPOC>"
+        + other
+        + b"</IPOC></DiL><IPOC>"
+        + own
+        + b"</IPOC></Rob>",
+        b"<Rob>" + RIST_XML + b"<IPOC>" + other + b"</IPOC><IPOC>" + own + b"</IPOC></Rob>",
+        b"<Rob>" + RIST_XML + b"<IPOC>0</IPOC></Rob>",
+        b"<Rob>" + RIST_XML + b"<IPOC>-5</IPOC></Rob>",
+        b"<Rob>" + RIST_XML + b"<IPOC>+" + own + b"</IPOC></Rob>",
+        b"<Rob>" + RIST_XML + b"<IPOC>" + own + b".0</IPOC></Rob>",
+        b"<Rob>" + RIST_XML + b"<IPOC>" + str(ipoc + 1600).encode() + b"</IPOC></Rob>",
+    ]
+
+
+def test_malformed_ipocs_start_nothing_and_stall_nothing() -> None:
+    echoed: list[str] = []
+
+    def packets(k: int, ipoc: int, t: np.ndarray) -> list[bytes]:
+        real = rist_packet(ipoc, t)
+        if 200 <= k < 209:
+            return [malformed_variants(ipoc)[k - 200], real]
+        return [real]
+
+    loop = Loop(settings(), packets=packets)
+    original = loop.core.on_datagram
+
+    def spy(data: bytes, now_s: float):
+        reply = original(data, now_s)
+        if reply is not None and b'RIst X="1400"' in data:
+            from fvs_rsi.protocol.sen import parse_sen
+
+            echoed.append(parse_sen(reply.payload).ipoc)
+        return reply
+
+    loop.core.on_datagram = spy  # type: ignore[method-assign]
+    loop.run(300)
+    loop.assert_smooth()
+    # Not one of the foreign IPOCs was echoed; the robot's own ambiguous packets were answered
+    # with its own IPOC (ramping on the last plausible pose), the rest not at all or with the
+    # far-ahead IPOC itself (a jump: zero, counted, nothing stalled).
+    assert set(echoed) <= {str(1000 + 4 * k) for k in range(200, 209)} | {
+        str(1000 + 4 * 208 + 1600)
+    }
+    assert all(loop.applied[200:300])  # the robot got its answer in every cycle
+    assert loop.core.session.jumps == 1 and loop.core.session.stale == 0
+    assert loop.speed_mm(299) > 0.15
+
+
+def test_a_first_ipoc_far_ahead_costs_one_cycle_not_a_hundred() -> None:
+    def packets(k: int, ipoc: int, t: np.ndarray) -> list[bytes]:
+        if k == 0:
+            return [rist_packet(ipoc + 1600, t), rist_packet(ipoc, t)]
+        return [rist_packet(ipoc, t)]
+
+    loop = Loop(settings(), packets=packets)
+    loop.run(200)
+    loop.assert_smooth()
+    s = loop.core.session
+    assert s.stale == 0 and s.jumps == 1 and s.restarts == 1
+    assert all(loop.applied[1:])  # cycle 0 answered zero (a jump), from cycle 1 on as always
+    assert loop.speed_mm(199) > 0.0
