@@ -71,6 +71,7 @@ class CoreCounters:
     hard_stops: int = 0  # Stop = 1 at once, without a ramp: non-finite output, internal error
     implausible_rist: int = 0  # cycles answered on the last plausible pose instead
     new_holes: int = 0  # confirmed jumps of the hole estimate: stopped, settled, approached anew
+    discounted: int = 0  # answers the robot reported late (Delay D): taken out of the mirror
     max_step_mm: float = 0.0
     max_step_deg: float = 0.0
 
@@ -126,8 +127,10 @@ class ServiceCore:
         self._sent_dp = self._sent_drot = _ZERO3  # the camera step sent last cycle
         self.session = RsiSession()
         self.counters = CoreCounters()
-        # The correction summed since the session started, as the robot's POSCORR sums it.
+        # The correction summed since the session started, as the robot's POSCORR sums it: only
+        # what the robot applied (see _discount_late_answer).
         self._acc_t = np.eye(4)
+        self._acc_before: np.ndarray | None = None  # _acc_t before the last non-zero answer
         self._wire_rest = [0.0] * 6  # what the wire's grid left out of the last RKorr, mm/deg
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
@@ -187,7 +190,10 @@ class ServiceCore:
             return self._zero_reply(err.ipoc, None)
         self._note_packet(now_s)
         seen = (self.session.delay_rises, self.session.missed)
+        last_delay = self.session.last_delay
         kind = self.session.on_frame(frame, now_s)
+        if kind is CycleKind.NEW:
+            self._discount_late_answer(last_delay, frame.delay, self.session.missed - seen[1])
         if (self.session.delay_rises, self.session.missed) != seen:
             # The robot missed answers (its Delay D rose, or its packets never came): with
             # HOLDON = 0 it applied nothing in those cycles and stands still.
@@ -195,6 +201,23 @@ class ServiceCore:
         if kind is not CycleKind.NEW:  # a duplicate, a stale or a jumped IPOC: nothing new
             return self._zero_reply(frame.ipoc, None)
         return self._cycle(frame.ipoc, frame.rist, now_s, None)
+
+    def _discount_late_answer(self, d_before: int | None, d_now: int | None, gap: int) -> None:
+        """The POSCORR mirror follows what the robot applied: the robot's Delay D says whether
+        the answer to its previous packet came in time. With ``gap`` packets lost in between
+        (cycles the robot was late in anyway, no answer sent), that answer was late iff D rose
+        by more than the gap — in the consecutive count (D restarts at 0 when answered) D itself
+        exceeds the gap then, in the cumulative count its rise does; both must hold, so an
+        answer the robot applied is never taken out (the mirror may over-count, which stops
+        early, never under-count). Late includes lost answers and answers sent after the
+        deadline (a stalled service). Without Delay in the robot's SEND list the mirror counts
+        every answer sent: conservative."""
+        if d_before is None or d_now is None or self._acc_before is None:
+            return
+        if d_now > gap and d_now - d_before > gap:
+            self._acc_t = self._acc_before
+            self.counters.discounted += 1
+        self._acc_before = None
 
     def _stood_still(self) -> None:
         self.supervisor.robot_stood_still()
@@ -257,10 +280,12 @@ class ServiceCore:
                 )
                 acc_t = self._applied(self._acc_t, korr)
             if self._inside_envelope(acc_t):
-                self._acc_t = acc_t
+                self._acc_before, self._acc_t = self._acc_t, acc_t
             else:  # the reserve did not hold (the step turned): refuse the step outright
                 korr = self._hard_fault("POSCORR envelope exceeded while braking")
                 decision = self.supervisor.decide(None, None, None)
+        if korr is _ZERO_KORR:
+            self._acc_before = None  # nothing to take back if the robot misses this one
         self._sent_dp, self._sent_drot = self.smoother.last_dp_m, self.smoother.last_drot_rad
         self.supervisor.sent(self._sent_dp, self._sent_drot)
         self.counters.cycles += 1
@@ -449,6 +474,7 @@ class ServiceCore:
         self.supervisor.reset()
         self.servo.reset()
         self._acc_t = np.eye(4)
+        self._acc_before = None
         self._wire_rest = [0.0] * 6
         self.session.new_sequence()
         self.fusion.history.clear()
