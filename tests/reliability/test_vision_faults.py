@@ -66,7 +66,13 @@ def test_two_seconds_without_frames(figures) -> None:
     # max_age later, the step is zero RAMP_S after that, and stays zero until frames return.
     ramp_start = first_time(steps, start, {"ramping"})
     assert start + MAX_AGE_S - 0.05 <= ramp_start <= start + MAX_AGE_S + 0.01
-    assert steps.speed_mm[np.searchsorted(steps.t_s, ramp_start)] > 0.19  # a ramp, not a stop
+    # A ramp, not a stop: the camera's step falls by decel·τ² from the last one sent. (The TCP's
+    # may fall by up to 9 µm more: the rotation ramps down too, and the TCP swings on the
+    # 80 mm mount by what the camera turns.)
+    k = int(np.searchsorted(steps.t_s, ramp_start))
+    dv_mm = SETTINGS.safety.decel * SETTINGS.control.cycle_s**2 * 1e3
+    assert steps.camera_mm[k - 1] > 0.15
+    assert steps.camera_mm[k] >= steps.camera_mm[k - 1] - dv_mm - checks.WIRE_M * 1e3
     held = steps.after(ramp_start + RAMP_S + 0.01)
     held = held[steps.t_s[held] < end]
     assert held.size > 300 and np.all(steps.speed_mm[held] == 0.0)
