@@ -94,14 +94,14 @@ class Loop:
             t = t_next
         return t
 
-    def max_change(self) -> tuple[float, float]:
-        """The largest change of the robot's camera step between consecutive cycles (m, rad):
-        translation and rotation. A cycle the robot did not apply is a stop on the robot's
-        side (HOLDON = 0); the step after it is judged against rest."""
+    def max_change(self, from_cycle: int = 0) -> tuple[float, float]:
+        """The largest change of the robot's camera step between consecutive cycles (m, rad)
+        from ``from_cycle`` on: translation and rotation. A cycle the robot did not apply is a
+        stop on the robot's side (HOLDON = 0); the step after it is judged against rest."""
         worst_m = worst_rad = 0.0
         prev = np.zeros(6)
-        for step, applied in zip(self.steps, self.applied, strict=True):
-            if applied:
+        for k, (step, applied) in enumerate(zip(self.steps, self.applied, strict=True)):
+            if applied and k >= from_cycle:
                 d = step - prev
                 worst_m = max(worst_m, float(np.linalg.norm(d[:3])))
                 worst_rad = max(worst_rad, float(np.linalg.norm(d[3:])))
