@@ -81,7 +81,16 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
             if obs is not None:
                 self.vision_frames += 1
                 self.core.on_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)
-        reply = self.core.on_datagram(data, now_s)
+        core = self.core
+        hard_stops = core.counters.hard_stops
+        try:
+            reply = core.on_datagram(data, now_s)
+        except Exception as exc:  # an internal error: the one stop that does not ramp
+            core.request_stop(f"internal error: {type(exc).__name__}", hard=True)
+            reply = None
+            log.error("internal error: hard stop", error=repr(exc)[:200])
+        if core.counters.hard_stops != hard_stops:
+            log.error("hard stop: Stop = 1 without a ramp", reason=core.supervisor.reason)
         if reply is None:
             return
         assert self.transport is not None

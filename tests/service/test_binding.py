@@ -113,3 +113,34 @@ async def test_a_second_sender_on_the_robots_address_is_never_answered(allowed) 
     totals = service.totals()
     assert totals["dropped_not_owner"] == 21 and totals["dropped_not_allowed"] == 0
     assert totals["sessions"] == 2
+
+
+@pytest.mark.asyncio
+async def test_an_internal_error_stops_the_robot_at_once_and_is_counted() -> None:
+    s = Settings(rsi={"host": "127.0.0.1", "port": 0})
+    service = Service(s)
+    task = await serve_in_background(service)
+    assert service.local_addr is not None and service.protocol is not None
+    core = service.core
+
+    def broken(data: bytes, now_s: float):
+        raise RuntimeError("boom")
+
+    robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    loop = asyncio.get_running_loop()
+    try:
+        robot.bind(("127.0.0.1", 0))
+        robot.setblocking(False)
+        working = core.on_datagram
+        core.on_datagram = broken  # type: ignore[method-assign]
+        robot.sendto(ROB % 1000, service.local_addr)
+        await asyncio.sleep(0.1)
+        core.on_datagram = working  # type: ignore[method-assign]
+        robot.sendto(ROB % 1004, service.local_addr)
+        answer = parse_sen(await asyncio.wait_for(loop.sock_recv(robot, 2048), 2.0))
+        assert answer.ipoc == "1004" and answer.stop and "internal error" in (answer.estr or "")
+    finally:
+        robot.close()
+        service.stop()
+        assert await task == 0
+    assert service.totals()["hard_stops"] == 1
