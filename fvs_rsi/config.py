@@ -40,6 +40,7 @@ from pydantic_settings import (
 from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.files import MAX_TEXT_BYTES, FileRefused, read_bounded
 from fvs_rsi.pose import pose_to_matrix
+from fvs_rsi.robot_address import format_robot, parse_robot
 
 _XML_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
@@ -152,7 +153,8 @@ class RsiConfig(_Model):
             if len(v) != 1:
                 raise ValueError(f'"{ANY_ROBOT}" (any robot) must be the only entry')
             return v
-        return [str(ipaddress.ip_address(item)) for item in v]
+        # "ip" (any port) or "ip:port" / "[v6]:port" (that source only); see service.binding
+        return [format_robot(*parse_robot(item)) for item in v]
 
     @field_validator("sentype")
     @classmethod
@@ -248,6 +250,13 @@ class SafetyConfig(_Model):
     decel: Annotated[float, _bounds("m/s²", 1e-3, 20.0)] = 0.5  # translation ramp-down
     alpha_decel: Annotated[float, _bounds("deg/s²", 0.1, 3600.0)] = 400.0  # rotation ramp-down
     stop_cycles: Annotated[int, Field(ge=1, le=1000)] = 10
+    # An RIst beyond these is implausible (a doubt: hold the last plausible pose, ramp down):
+    # farther from the BASE origin than the robot reaches, or moved faster than it can.
+    reach_m: Annotated[float, Field(gt=0.1, le=20.0)] = 4.0
+    robot_speed: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0  # m/s, fastest TCP motion
+    robot_turn_rate: Annotated[float, Field(gt=0.0, le=3600.0)] = 360.0  # deg/s
+    # A new hole (a confirmed jump of the estimate): this long at rest before approaching it.
+    settle_s: Annotated[float, Field(ge=0.0, le=5.0)] = 0.1
 
 
 # [min, max, step]: every value min, min + step, ... up to max (inclusive).

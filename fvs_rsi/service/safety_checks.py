@@ -15,6 +15,7 @@ import ipaddress
 
 from fvs_rsi.config import ANY_ROBOT, Settings, VisionConfig
 from fvs_rsi.errors import FvsRsiError
+from fvs_rsi.robot_address import parse_robot
 
 SIMULATED_SOURCES = ("synthetic", "playback")
 
@@ -73,7 +74,7 @@ def _loopback_only(settings: Settings) -> bool:
     return (
         bool(robots)
         and ANY_ROBOT not in robots
-        and all(ipaddress.ip_address(robot).is_loopback for robot in robots)
+        and all(ipaddress.ip_address(parse_robot(robot)[0]).is_loopback for robot in robots)
     )
 
 
