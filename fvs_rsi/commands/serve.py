@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 from pathlib import Path
 
 import uvloop
@@ -12,6 +13,7 @@ from fvs_rsi.commands import CommandError
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.logs import LogFormat
 from fvs_rsi.service.runner import Service
+from fvs_rsi.service.status_file import StatusFile
 from fvs_rsi.vision.worker import VisionWorker
 from sim.synthetic_camera import SyntheticSourceFactory
 
@@ -19,6 +21,12 @@ from sim.synthetic_camera import SyntheticSourceFactory
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config file (default: $FVS_CONFIG)")
     parser.add_argument("--record", type=Path, help="write per-cycle telemetry to this CSV file")
+    parser.add_argument(
+        "--status-file",
+        type=Path,
+        default=os.environ.get("FVS_STATUS_FILE") or None,
+        help="rewrite this JSON file every second (a liveness signal; default: $FVS_STATUS_FILE)",
+    )
     parser.add_argument(
         "--no-vision", action="store_true", help="run without a camera (answers zero corrections)"
     )
@@ -55,17 +63,21 @@ def make_service(
     record: Path | None,
     with_vision: bool = True,
     log_format: LogFormat = "json",
+    status_path: Path | None = None,
 ) -> Service:
     try:
+        status = StatusFile(status_path) if status_path is not None else None
         vision = make_vision(settings, log_format) if with_vision else None
-        return Service(settings, vision=vision, record_path=record)
+        return Service(settings, vision=vision, record_path=record, status=status)
     except (OSError, ValueError) as exc:
         raise CommandError(str(exc)) from None
 
 
 def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
-    service = make_service(settings, args.record, not args.no_vision, args.log_format)
+    service = make_service(
+        settings, args.record, not args.no_vision, args.log_format, args.status_file
+    )
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
             return runner.run(service.run())

@@ -31,6 +31,7 @@ from fvs_rsi.control.supervisor import State
 from fvs_rsi.logs import get_logger
 from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.status_file import StatusFile
 from fvs_rsi.service.telemetry import TelemetryWriter
 from fvs_rsi.service.udp import RsiDatagramProtocol
 
@@ -68,7 +69,11 @@ class Service:
     """``fvs-rsi serve``: construct, then ``await run()``; ``stop()`` asks it to end."""
 
     def __init__(
-        self, settings: Settings, vision: Any | None = None, record_path: Path | None = None
+        self,
+        settings: Settings,
+        vision: Any | None = None,
+        record_path: Path | None = None,
+        status: StatusFile | None = None,
     ) -> None:
         self.settings = settings
         self.core = ServiceCore(settings)
@@ -76,6 +81,7 @@ class Service:
         self.telemetry = TelemetryWriter(record_path) if record_path is not None else None
         if self.telemetry is not None:
             self.core.records = self.telemetry.buffer
+        self.status = status
         self.protocol: RsiDatagramProtocol | None = None
         self.local_addr: tuple[str, int] | None = None
         self.ready = asyncio.Event()
@@ -203,6 +209,13 @@ class Service:
             reason=self.core.supervisor.reason,
             gc_max_pause_us=round(self.gc_watch.max_pause_us, 1),
         )
+        if self.status is not None:
+            # A write that fails leaves the file stale: that is the (unhealthy) signal; the
+            # robot is served on regardless.
+            with contextlib.suppress(OSError):
+                self.status.write(
+                    {"cycles": c.cycles, "state": self.core.state.value, "delay": s.last_delay}
+                )
 
     def totals(self) -> dict[str, Any]:
         p = self.protocol
