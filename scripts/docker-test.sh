@@ -10,7 +10,7 @@
 #   4. docker stop during tracking: Stop = 1 to the robot, exit 0, within the stop timeout;
 #   5. a non-root process inside; `fvs-rsi demo` in the image converges.
 # One verdict line per check; exit 1 if any failed, 2 if the image could not be made at all.
-#   scripts/docker-test.sh [--cold]     # --cold: remove the images and wheels first
+#   scripts/docker-test.sh [--cold]  # --cold: remove the images first, pip wheel without its cache
 # Env: FVS_DOCKER_RUN_S (35) robot time of each serve run before the stop.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,6 +26,10 @@ RUN_S=${FVS_DOCKER_RUN_S:-35}
 WORK=$(mktemp -d /tmp/fvs-docker-test.XXXXXX)
 LOGS=build/docker-test-logs # the last run's logs and summaries, kept to read after a failure
 STARTED_DOCKERD=""
+RT_CGROUP=/sys/fs/cgroup/cpu/docker/cpu.rt_runtime_us # cgroup v1 only
+RT_PARENT_US=950000                                   # of each 1 s period, for all containers
+RT_CONTAINER_US=400000                                # for the one container running at a time
+RT_CGROUP_WAS=""
 FAILED=0
 
 log() { echo "docker-test: $*"; }
@@ -38,6 +42,7 @@ verdict() { # verdict N PASS|FAIL text
 cleanup() {
     docker rm -f "$NAME" >/dev/null 2>&1 || true
     for pid in $(cat "$WORK"/*.pid 2>/dev/null); do kill "$pid" 2>/dev/null || true; done
+    [ -z "$RT_CGROUP_WAS" ] || echo "$RT_CGROUP_WAS" >"$RT_CGROUP" || true
     if [ -n "$STARTED_DOCKERD" ]; then
         log "stopping the dockerd this script started (pid $STARTED_DOCKERD)"
         kill "$STARTED_DOCKERD" 2>/dev/null || true
@@ -60,14 +65,16 @@ if ! command -v dockerd >/dev/null; then
 fi
 if ! docker info >/dev/null 2>&1; then
     log "starting dockerd"
-    dockerd >"$WORK/dockerd.log" 2>&1 &
+    rt_flag=()
+    [ -f /sys/fs/cgroup/cpu/cpu.rt_runtime_us ] && rt_flag=(--cpu-rt-runtime="$RT_PARENT_US")
+    dockerd "${rt_flag[@]}" >"$WORK/dockerd.log" 2>&1 &
     STARTED_DOCKERD=$!
     for _ in $(seq 60); do docker info >/dev/null 2>&1 && break; sleep 0.5; done
     docker info >/dev/null 2>&1 || die "dockerd did not start: $(tail -3 "$WORK/dockerd.log")"
 fi
 if [ "$COLD" = 1 ]; then
     docker rmi -f "$IMAGE" "$LOCAL_BASE" >/dev/null 2>&1 || true
-    docker builder prune -af >/dev/null 2>&1 || true
+    docker image prune -f >/dev/null 2>&1 || true # the dangling layers of earlier builds
 fi
 
 # --- the base image ---------------------------------------------------------------------------
@@ -111,7 +118,9 @@ log "base image: $BASE"
 # --- wheels and the image --------------------------------------------------------------------
 rm -rf "$WHEELS"
 log "building the wheels here (pip wheel)"
-python3 -m pip wheel --quiet --wheel-dir "$WHEELS" . || die "pip wheel failed"
+PIP_CACHE=()
+[ "$COLD" = 0 ] || PIP_CACHE=(--no-cache-dir)
+python3 -m pip wheel --quiet "${PIP_CACHE[@]}" --wheel-dir "$WHEELS" . || die "pip wheel failed"
 log "docker build -t $IMAGE (BASE=$BASE, WHEELS=$WHEELS)"
 docker build -q -t "$IMAGE" --build-arg BASE="$BASE" --build-arg WHEELS="$WHEELS" . \
     >"$WORK/build.log" 2>&1 || die "docker build failed: $(tail -5 "$WORK/build.log")"
@@ -141,9 +150,20 @@ fi
 # the host has: where it refuses (a host rtprio hard limit of 0), the script gives the container's
 # service the same priority from outside (chrt on its host pid), so both runs are alike; and the
 # demo (check 5), whose emulator and service both run inside, runs as the image's root instead.
+# On a cgroup v1 host with RT group scheduling a container may run SCHED_FIFO only within an RT
+# budget (--cpu-rt-runtime), which docker's parent cgroup lacks unless dockerd was started with
+# --cpu-rt-runtime: the script then gives that cgroup the budget, and takes it back at the end.
 PRIORITY=10
 RT=(--cap-add SYS_NICE)
 DEMO_USER=()
+if [ -f "$RT_CGROUP" ]; then
+    if [ "$(cat "$RT_CGROUP")" -lt "$RT_PARENT_US" ]; then
+        RT_CGROUP_WAS=$(cat "$RT_CGROUP")
+        echo "$RT_PARENT_US" >"$RT_CGROUP" || die "cannot give $RT_CGROUP an RT budget"
+        log "docker's cgroup had an RT budget of $RT_CGROUP_WAS us/s: $RT_PARENT_US for this run"
+    fi
+    RT+=(--cpu-rt-runtime="$RT_CONTAINER_US")
+fi
 if docker run --rm --ulimit rtprio=95 "$IMAGE" --version >/dev/null 2>&1; then
     RT+=(--ulimit rtprio=95)
     RT_FROM_OUTSIDE=0
@@ -233,7 +253,7 @@ log "health status while serving: ${health:-none}"
 
 # --- 5. non-root inside; the demo in the image ------------------------------------------------
 uid=$(awk '{print $2}' <<<"$uid_line")
-demo_out=$(docker run --rm --network none --cap-add SYS_NICE "${DEMO_USER[@]}" -e FVS_CONFIG= \
+demo_out=$(docker run --rm --network none "${RT[@]}" "${DEMO_USER[@]}" -e FVS_CONFIG= \
     "$IMAGE" demo --duration "$RUN_S" --no-plots --out /tmp/demo 2>&1) \
     && demo_rc=0 || demo_rc=$?
 converged=$(grep -o '"converged": *[a-z]*' <<<"$demo_out" | tail -1 || true)

@@ -23,7 +23,7 @@ from fvs_rsi.control.features import desired_transform
 from fvs_rsi.pose import invert, pose_to_matrix
 from fvs_rsi.run_metrics import THRESHOLDS, pose_errors
 from sim import paper_scenario
-from tests.reliability.checks import SUMMARY_ROUNDING
+from tests.reliability.checks import REJECTED_KINDS, SUMMARY_ROUNDING
 from tests.reliability.serve_process import write_paper_config
 
 CONVERGED_MM, CONVERGED_DEG, _ = THRESHOLDS[-1]
@@ -44,7 +44,8 @@ def final_errors(emu: dict[str, Any], settings: Settings) -> tuple[float, float]
 def judge_run(emu: dict[str, Any], settings: Settings) -> tuple[bool, str]:
     ctl = settings.control
     mm, deg = final_errors(emu, settings)
-    invalid = sum(emu["invalid"].values())
+    # Late answers (stale_ipoc) are the timing's figure (late cycles), not a wrong answer.
+    invalid = sum(emu["invalid"].get(kind, 0) for kind in REJECTED_KINDS)
     step_mm_limit = ctl.v_max * ctl.cycle_s * 1e3 + SUMMARY_ROUNDING
     step_deg_limit = ctl.w_max * ctl.cycle_s + SUMMARY_ROUNDING
     converged = mm <= CONVERGED_MM and deg <= CONVERGED_DEG
@@ -52,7 +53,7 @@ def judge_run(emu: dict[str, Any], settings: Settings) -> tuple[bool, str]:
     faults = emu["stop_kind"] in ("rsi_timeout", "motion_fault")
     detail = (
         f"final error {mm:.2f} mm / {deg:.3f} deg (converged: <= {CONVERGED_MM:g} mm / "
-        f"{CONVERGED_DEG:g} deg), {invalid} invalid answers {emu['invalid'] or ''}, "
+        f"{CONVERGED_DEG:g} deg), {invalid} invalid answers (robot's count: {emu['invalid']}), "
         f"largest step {emu['max_step_mm']} mm / {emu['max_step_deg']} deg (limits "
         f"{step_mm_limit:.4f} / {step_deg_limit:.4f}), {emu['cycles']} cycles, "
         f"{emu['late']} late, stop: {emu['stop_kind']}"

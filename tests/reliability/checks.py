@@ -40,6 +40,8 @@ WIRE_DEG = 2e-4
 SUMMARY_ROUNDING = 1e-4
 
 RAMP_STATES = frozenset({"ramping", "holding"})
+# What the robot rejects an answer for, besides lateness (stale_ipoc, counted as late cycles).
+REJECTED_KINDS = ("malformed", "non_finite", "absurd", "missing_rkorr", "wrong_type")
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,7 @@ def assert_emulator_within_limits(emu: dict, settings: Settings) -> None:
     ctl = settings.control
     assert emu["max_step_mm"] <= ctl.v_max * ctl.cycle_s * 1e3 + SUMMARY_ROUNDING, emu
     assert emu["max_step_deg"] <= ctl.w_max * ctl.cycle_s + SUMMARY_ROUNDING, emu
-    for kind in ("malformed", "non_finite", "absurd", "missing_rkorr", "wrong_type"):
+    for kind in REJECTED_KINDS:
         assert not emu["invalid"].get(kind), (kind, emu["invalid"])
 
 

@@ -1,8 +1,8 @@
 """What the container exposes: ``fvs-rsi serve`` (with its camera worker) opens no socket but
 the configured RSI UDP port, listens on nothing, and the image runs as a non-root user.
 
-Docker cannot run here, so the process is checked as the image's entry point runs it, through
-/proc: every socket any process of the service holds is looked up in /proc/net.
+The process is checked as the image's entry point runs it, through /proc: every socket any
+process of the service holds is looked up in /proc/net (tests/docker/ runs the image itself).
 """
 
 from __future__ import annotations
