@@ -11,7 +11,8 @@
 #   5. a non-root process inside; `fvs-rsi demo` in the image converges.
 # One verdict line per check; exit 1 if any failed, 2 if the image could not be made at all.
 #   scripts/docker-test.sh [--cold]  # --cold: remove the images first, pip wheel without its cache
-# Env: FVS_DOCKER_RUN_S (35) robot time of each serve run before the stop.
+# Each serve run is stopped once the service reports |e| < 0.5 mm while tracking (at most
+# FVS_DOCKER_RUN_MAX_S, 120 s); the demo runs FVS_DOCKER_DEMO_S (60) s of robot time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"  # the host side runs this tree, as the image
@@ -22,7 +23,9 @@ ONLINE_BASE=python:3.11-slim
 WHEELS=build/wheels
 NAME=fvs-rsi-docker-test
 STOP_TIMEOUT_S=10 # docker's default; the Dockerfile's STOPSIGNAL note
-RUN_S=${FVS_DOCKER_RUN_S:-35}
+RUN_MAX_S=${FVS_DOCKER_RUN_MAX_S:-120}
+DEMO_S=${FVS_DOCKER_DEMO_S:-60}
+STOP_AT_E_MM=0.5
 WORK=$(mktemp -d /tmp/fvs-docker-test.XXXXXX)
 LOGS=build/docker-test-logs # the last run's logs and summaries, kept to read after a failure
 STARTED_DOCKERD=""
@@ -199,14 +202,31 @@ wait_for_line() { # wait_for_line PATTERN SECONDS COMMAND...: until COMMAND's ou
     for _ in $(seq $((seconds * 5))); do "$@" 2>&1 | grep -q "$pattern" && return 0; sleep 0.2; done
     return 1
 }
-last_state() { "$@" 2>&1 | grep '"event": *"summary"' | tail -1 | sed -E 's/.*"state": *"([a-z_]+)".*/\1/'; }
+last_summary() { "$@" 2>&1 | grep '"event": *"summary"' | tail -1 || true; }
+field() { sed -nE "s/.*\"$1\": *\"?([a-z_0-9.]+)\"?.*/\1/p"; } # field KEY <<<JSON-LINE
+converged_and_tracking() { # the service's own view: |e| small, tracking, two summaries running
+    local line err seen=0 t0=$SECONDS
+    while [ $((SECONDS - t0)) -lt "$RUN_MAX_S" ]; do
+        sleep 1
+        line=$(last_summary "$@")
+        err=$(field error_norm_mm <<<"$line")
+        if [ "$(field state <<<"$line")" = tracking ] && [ -n "$err" ] && [ "$err" != null ] \
+            && python3 -c "import sys; sys.exit(not $err < $STOP_AT_E_MM)"; then
+            seen=$((seen + 1))
+            [ "$seen" -lt 2 ] || return 0
+        else
+            seen=0
+        fi
+    done
+    return 1
+}
 
 # Outside: the same service, same config, same emulator.
 python3 -m fvs_rsi serve --config "$CELL" >"$WORK/serve-outside.log" 2>&1 &
 echo $! >"$WORK/serve-outside.pid"
 wait_for_line '"serving"' 60 cat "$WORK/serve-outside.log" || die "serve did not start outside"
 start_emulator outside
-sleep "$RUN_S"
+converged_and_tracking cat "$WORK/serve-outside.log" || log "outside: not converged in $RUN_MAX_S s"
 kill -TERM "$(cat "$WORK/serve-outside.pid")"
 wait "$(cat "$WORK/serve-outside.pid")" && outside_rc=0 || outside_rc=$?
 rm -f "$WORK/serve-outside.pid"
@@ -221,8 +241,8 @@ if [ "$RT_FROM_OUTSIDE" = 1 ]; then
     chrt --fifo --reset-on-fork --pid "$PRIORITY" "$(docker inspect -f '{{.State.Pid}}' "$NAME")"
 fi
 start_emulator inside
-sleep "$RUN_S"
-state=$(last_state docker logs "$NAME" || true)
+converged_and_tracking docker logs "$NAME" || log "inside: not converged in $RUN_MAX_S s"
+state=$(last_summary docker logs "$NAME" | field state)
 uid_line=$(docker exec "$NAME" grep '^Uid:' /proc/1/status || true)
 health=$(docker inspect -f '{{.State.Health.Status}}' "$NAME" 2>/dev/null || true)
 t0=$(date +%s.%N)
@@ -254,7 +274,7 @@ log "health status while serving: ${health:-none}"
 # --- 5. non-root inside; the demo in the image ------------------------------------------------
 uid=$(awk '{print $2}' <<<"$uid_line")
 demo_out=$(docker run --rm --network none "${RT[@]}" "${DEMO_USER[@]}" -e FVS_CONFIG= \
-    "$IMAGE" demo --duration "$RUN_S" --no-plots --out /tmp/demo 2>&1) \
+    "$IMAGE" demo --duration "$DEMO_S" --no-plots --out /tmp/demo 2>&1) \
     && demo_rc=0 || demo_rc=$?
 converged=$(grep -o '"converged": *[a-z]*' <<<"$demo_out" | tail -1 || true)
 if [ -n "$uid" ] && [ "$uid" != 0 ] && [ "$demo_rc" = 0 ]; then
