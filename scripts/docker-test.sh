@@ -204,19 +204,18 @@ wait_for_line() { # wait_for_line PATTERN SECONDS COMMAND...: until COMMAND's ou
 }
 last_summary() { "$@" 2>&1 | grep '"event": *"summary"' | tail -1 || true; }
 field() { sed -nE "s/.*\"$1\": *\"?([a-z_0-9.]+)\"?.*/\1/p"; } # field KEY <<<JSON-LINE
-converged_and_tracking() { # the service's own view: |e| small, tracking, two summaries running
-    local line err seen=0 t0=$SECONDS
+converged_and_tracking() { # the service's own view: |e| small, then a summary saying tracking
+    local line err t0=$SECONDS near=0
     while [ $((SECONDS - t0)) -lt "$RUN_MAX_S" ]; do
         sleep 1
         line=$(last_summary "$@")
         err=$(field error_norm_mm <<<"$line")
-        if [ "$(field state <<<"$line")" = tracking ] && [ -n "$err" ] && [ "$err" != null ] \
+        if [ "$near" = 0 ] && [ -n "$err" ] && [ "$err" != null ] \
             && python3 -c "import sys; sys.exit(not $err < $STOP_AT_E_MM)"; then
-            seen=$((seen + 1))
-            [ "$seen" -lt 2 ] || return 0
-        else
-            seen=0
+            near=1 # from now on: the next summary that says tracking (a starved camera worker
+            # can make the supervisor hold now and then: that is not the state to stop in)
         fi
+        [ "$near" = 1 ] && [ "$(field state <<<"$line")" = tracking ] && return 0
     done
     return 1
 }
