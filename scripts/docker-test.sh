@@ -12,7 +12,7 @@
 # One verdict line per check; exit 1 if any failed, 2 if the image could not be made at all.
 #   scripts/docker-test.sh [--cold]  # --cold: remove the images first, pip wheel without its cache
 # Each serve run is stopped once the service reports |e| < 0.5 mm while tracking (at most
-# FVS_DOCKER_RUN_MAX_S, 120 s); the demo runs FVS_DOCKER_DEMO_S (60) s of robot time.
+# FVS_DOCKER_RUN_MAX_S, 120 s); the demo runs FVS_DOCKER_DEMO_S (90) s of robot time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"  # the host side runs this tree, as the image
@@ -24,7 +24,7 @@ WHEELS=build/wheels
 NAME=fvs-rsi-docker-test
 STOP_TIMEOUT_S=10 # docker's default; the Dockerfile's STOPSIGNAL note
 RUN_MAX_S=${FVS_DOCKER_RUN_MAX_S:-120}
-DEMO_S=${FVS_DOCKER_DEMO_S:-60}
+DEMO_S=${FVS_DOCKER_DEMO_S:-90}
 STOP_AT_E_MM=0.5
 WORK=$(mktemp -d /tmp/fvs-docker-test.XXXXXX)
 LOGS=build/docker-test-logs # the last run's logs and summaries, kept to read after a failure
@@ -156,8 +156,12 @@ fi
 # On a cgroup v1 host with RT group scheduling a container may run SCHED_FIFO only within an RT
 # budget (--cpu-rt-runtime), which docker's parent cgroup lacks unless dockerd was started with
 # --cpu-rt-runtime: the script then gives that cgroup the budget, and takes it back at the end.
+# Under cgroup v1 all of a container's processes together weigh one ordinary task (1024 shares)
+# against every task outside: on a loaded host the camera worker inside would get a fraction of
+# what it gets outside. 4096 gives the container about the weight of the service's own tasks
+# outside (its loop, the camera worker and their busy threads).
 PRIORITY=10
-RT=(--cap-add SYS_NICE)
+RT=(--cap-add SYS_NICE --cpu-shares 4096)
 DEMO_USER=()
 if [ -f "$RT_CGROUP" ]; then
     if [ "$(cat "$RT_CGROUP")" -lt "$RT_PARENT_US" ]; then
