@@ -15,8 +15,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "scripts" / "docker-test.sh"
-# A cold run (debootstrap, wheels, build, five checks) took 9.5 min on the 2-core CI machine.
+# A cold run (debootstrap, wheels, build, five checks) took 7 min here, warm runs 8-9 min with
+# the 2 cores loaded by other jobs (README, Docker).
 TIMEOUT_S = 900
+# On a timeout the script gets SIGTERM, so that its exit trap removes the container and stops
+# the dockerd it started.
+CLEANUP_S = 60
 CHECKS = 5
 
 pytestmark = pytest.mark.docker
@@ -35,10 +39,16 @@ def why_not_here() -> str | None:
 
 @pytest.mark.skipif(why_not_here() is not None, reason=str(why_not_here()))
 def test_the_image_builds_and_passes_its_five_checks() -> None:
-    run = subprocess.run(
-        ["bash", str(SCRIPT)], capture_output=True, text=True, timeout=TIMEOUT_S, check=False
+    proc = subprocess.Popen(
+        ["bash", str(SCRIPT)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    print(run.stdout)  # the verdicts and the measured timing, in the test's output
-    verdicts = dict(re.findall(r"^check (\d) (PASS|FAIL):", run.stdout, re.M))
-    assert run.returncode == 0, f"exit {run.returncode}:\n{run.stdout}\n{run.stderr[-2000:]}"
-    assert verdicts == {str(n): "PASS" for n in range(1, CHECKS + 1)}, run.stdout
+    try:
+        out, err = proc.communicate(timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        proc.terminate()
+        out, err = proc.communicate(timeout=CLEANUP_S)
+        pytest.fail(f"docker-test.sh took more than {TIMEOUT_S} s:\n{out}")
+    print(out)  # the verdicts and the measured timing, in the test's output
+    verdicts = dict(re.findall(r"^check (\d) (PASS|FAIL):", out, re.M))
+    assert proc.returncode == 0, f"exit {proc.returncode}:\n{out}\n{err[-2000:]}"
+    assert verdicts == {str(n): "PASS" for n in range(1, CHECKS + 1)}, out
