@@ -123,7 +123,10 @@ rm -rf "$WHEELS"
 log "building the wheels here (pip wheel)"
 PIP_CACHE=()
 [ "$COLD" = 0 ] || PIP_CACHE=(--no-cache-dir)
-python3 -m pip wheel --quiet "${PIP_CACHE[@]}" --wheel-dir "$WHEELS" . || die "pip wheel failed"
+# A fixed zip timestamp makes the project's wheel the same bytes while its sources are: then the
+# image's install layer comes from docker's build cache instead of being rebuilt every run.
+SOURCE_DATE_EPOCH=315532800 python3 -m pip wheel --quiet "${PIP_CACHE[@]}" --wheel-dir "$WHEELS" . \
+    || die "pip wheel failed"
 log "docker build -t $IMAGE (BASE=$BASE, WHEELS=$WHEELS)"
 docker build -q -t "$IMAGE" --build-arg BASE="$BASE" --build-arg WHEELS="$WHEELS" . \
     >"$WORK/build.log" 2>&1 || die "docker build failed: $(tail -5 "$WORK/build.log")"
