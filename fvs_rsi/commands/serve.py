@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 from pathlib import Path
 
 import uvloop
@@ -18,6 +19,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config file (default: $FVS_CONFIG)")
     parser.add_argument("--record", type=Path, help="write per-cycle telemetry to this CSV file")
     parser.add_argument(
+        "--status-file",
+        type=Path,
+        default=os.environ.get("FVS_STATUS_FILE") or None,
+        help="rewrite this JSON file every second (a liveness signal; default: $FVS_STATUS_FILE)",
+    )
+    parser.add_argument(
         "--no-vision", action="store_true", help="run without a camera (answers zero corrections)"
     )
 
@@ -28,7 +35,9 @@ def run(args: argparse.Namespace) -> int:
         check_serve_start(settings, with_vision=not args.no_vision)
     except UnsafeStart as exc:
         raise CommandError(str(exc)) from None
-    service = make_service(settings, args.record, not args.no_vision, args.log_format)
+    service = make_service(
+        settings, args.record, not args.no_vision, args.log_format, status_path=args.status_file
+    )
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
             return runner.run(service.run())

@@ -13,6 +13,7 @@ from fvs_rsi.errors import FvsRsiError
 from fvs_rsi.logs import LogFormat
 from fvs_rsi.service.events import RecordSink
 from fvs_rsi.service.runner import Service
+from fvs_rsi.service.status_file import StatusFile
 from fvs_rsi.vision.worker import VisionWorker
 
 __all__ = ["SetupError", "check_recording", "make_service", "make_vision", "serve_in_background"]
@@ -56,12 +57,14 @@ def make_service(
     with_vision: bool = True,
     log_format: LogFormat = "json",
     records: RecordSink | None = None,
+    status_path: Path | None = None,
 ) -> Service:
     """The Service with its camera worker (``with_vision``) and telemetry; SetupError (one
     line) when a file it needs cannot be used."""
     try:
+        status = StatusFile(status_path) if status_path is not None else None
         vision = make_vision(settings, log_format) if with_vision else None
-        return Service(settings, vision=vision, record_path=record, records=records)
+        return Service(settings, vision=vision, record_path=record, records=records, status=status)
     except (OSError, ValueError) as exc:
         raise SetupError(str(exc)) from None
 

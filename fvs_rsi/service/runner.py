@@ -34,6 +34,7 @@ from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.events import RecordSink
 from fvs_rsi.service.safety_checks import simulated_with_real_robot
+from fvs_rsi.service.status_file import StatusFile
 from fvs_rsi.service.telemetry import TelemetryWriter
 from fvs_rsi.service.udp import ReplyListener, RsiDatagramProtocol
 from fvs_rsi.stats import summary_us
@@ -79,6 +80,7 @@ class Service:
         vision: Any | None = None,
         record_path: Path | None = None,
         records: RecordSink | None = None,
+        status: StatusFile | None = None,
     ) -> None:
         self.settings = settings
         self.telemetry = TelemetryWriter(record_path) if record_path is not None else None
@@ -87,6 +89,7 @@ class Service:
         self.core = ServiceCore(settings, records=records)
         self.vision = vision
         self.listeners: list[ReplyListener] = []
+        self.status = status
         self.protocol: RsiDatagramProtocol | None = None
         self.local_addr: tuple[str, int] | None = None
         self.ready = asyncio.Event()
@@ -207,7 +210,19 @@ class Service:
             await asyncio.sleep(self.settings.control.cycle_s)
 
     def _log_summary(self) -> None:
-        log.info("summary", **self.summary_fields())
+        fields = self.summary_fields()
+        log.info("summary", **fields)
+        if self.status is not None:
+            # A write that fails leaves the file stale: that is the (unhealthy) signal; the
+            # robot is served on regardless.
+            with contextlib.suppress(OSError):
+                self.status.write(
+                    {
+                        "cycles": fields["cycles"],
+                        "state": fields["state"],
+                        "delay": fields["robot_delay"],
+                    }
+                )
 
     def summary_fields(self) -> dict[str, Any]:
         """One summary line: this window's answer times (taken out of the window) and state."""
