@@ -143,6 +143,9 @@ class SyntheticVisionConfig(_Model):
     # the hole, in m behind the wall's front surface (None: nothing behind, no depth there).
     wall_size_m: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
     back_wall_m: Annotated[float, Field(gt=0.02, le=10.0)] | None = 0.5
+    # The camera's TRUE pose in the TCP frame, the one the synthetic camera renders from; None:
+    # where [camera.mount] (what the service believes) says. Different: a calibration error.
+    mount: PoseConfig | None = None
 
 
 class VisionConfig(_Model):

@@ -48,12 +48,15 @@ def hole_with_reference_x(t_base_hole: np.ndarray, reference_base: np.ndarray) -
     return make_transform(np.column_stack((x, np.cross(z, x), z)), t_base_hole[:3, 3])
 
 
-def hole_in_base() -> np.ndarray:
+def hole_in_base(t_tcp_cam: np.ndarray | None = None) -> np.ndarray:
+    """Where the wall's hole is, for a camera truly mounted at ``t_tcp_cam`` (default: the
+    scenario's mount): the true camera sees the paper's start at the flange start."""
     t_cam_hole = pose_to_matrix(*PAPER_START_HOLE_IN_CAMERA)
-    t_base_hole = flange_start_matrix() @ mount_matrix() @ t_cam_hole
+    mount = mount_matrix() if t_tcp_cam is None else t_tcp_cam
+    t_base_hole = flange_start_matrix() @ mount @ t_cam_hole
     return hole_with_reference_x(t_base_hole, REFERENCE_DIR_BASE)
 
 
-def hole_pose_config() -> PoseConfig:
-    x, y, z, a, b, c = matrix_to_pose(hole_in_base())
+def hole_pose_config(t_tcp_cam: np.ndarray | None = None) -> PoseConfig:
+    x, y, z, a, b, c = matrix_to_pose(hole_in_base(t_tcp_cam))
     return PoseConfig(x=x, y=y, z=z, a=a, b=b, c=c)

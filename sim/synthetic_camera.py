@@ -7,17 +7,25 @@ timestamp come out of librealsense. The frame is stamped with the pose's time (m
 wall clock with one fixed offset, so it maps back to within a microsecond); its capture time is
 exactly the time of the TCP pose it was rendered from. Frames are paced at the configured rate.
 
-The composition root passes ``SyntheticSourceFactory(settings.vision)`` to
-``VisionWorker(..., source_factory=...)``; it pickles, and builds the source in the worker.
+With ``[vision.synthetic] mount`` set, the camera is not where the service believes: the pose
+handed in (TCP · believed mount) is moved to TCP · true mount before rendering, so a calibration
+error shows as the service would meet it on a real cell.
+
+The composition root passes ``SyntheticSourceFactory(settings.vision, settings.camera.mount)``
+to ``VisionWorker(..., source_factory=...)``; it pickles, and builds the source in the worker.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from fvs_rsi.config import VisionConfig
+import numpy as np
+
+from fvs_rsi.calibrate.mount_io import pose_config_matrix
+from fvs_rsi.config import PoseConfig, VisionConfig
+from fvs_rsi.pose import invert
 from fvs_rsi.vision.frames import (
     CameraPose,
     DepthFrame,
@@ -38,8 +46,11 @@ class SyntheticSource:
         camera: SyntheticD435,
         fps: float,
         record_to: str | Path | None = None,
+        t_believed_true: np.ndarray | None = None,
     ) -> None:
         self.scene = scene
+        # T_cam(believed)_cam(true) = M_believed⁻¹ · M_true: the mount error, right-multiplied
+        self.t_believed_true = np.eye(4) if t_believed_true is None else t_believed_true
         self.camera = camera
         self.period_s = 1.0 / fps
         self.fps = fps
@@ -79,7 +90,8 @@ class SyntheticSource:
         """One frame from ``camera_pose`` through the software device, unpaced."""
         if self._device is None:
             raise RuntimeError("synthetic camera not started")
-        synthetic = self.camera.render(self.scene, camera_pose.t_base_cam)
+        t_base_cam = camera_pose.t_base_cam @ self.t_believed_true
+        synthetic = self.camera.render(self.scene, t_base_cam)
         stamp_ms = (camera_pose.time_s + self._offset_s) * 1000.0
         rs_frame = self._device.push(synthetic.depth, stamp_ms, synthetic.frame_number)
         frame = depth_frame_to_array(rs_frame, wall_offset_s=self._offset_s)
@@ -98,6 +110,7 @@ class SyntheticSourceFactory:
     """Builds the ``[vision.synthetic]`` scene and camera (in the worker process)."""
 
     vision: VisionConfig
+    believed_mount: PoseConfig = field(default_factory=PoseConfig)  # the worker's [camera.mount]
 
     def __call__(self) -> SyntheticSource:
         syn = self.vision.synthetic
@@ -106,4 +119,16 @@ class SyntheticSourceFactory:
             artifacts=DepthArtifacts() if syn.noise else IDEAL,
             seed=syn.seed,
         )
-        return SyntheticSource(scene_from_config(syn), camera, self.vision.fps)
+        return SyntheticSource(
+            scene_from_config(syn),
+            camera,
+            self.vision.fps,
+            t_believed_true=mount_error(self.believed_mount, syn.mount),
+        )
+
+
+def mount_error(believed: PoseConfig, true: PoseConfig | None) -> np.ndarray:
+    """T_cam(believed)_cam(true): identity when the true mount is not given (None)."""
+    if true is None:
+        return np.eye(4)
+    return invert(pose_config_matrix(believed)) @ pose_config_matrix(true)

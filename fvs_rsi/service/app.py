@@ -28,7 +28,7 @@ def make_vision(settings: Settings, log_format: LogFormat = "json") -> VisionWor
     if settings.vision.source == "synthetic":
         from sim.synthetic_camera import SyntheticSourceFactory  # only the simulation needs sim
 
-        factory = SyntheticSourceFactory(settings.vision)
+        factory = SyntheticSourceFactory(settings.vision, settings.camera.mount)
     elif settings.vision.source == "playback":
         check_recording(settings.vision.playback_file)
     return VisionWorker(

@@ -19,10 +19,11 @@ import numpy as np
 
 from fvs_rsi.analysis.run_metrics import convergence_summary
 from fvs_rsi.analysis.trajectory_io import Trajectory, camera_steps
+from fvs_rsi.calibrate.mount_io import pose_config_matrix
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.logs import LogFormat
-from fvs_rsi.pose import invert, pose_to_matrix
+from fvs_rsi.pose import angle_between_deg, invert, pose_to_matrix, rotation_angle_deg
 from fvs_rsi.service.app import make_service, serve_in_background
 from fvs_rsi.service.events import CycleRecord
 from fvs_rsi.service.runner import Service
@@ -38,15 +39,23 @@ def demo_settings(
     realtime_priority: int = 0,
 ) -> Settings:
     """The config (``[control]``, ``[target]``, ``[safety]``, ``[vision]`` tuning apply) placed in
-    the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera."""
+    the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera. With
+    ``[vision.synthetic] mount`` set, that is the camera's true mount (the hole is placed for
+    it) and the service believes the file's ``[camera.mount]``: a calibration error."""
     base = load_settings(config)
+    true_mount = base.vision.synthetic.mount
+    believed = paper_scenario.CAMERA_MOUNT if true_mount is None else base.camera.mount
+    true_mount = believed if true_mount is None else true_mount
     vision = base.vision.model_copy(
         update={
             "source": "synthetic",
             **({"fusion": fusion} if fusion else {}),
             **({"fps": fps} if fps else {}),
             "synthetic": base.vision.synthetic.model_copy(
-                update={"hole": paper_scenario.hole_pose_config()}
+                update={
+                    "hole": paper_scenario.hole_pose_config(pose_config_matrix(true_mount)),
+                    "mount": true_mount,
+                }
             ),
         }
     )
@@ -60,7 +69,7 @@ def demo_settings(
                     "realtime_priority": realtime_priority,
                 }
             ),
-            "camera": base.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT}),
+            "camera": base.camera.model_copy(update={"mount": believed}),
             "vision": vision,
         }
     )
@@ -175,13 +184,14 @@ async def run_emulator(
 
 def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory]:
     """The run against the simulator's ground truth: the hole where the scene put it, the camera
-    where the robot's reported RIst and the mount put it, every cycle from the first one the
-    servo tracked (the time axis starts there, as the paper's does when its VS starts)."""
+    where the robot's reported RIst and the true mount put it, every cycle from the first one
+    the servo tracked (the time axis starts there, as the paper's does when its VS starts)."""
     records = list(demo.records)
     start = next((i for i, r in enumerate(records) if r.state == "tracking"), len(records))
     records = records[start:]
-    t_base_hole = paper_scenario.hole_in_base()
-    mount = paper_scenario.mount_matrix()
+    true_mount = settings.vision.synthetic.mount or settings.camera.mount
+    mount = pose_config_matrix(true_mount)
+    t_base_hole = paper_scenario.hole_in_base(mount)
     t0 = records[0].t_s if records else 0.0
     times = np.array([r.t_s - t0 for r in records])
     t_cam_holes = []
@@ -196,6 +206,20 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
         traj.t_s, traj.position_error_mm, traj.axis_error_deg, traj.step_mm, traj.step_deg
     )
     emu = demo.emulator_summary
+    believed = pose_config_matrix(settings.camera.mount)
+    error = invert(believed) @ mount  # believed → true camera
+    # Where the service puts the hole in BASE at the end (RIst · believed mount · what the true
+    # camera sees): with a wrong mount the servo still brings the camera to the goal (it closes
+    # the loop on the camera's view), but the hole's place in BASE, and so the tool's, is off.
+    hole_error = np.full(2, np.nan)
+    if records:
+        x, y, z, a, b, c = records[-1].rist
+        t_base_tcp = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
+        believed_hole = invert(t_base_hole) @ t_base_tcp @ believed @ t_cam_holes[-1]
+        hole_error[:] = (
+            np.linalg.norm(believed_hole[:3, 3]) * 1e3,
+            angle_between_deg(believed_hole[:3, 2], (0.0, 0.0, 1.0)),
+        )
     summary.update(
         {
             "cycles": emu.get("cycles"),
@@ -209,6 +233,14 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
             "fusion": settings.vision.fusion,
             "camera_fps": settings.vision.fps,
             "service": demo.service.totals(),
+            "mount_error_mm": round(float(np.linalg.norm(error[:3, 3])) * 1e3, 3),
+            "mount_error_deg": round(rotation_angle_deg(error[:3, :3]), 3),
+            "hole_in_base_error_mm": _finite_or_none(hole_error[0]),
+            "hole_in_base_error_deg": _finite_or_none(hole_error[1]),
         }
     )
     return summary, traj
+
+
+def _finite_or_none(value: float) -> float | None:
+    return round(float(value), 3) if np.isfinite(value) else None

@@ -1,0 +1,1 @@
+"""Hand–eye calibration of ``[camera.mount]`` from the hole itself (``fvs-rsi calibrate``)."""

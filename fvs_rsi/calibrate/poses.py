@@ -1,0 +1,42 @@
+"""The camera poses a calibration visits around the hole, as scan viewpoints (pure).
+
+Spread so that every mount direction shows in the observations: distances over 0.45–0.9 m (the
+camera's depth is good there and the whole rim stays in view) and tilts up to ±15° about the
+camera's x and y axes, laid out like a sunflower's seeds (each pose at the golden angle from
+the last, radius growing with the square root of its index: even cover of the disk of tilts for
+any N). Rotations about the optical axis are not among them: the servo does not control that
+rotation (the paper's feature vector has no a), so the roll stays what the robot started with.
+The list is sorted by distance, so that the robot's moves between poses stay short.
+"""
+
+from __future__ import annotations
+
+import math
+
+from fvs_rsi.scan.grid import Viewpoint
+
+D_RANGE_M = (0.45, 0.9)
+MAX_TILT_DEG = 15.0
+_GOLDEN_ANGLE_RAD = math.pi * (3.0 - math.sqrt(5.0))
+
+
+def calibration_viewpoints(count: int) -> list[Viewpoint]:
+    """``count`` viewpoints on the hole's axis (l = 0), nearest first."""
+    if count < 1:
+        raise ValueError(f"need at least one pose (got {count})")
+    d_lo, d_hi = D_RANGE_M
+    out = []
+    for i in range(count):
+        tilt = MAX_TILT_DEG * math.sqrt((i + 0.5) / count)
+        angle = i * _GOLDEN_ANGLE_RAD
+        # distances in a second, unrelated low-discrepancy order, so distance and tilt decorrelate
+        frac = (i * 0.7548776662466927) % 1.0 if count > 1 else 0.5
+        out.append(
+            Viewpoint(
+                d_m=d_lo + (d_hi - d_lo) * frac,
+                l_m=0.0,
+                theta_deg=tilt * math.cos(angle),
+                phi_deg=tilt * math.sin(angle),
+            )
+        )
+    return sorted(out, key=lambda vp: vp.d_m)

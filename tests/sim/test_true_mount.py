@@ -1,0 +1,69 @@
+"""``[vision.synthetic] mount``: the synthetic camera renders from the true mount while the
+service believes ``[camera.mount]``; the demo places the hole for the true camera."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fvs_rsi.calibrate.mount_io import pose_config_matrix
+from fvs_rsi.config import PoseConfig, VisionConfig
+from fvs_rsi.pose import invert, make_transform, pose_to_matrix
+from fvs_rsi.service.bundled import demo_settings
+from fvs_rsi.vision.frames import CameraPose
+from sim import paper_scenario
+from sim.synthetic_camera import SyntheticSourceFactory, mount_error
+
+BELIEVED = PoseConfig(x=0.05, b=90.0)
+TRUE = PoseConfig(x=0.07, y=-0.01, b=92.0, c=1.0)
+# A camera 0.6 m in front of the default hole (x = 2.4 m, z = 1.1 m, axis +x), looking at it.
+R_BASE_CAM = np.column_stack(([0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]))
+
+
+def test_the_mount_error_is_the_believed_camera_to_the_true_one() -> None:
+    assert np.array_equal(mount_error(BELIEVED, None), np.eye(4))
+    err = mount_error(BELIEVED, TRUE)
+    assert np.allclose(pose_config_matrix(BELIEVED) @ err, pose_config_matrix(TRUE))
+
+
+def render(factory: SyntheticSourceFactory, t_base_cam: np.ndarray) -> np.ndarray:
+    source = factory()
+    source.start()
+    try:
+        return source.render(CameraPose(time.monotonic(), t_base_cam)).depth
+    finally:
+        source.stop()
+
+
+def test_the_synthetic_camera_renders_from_the_true_mount() -> None:
+    vision = VisionConfig(synthetic={"mount": TRUE.model_dump()})
+    t_base_tcp = make_transform(R_BASE_CAM, (1.8, 0.0, 1.1)) @ invert(pose_config_matrix(BELIEVED))
+    believed_cam = t_base_tcp @ pose_config_matrix(BELIEVED)  # what the worker hands in
+    true_cam = t_base_tcp @ pose_config_matrix(TRUE)
+    seen = render(SyntheticSourceFactory(vision, BELIEVED), believed_cam)
+    assert np.array_equal(seen, render(SyntheticSourceFactory(VisionConfig()), true_cam))
+    assert not np.array_equal(seen, render(SyntheticSourceFactory(VisionConfig()), believed_cam))
+
+
+def test_the_demo_places_the_hole_for_the_true_camera(tmp_path: Path) -> None:
+    config = tmp_path / "c.toml"
+    config.write_text(
+        "[camera]\nmount = { x = 0.08, b = 90.0 }\n"
+        "[vision.synthetic]\nmount = { x = 0.09, y = 0.01, b = 88.0 }\n"
+    )
+    s = demo_settings(config)
+    assert s.camera.mount == PoseConfig(x=0.08, b=90.0)
+    assert s.vision.synthetic.mount == PoseConfig(x=0.09, y=0.01, b=88.0)
+    t_base_hole = pose_config_matrix(s.vision.synthetic.hole)
+    true_cam = paper_scenario.flange_start_matrix() @ pose_config_matrix(s.vision.synthetic.mount)
+    seen = invert(true_cam) @ t_base_hole
+    start = pose_to_matrix(*paper_scenario.PAPER_START_HOLE_IN_CAMERA)
+    assert np.allclose(seen[:3, 3], start[:3, 3]) and np.allclose(seen[:3, 2], start[:3, 2])
+
+
+def test_without_a_true_mount_the_demo_is_the_paper_scenario() -> None:
+    s = demo_settings(None)
+    assert s.camera.mount == paper_scenario.CAMERA_MOUNT == s.vision.synthetic.mount
+    assert np.allclose(pose_config_matrix(s.vision.synthetic.hole), paper_scenario.hole_in_base())
