@@ -43,7 +43,8 @@ def demo_with_error(error_mm: float, error_deg: float, duration_s: float) -> dic
         cmd = [sys.executable, "-m", "fvs_rsi", "demo", "--config", str(config), "--out", str(out)]
         cmd += ["--no-plots", "--duration", f"{duration_s:g}"]
         subprocess.run(cmd, capture_output=True, check=False)
-        return json.loads((out / "summary.json").read_text())
+        path = out / "summary.json"
+        return json.loads(path.read_text()) if path.is_file() else {}  # {}: the demo failed
 
 
 def main() -> None:

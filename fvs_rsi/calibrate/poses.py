@@ -12,6 +12,7 @@ The list is sorted by distance, so that the robot's moves between poses stay sho
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from fvs_rsi.scan.grid import Viewpoint
 
@@ -40,3 +41,20 @@ def calibration_viewpoints(count: int) -> list[Viewpoint]:
             )
         )
     return sorted(out, key=lambda vp: vp.d_m)
+
+
+@dataclass(frozen=True)
+class PoseList:
+    """The calibration's viewpoints as a route for the scan through RSI, visited in order."""
+
+    items: tuple[Viewpoint, ...]
+
+    @property
+    def shape(self) -> tuple[int]:
+        return (len(self.items),)
+
+    def viewpoints(self) -> list[Viewpoint]:
+        return list(self.items)
+
+    def visiting_order(self) -> list[int]:
+        return list(range(len(self.items)))

@@ -14,7 +14,14 @@ from fvs_rsi.config import ScanConfig, Settings
 from fvs_rsi.logs import LogFormat
 from fvs_rsi.pose import invert, matrix_to_pose, pose_to_matrix
 from fvs_rsi.scan.grid import Grid, Viewpoint
-from fvs_rsi.scan.through_rsi import ObservationTap, ProgressCallback, RsiScanner, RsiScanResult
+from fvs_rsi.scan.through_rsi import (
+    AttemptCallback,
+    ObservationTap,
+    ProgressCallback,
+    Route,
+    RsiScanner,
+    RsiScanResult,
+)
 from fvs_rsi.scan.workspace import TcpCheck
 from fvs_rsi.service.app import make_vision, serve_in_background
 from fvs_rsi.service.bundled import emulator_command
@@ -40,15 +47,19 @@ def _emulator_command(
     """The demo's emulator command line, started at ``start`` instead of the paper's pose."""
     x, y, z, a, b, c = matrix_to_pose(start)
     start_arg = "--start=" + ",".join(f"{v:.4f}" for v in (x * 1e3, y * 1e3, z * 1e3, a, b, c))
+    priority = settings.rsi.realtime_priority
+    # As the demo does: the robot's clock above the service (SCHED_FIFO where permitted).
+    extra = ("--realtime-priority", str(priority + 10)) if priority > 0 else ()
     cmd = emulator_command(
-        port, budget_s, out, settings.control.cycle_s, settings.rsi.correction_frame
-    )
+        port, budget_s, out, settings.control.cycle_s, settings.rsi.correction_frame,
+        extra_args=extra,
+    )  # fmt: skip
     return [start_arg if arg.startswith("--start=") else arg for arg in cmd]
 
 
 async def serve_scan(
     settings: Settings,
-    grid: Grid,
+    grid: Route,
     scan: ScanConfig,
     out: Path,
     robot_start: np.ndarray | None,
@@ -57,13 +68,22 @@ async def serve_scan(
     connect_timeout_s: float,
     checks: Sequence[TcpCheck],
     truth: np.ndarray | None,
+    on_attempt: AttemptCallback | None = None,
 ) -> tuple[RsiScanResult, Service, int | None]:
     """Serve RSI with the scan driving the service. ``robot_start``: start the bundled emulator
     there (T_base_tcp, a subprocess on loopback); None: wait for an external robot."""
     tap = ObservationTap(make_vision(settings, log_format))
     service = Service(settings, vision=tap)
     scanner = RsiScanner(
-        service, tap, grid, scan, checks, truth, connect_timeout_s, on_progress=on_progress
+        service,
+        tap,
+        grid,
+        scan,
+        checks,
+        truth,
+        connect_timeout_s,
+        on_progress=on_progress,
+        on_attempt=on_attempt,
     )
     serve_task = await serve_in_background(service)  # OSError if it cannot (the port, ...)
     emulator = None

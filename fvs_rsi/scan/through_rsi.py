@@ -33,14 +33,14 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from fvs_rsi.config import ScanConfig
 from fvs_rsi.pose import angle_between_deg, invert, pose_to_matrix
 from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
-from fvs_rsi.scan.grid import Grid, Viewpoint
+from fvs_rsi.scan.grid import Viewpoint
 from fvs_rsi.scan.robot_watch import RobotWatch
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
 from fvs_rsi.service.runner import Service
@@ -57,6 +57,20 @@ _HISTORY_TOLERANCE_S = 0.012  # a capture time this far outside the RIst history
 _BASE_DOWN = np.array([0.0, 0.0, -1.0])  # the hole frame's x reference (paper-notes.md)
 
 ProgressCallback = Callable[[int, int, str], None]  # done, total, status text
+# Each attempt's observation, with the watch that holds the RIst history (for a caller that
+# wants more than the success counts: the calibration records the views).
+AttemptCallback = Callable[[HoleObservation, RobotWatch], None]
+
+
+class Route(Protocol):
+    """What the scan visits: a Grid, or any list of viewpoints in the order to visit them."""
+
+    @property
+    def shape(self) -> tuple[int, ...]: ...
+
+    def viewpoints(self) -> list[Viewpoint]: ...
+
+    def visiting_order(self) -> list[int]: ...
 
 
 class ScanAborted(Exception):
@@ -120,12 +134,13 @@ class RsiScanner:
         self,
         service: Service,
         tap: ObservationTap,
-        grid: Grid,
+        grid: Route,
         scan: ScanConfig,
         extra_checks: Sequence[TcpCheck] = (),
         true_t_base_hole: np.ndarray | None = None,
         connect_timeout_s: float = 60.0,
         on_progress: ProgressCallback | None = None,
+        on_attempt: AttemptCallback | None = None,
     ) -> None:
         self.service = service
         self.core = service.core
@@ -139,6 +154,7 @@ class RsiScanner:
         self.truth = true_t_base_hole
         self.connect_timeout_s = connect_timeout_s
         self.on_progress = on_progress
+        self.on_attempt = on_attempt
         s = service.settings
         m = s.camera.mount
         self.t_tcp_cam = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
@@ -184,7 +200,9 @@ class RsiScanner:
     async def _localise(self) -> tuple[np.ndarray, np.ndarray]:
         """T_base_hole from the first good detections, and the TCP pose at the start."""
         self._progress(0, "localising the hole")
-        deadline = time.monotonic() + 5.0 + 3.0 * LOCALISE_FRAMES / self.fps
+        # Until the camera's first frame the worker may still be starting (a process spawn,
+        # seconds on a loaded machine): that wait counts against the connect timeout.
+        deadline = time.monotonic() + self.connect_timeout_s
         centres, axes = [], []
         seen = 0
         while len(centres) < LOCALISE_FRAMES:
@@ -195,6 +213,8 @@ class RsiScanner:
                     f"{len(centres)} good detections; need {LOCALISE_FRAMES})"
                 )
             for obs in self.tap.take():
+                if seen == 0:
+                    deadline = time.monotonic() + 5.0 + 3.0 * LOCALISE_FRAMES / self.fps
                 seen += 1
                 t_base_tcp = self._tcp_at(obs.capture_time_s)
                 if not (obs.found and obs.quality >= self.min_quality) or t_base_tcp is None:
@@ -259,6 +279,8 @@ class RsiScanner:
             for obs in self.tap.take():
                 if obs.capture_time_s < since or len(attempts) >= frames:
                     continue
+                if self.on_attempt is not None:
+                    self.on_attempt(obs, self.watch)
                 truth = None
                 if self.truth is not None:
                     t_base_tcp = self._tcp_at(obs.capture_time_s)
