@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from fvs_rsi.config import PoseConfig
-from fvs_rsi.pose import make_transform, matrix_to_pose, pose_to_matrix
+from fvs_rsi.pose import invert, make_transform, matrix_to_pose, pose_to_matrix
 
 PAPER_START_HOLE_IN_CAMERA = (0.11, 0.005, 0.9, 0.0, 8.0, 27.0)  # m, deg
 FLANGE_START_MM_DEG = (1400.0, 0.0, 1200.0, 0.0, 0.0, 0.0)
@@ -32,6 +32,16 @@ REFERENCE_DIR_BASE = np.array([0.0, 0.0, -1.0])
 def flange_start_matrix() -> np.ndarray:
     x, y, z, a, b, c = FLANGE_START_MM_DEG
     return pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
+
+
+def flange_start_mm_deg(t_tcp_cam: np.ndarray | None = None) -> tuple[float, ...]:
+    """The flange start for a camera truly mounted at ``t_tcp_cam``: the one that puts that
+    camera where the scenario's camera starts (same wall, same view; default: FLANGE_START)."""
+    if t_tcp_cam is None:
+        return FLANGE_START_MM_DEG
+    start = flange_start_matrix() @ mount_matrix() @ invert(t_tcp_cam)
+    x, y, z, a, b, c = matrix_to_pose(start)
+    return (x * 1e3, y * 1e3, z * 1e3, a, b, c)
 
 
 def mount_matrix() -> np.ndarray:
@@ -48,15 +58,12 @@ def hole_with_reference_x(t_base_hole: np.ndarray, reference_base: np.ndarray) -
     return make_transform(np.column_stack((x, np.cross(z, x), z)), t_base_hole[:3, 3])
 
 
-def hole_in_base(t_tcp_cam: np.ndarray | None = None) -> np.ndarray:
-    """Where the wall's hole is, for a camera truly mounted at ``t_tcp_cam`` (default: the
-    scenario's mount): the true camera sees the paper's start at the flange start."""
+def hole_in_base() -> np.ndarray:
     t_cam_hole = pose_to_matrix(*PAPER_START_HOLE_IN_CAMERA)
-    mount = mount_matrix() if t_tcp_cam is None else t_tcp_cam
-    t_base_hole = flange_start_matrix() @ mount @ t_cam_hole
+    t_base_hole = flange_start_matrix() @ mount_matrix() @ t_cam_hole
     return hole_with_reference_x(t_base_hole, REFERENCE_DIR_BASE)
 
 
-def hole_pose_config(t_tcp_cam: np.ndarray | None = None) -> PoseConfig:
-    x, y, z, a, b, c = matrix_to_pose(hole_in_base(t_tcp_cam))
+def hole_pose_config() -> PoseConfig:
+    x, y, z, a, b, c = matrix_to_pose(hole_in_base())
     return PoseConfig(x=x, y=y, z=z, a=a, b=b, c=c)

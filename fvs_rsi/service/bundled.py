@@ -40,8 +40,9 @@ def demo_settings(
 ) -> Settings:
     """The config (``[control]``, ``[target]``, ``[safety]``, ``[vision]`` tuning apply) placed in
     the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera. With
-    ``[vision.synthetic] mount`` set, that is the camera's true mount (the hole is placed for
-    it) and the service believes the file's ``[camera.mount]``: a calibration error."""
+    ``[vision.synthetic] mount`` set, that is the camera's true mount (the robot starts where
+    that camera sees the paper's start) and the service believes the file's ``[camera.mount]``:
+    a calibration error."""
     base = load_settings(config)
     true_mount = base.vision.synthetic.mount
     believed = paper_scenario.CAMERA_MOUNT if true_mount is None else base.camera.mount
@@ -52,10 +53,7 @@ def demo_settings(
             **({"fusion": fusion} if fusion else {}),
             **({"fps": fps} if fps else {}),
             "synthetic": base.vision.synthetic.model_copy(
-                update={
-                    "hole": paper_scenario.hole_pose_config(pose_config_matrix(true_mount)),
-                    "mount": true_mount,
-                }
+                update={"hole": paper_scenario.hole_pose_config(), "mount": true_mount}
             ),
         }
     )
@@ -129,9 +127,11 @@ async def run_demo(
     records: collections.deque[CycleRecord] = collections.deque(maxlen=keep)
     service = make_service(settings, None, True, log_format, records)
     serve_task = await serve_in_background(service)
+    true_mount = pose_config_matrix(settings.vision.synthetic.mount or settings.camera.mount)
+    start = paper_scenario.flange_start_mm_deg(true_mount)
     try:
         code, emu = await run_emulator(
-            service, duration_s, out, on_progress, extra_args=emulator_args
+            service, duration_s, out, on_progress, start, extra_args=emulator_args
         )
     finally:
         service.stop()
@@ -191,7 +191,7 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
     records = records[start:]
     true_mount = settings.vision.synthetic.mount or settings.camera.mount
     mount = pose_config_matrix(true_mount)
-    t_base_hole = paper_scenario.hole_in_base(mount)
+    t_base_hole = paper_scenario.hole_in_base()
     t0 = records[0].t_s if records else 0.0
     times = np.array([r.t_s - t0 for r in records])
     t_cam_holes = []

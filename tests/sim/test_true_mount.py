@@ -47,7 +47,9 @@ def test_the_synthetic_camera_renders_from_the_true_mount() -> None:
     assert not np.array_equal(seen, render(SyntheticSourceFactory(VisionConfig()), believed_cam))
 
 
-def test_the_demo_places_the_hole_for_the_true_camera(tmp_path: Path) -> None:
+def test_the_demo_starts_the_robot_where_the_true_camera_sees_the_papers_start(
+    tmp_path: Path,
+) -> None:
     config = tmp_path / "c.toml"
     config.write_text(
         "[camera]\nmount = { x = 0.08, b = 90.0 }\n"
@@ -57,8 +59,12 @@ def test_the_demo_places_the_hole_for_the_true_camera(tmp_path: Path) -> None:
     assert s.camera.mount == PoseConfig(x=0.08, b=90.0)
     assert s.vision.synthetic.mount == PoseConfig(x=0.09, y=0.01, b=88.0)
     t_base_hole = pose_config_matrix(s.vision.synthetic.hole)
-    true_cam = paper_scenario.flange_start_matrix() @ pose_config_matrix(s.vision.synthetic.mount)
-    seen = invert(true_cam) @ t_base_hole
+    assert np.allclose(t_base_hole, paper_scenario.hole_in_base())  # the same wall
+    x, y, z, a, b, c = paper_scenario.flange_start_mm_deg(
+        pose_config_matrix(s.vision.synthetic.mount)
+    )
+    flange = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
+    seen = invert(flange @ pose_config_matrix(s.vision.synthetic.mount)) @ t_base_hole
     start = pose_to_matrix(*paper_scenario.PAPER_START_HOLE_IN_CAMERA)
     assert np.allclose(seen[:3, 3], start[:3, 3]) and np.allclose(seen[:3, 2], start[:3, 2])
 
