@@ -23,6 +23,7 @@ from fvs_rsi.calibrate.mount_io import pose_config_matrix
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.pose import invert, make_transform, rot_z_deg
 from fvs_rsi.scan.grid import Viewpoint
+from fvs_rsi.service.bundled import on_loopback
 from sim.scan_cell import SyntheticViewpointCamera
 
 BUNDLED_BETA = 0.01  # τ/β' = 0.4 s
@@ -36,14 +37,7 @@ def calibration_settings(config: Path | None) -> Settings:
     base = load_settings(config)
     return base.model_copy(
         update={
-            "rsi": base.rsi.model_copy(
-                update={
-                    "host": "127.0.0.1",
-                    "port": 0,
-                    "allowed_robots": ["127.0.0.1"],
-                    "realtime_priority": BUNDLED_PRIORITY,
-                }
-            ),
+            "rsi": on_loopback(base.rsi, BUNDLED_PRIORITY),
             "vision": base.vision.model_copy(update={"source": "synthetic"}),
             "control": base.control.model_copy(
                 update={"beta_p": BUNDLED_BETA, "beta_r": BUNDLED_BETA}

@@ -9,7 +9,9 @@ reference the emulator demo is compared with.
 The robot's placement in the world does not change the result (the servo only sees
 T_cam_hole): the hole sits at ``[vision.synthetic] hole`` and the TCP starts where the camera,
 through ``[camera.mount]``, sees the hole at the given start pose. Going through the RKorr
-conversion and back checks the whole chain the service runs, to rounding.
+conversion and back checks the whole chain the service runs, to rounding. With ``[vision.synthetic]
+mount`` set, the camera truly sits there (it sees, and starts, through that mount) while the
+steps become TCP corrections through ``[camera.mount]``: a calibration error, noise-free.
 """
 
 from __future__ import annotations
@@ -39,14 +41,15 @@ def run_ideal_loop(
     ctl = settings.control
     servo = FeatureServo(ctl, settings.target)
     mount = _matrix(settings.camera.mount)
+    true_mount = _matrix(settings.vision.synthetic.mount or settings.camera.mount)
     frame = settings.rsi.correction_frame
     t_base_hole = _matrix(settings.vision.synthetic.hole)
-    t_base_tcp = t_base_hole @ invert(t_cam_hole_start) @ invert(mount)
+    t_base_tcp = t_base_hole @ invert(t_cam_hole_start) @ invert(true_mount)
     n = round(duration_s / ctl.cycle_s) + 1
     times = np.arange(n) * ctl.cycle_s
     poses, errors, steps = [], [], []
     for t_s in times:
-        t_cam_hole = invert(t_base_tcp @ mount) @ t_base_hole
+        t_cam_hole = invert(t_base_tcp @ true_mount) @ t_base_hole
         step = servo.step(t_cam_hole)
         if step.dp_m is None or step.drot_rad is None:
             raise ServoRefused(f"the servo gave no step at t = {t_s:.3f} s: {step.problem}")

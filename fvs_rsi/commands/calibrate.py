@@ -78,8 +78,8 @@ def run(args: argparse.Namespace) -> int:
         settings = cell.calibration_settings(args.config)
         truth = cell.true_mount(settings)
         start = cell.robot_start(settings, viewpoints[0])
-        _check_bundled_reach(settings, viewpoints, cell.true_hole(settings), truth, start)
-        checks = [kr120_reach]
+        checks = [kr120_reach]  # the emulator's BASE is the arm's root, no tool
+        _check_bundled_reach(settings, viewpoints, cell.true_hole(settings), truth, start, checks)
         mode = "bundled KR 120 emulator"
     try:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -136,18 +136,17 @@ def _check_bundled_reach(
     t_base_hole: np.ndarray,
     t_tcp_cam: np.ndarray,
     start: np.ndarray,
+    checks: list[TcpCheck],
 ) -> None:
-    """Before the emulator starts: every pose within the arm's reach and the POSCORR envelope
-    around the start (for the true camera, which is what the robot carries)."""
-    from sim.scan_cell import kr120_reach
-
+    """Before the emulator starts: every pose passes ``checks`` and lies within the POSCORR
+    envelope around the start (for the true camera, which is what the robot carries)."""
     rsi = settings.rsi
     try:
         check_workspace(
             viewpoints,
             t_base_hole,
             t_tcp_cam,
-            [kr120_reach, envelope_check(start, rsi.poscorr, rsi.correction_frame)],
+            [*checks, envelope_check(start, rsi.poscorr, rsi.correction_frame)],
             (start @ t_tcp_cam)[:3, :3],
         )
     except GridError as exc:

@@ -19,17 +19,26 @@ import numpy as np
 
 from fvs_rsi.analysis.run_metrics import convergence_summary
 from fvs_rsi.analysis.trajectory_io import Trajectory, camera_steps
+from fvs_rsi.calibrate.mount_error import believed_hole_error
 from fvs_rsi.calibrate.mount_io import pose_config_matrix
-from fvs_rsi.config import Settings, load_settings
+from fvs_rsi.config import RsiConfig, Settings, load_settings
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.logs import LogFormat
-from fvs_rsi.pose import angle_between_deg, invert, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
 from fvs_rsi.service.app import make_service, serve_in_background
 from fvs_rsi.service.events import CycleRecord
 from fvs_rsi.service.runner import Service
 from sim import paper_scenario
 
-__all__ = ["DemoRun", "demo_settings", "emulator_command", "judge", "run_demo", "run_emulator"]
+__all__ = [
+    "DemoRun",
+    "demo_settings",
+    "emulator_command",
+    "judge",
+    "on_loopback",
+    "run_demo",
+    "run_emulator",
+]
 
 
 def demo_settings(
@@ -59,16 +68,21 @@ def demo_settings(
     )
     return base.model_copy(
         update={
-            "rsi": base.rsi.model_copy(
-                update={
-                    "host": "127.0.0.1",
-                    "port": 0,
-                    "allowed_robots": ["127.0.0.1"],
-                    "realtime_priority": realtime_priority,
-                }
-            ),
+            "rsi": on_loopback(base.rsi, realtime_priority),
             "camera": base.camera.model_copy(update={"mount": believed}),
             "vision": vision,
+        }
+    )
+
+
+def on_loopback(rsi: RsiConfig, realtime_priority: int) -> RsiConfig:
+    """``[rsi]`` for the bundled robot: loopback, any free port, only 127.0.0.1 answered."""
+    return rsi.model_copy(
+        update={
+            "host": "127.0.0.1",
+            "port": 0,
+            "allowed_robots": ["127.0.0.1"],
+            "realtime_priority": realtime_priority,
         }
     )
 
@@ -208,18 +222,9 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
     emu = demo.emulator_summary
     believed = pose_config_matrix(settings.camera.mount)
     error = invert(believed) @ mount  # believed → true camera
-    # Where the service puts the hole in BASE at the end (RIst · believed mount · what the true
-    # camera sees): with a wrong mount the servo still brings the camera to the goal (it closes
-    # the loop on the camera's view), but the hole's place in BASE, and so the tool's, is off.
-    hole_error = np.full(2, np.nan)
-    if records:
-        x, y, z, a, b, c = records[-1].rist
-        t_base_tcp = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
-        believed_hole = invert(t_base_hole) @ t_base_tcp @ believed @ t_cam_holes[-1]
-        hole_error[:] = (
-            np.linalg.norm(believed_hole[:3, 3]) * 1e3,
-            angle_between_deg(believed_hole[:3, 2], (0.0, 0.0, 1.0)),
-        )
+    # With a wrong mount the servo still brings the camera to the goal (it closes the loop on
+    # the camera's view), but the hole's place in BASE, and so the tool's, is off.
+    hole_error = believed_hole_error(t_cam_holes[-1], believed, mount) if records else (None, None)
     summary.update(
         {
             "cycles": emu.get("cycles"),
@@ -235,12 +240,12 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
             "service": demo.service.totals(),
             "mount_error_mm": round(float(np.linalg.norm(error[:3, 3])) * 1e3, 3),
             "mount_error_deg": round(rotation_angle_deg(error[:3, :3]), 3),
-            "hole_in_base_error_mm": _finite_or_none(hole_error[0]),
-            "hole_in_base_error_deg": _finite_or_none(hole_error[1]),
+            "hole_in_base_error_mm": _rounded(hole_error[0]),
+            "hole_in_base_error_deg": _rounded(hole_error[1]),
         }
     )
     return summary, traj
 
 
-def _finite_or_none(value: float) -> float | None:
-    return round(float(value), 3) if np.isfinite(value) else None
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 3)

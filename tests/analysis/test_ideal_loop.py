@@ -30,3 +30,15 @@ def test_the_camera_moves_exactly_by_the_commanded_step_wherever_the_robot_is() 
 def test_a_start_the_servo_refuses_is_reported() -> None:
     with pytest.raises(ServoRefused, match=r"at t = 0\.000 s: desired axis 85 deg off"):
         run_ideal_loop(load_settings(None), pose_to_matrix(0.0, 0.0, 0.9, 0.0, 85.0, 0.0), 1.0)
+
+
+def test_with_a_mount_error_the_true_camera_still_reaches_the_goal_by_another_path() -> None:
+    # [vision.synthetic] mount: the camera truly there, the steps sent through [camera.mount]
+    true = {"x": 0.1, "y": 0.02, "z": -0.01, "a": 3.0, "b": 2.0, "c": -4.0}
+    settings = load_settings(None, vision={"synthetic": {"mount": true}})
+    traj = run_ideal_loop(settings, START, 40.0)
+    np.testing.assert_allclose(pose_to_matrix(*traj.hole_pose[0]), START, atol=1e-12)
+    assert traj.position_error_mm[-1] < 0.1 and traj.axis_error_deg[-1] < 0.01
+    # the camera no longer moves by the step the servo commanded: the mount turns it
+    poses = [pose_to_matrix(*row) for row in traj.hole_pose[:50]]
+    assert not np.allclose(camera_steps(poses)[:-1], traj.step[:49], atol=1e-4)
