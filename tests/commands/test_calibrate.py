@@ -48,7 +48,10 @@ def test_bundled_calibration_recovers_the_true_mount(tmp_path: Path) -> None:
 
 def test_no_robot_is_exit_1_with_the_reason(tmp_path: Path, capsys) -> None:
     cfg = tmp_path / "cell.toml"
-    cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = {free_udp_port()}\n')
+    # the synthetic camera chosen explicitly: there is no RealSense here
+    cfg.write_text(
+        f'[rsi]\nhost = "127.0.0.1"\nport = {free_udp_port()}\n[vision]\nsource = "synthetic"\n'
+    )
     out = tmp_path / "out"
     args = [*QUIET, "calibrate", "--robot-external", "--config", str(cfg), "--out", str(out)]
     assert main([*args, "--connect-timeout", "0.5"]) == 1
