@@ -19,6 +19,7 @@ COMMANDS: dict[str, str] = {
     "simulate": "simulate",
     "scan": "scan",
     "detect": "detect",
+    "calibrate": "calibrate",
     "doctor": "doctor",
 }
 

@@ -7,6 +7,7 @@ __all__, __getattr__, __dir__ = lazy_exports(
     __name__,
     {
         "ideal_loop": ("ServoRefused", "run_ideal_loop"),
+        "mount_error": ("believed_hole_error",),
         "plots": ("plot_run",),
         "run_metrics": ("convergence_summary", "pose_errors", "settling_time_s"),
         "trajectory_io": (

@@ -17,18 +17,27 @@ from typing import Any
 
 import numpy as np
 
+from fvs_rsi.analysis.mount_error import believed_hole_error
 from fvs_rsi.analysis.run_metrics import convergence_summary
 from fvs_rsi.analysis.trajectory_io import Trajectory, camera_steps
-from fvs_rsi.config import Settings, load_settings
+from fvs_rsi.config import RsiConfig, Settings, load_settings
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.logs import LogFormat
-from fvs_rsi.pose import invert, pose_to_matrix
+from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
 from fvs_rsi.service.app import make_service, serve_in_background
 from fvs_rsi.service.events import CycleRecord
 from fvs_rsi.service.runner import Service
 from sim import paper_scenario
 
-__all__ = ["DemoRun", "demo_settings", "emulator_command", "judge", "run_demo", "run_emulator"]
+__all__ = [
+    "DemoRun",
+    "demo_settings",
+    "emulator_command",
+    "judge",
+    "on_loopback",
+    "run_demo",
+    "run_emulator",
+]
 
 
 def demo_settings(
@@ -38,30 +47,41 @@ def demo_settings(
     realtime_priority: int = 0,
 ) -> Settings:
     """The config (``[control]``, ``[target]``, ``[safety]``, ``[vision]`` tuning apply) placed in
-    the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera."""
+    the paper's scenario: loopback, the scenario's mount and hole, the synthetic camera. With
+    ``[vision.synthetic] mount`` set, that is the camera's true mount (the robot starts where
+    that camera sees the paper's start) and the service believes the file's ``[camera.mount]``:
+    a calibration error."""
     base = load_settings(config)
+    true_mount = base.vision.synthetic.mount
+    believed = paper_scenario.CAMERA_MOUNT if true_mount is None else base.camera.mount
+    true_mount = believed if true_mount is None else true_mount
     vision = base.vision.model_copy(
         update={
             "source": "synthetic",
             **({"fusion": fusion} if fusion else {}),
             **({"fps": fps} if fps else {}),
             "synthetic": base.vision.synthetic.model_copy(
-                update={"hole": paper_scenario.hole_pose_config()}
+                update={"hole": paper_scenario.hole_pose_config(), "mount": true_mount}
             ),
         }
     )
     return base.model_copy(
         update={
-            "rsi": base.rsi.model_copy(
-                update={
-                    "host": "127.0.0.1",
-                    "port": 0,
-                    "allowed_robots": ["127.0.0.1"],
-                    "realtime_priority": realtime_priority,
-                }
-            ),
-            "camera": base.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT}),
+            "rsi": on_loopback(base.rsi, realtime_priority),
+            "camera": base.camera.model_copy(update={"mount": believed}),
             "vision": vision,
+        }
+    )
+
+
+def on_loopback(rsi: RsiConfig, realtime_priority: int) -> RsiConfig:
+    """``[rsi]`` for the bundled robot: loopback, any free port, only 127.0.0.1 answered."""
+    return rsi.model_copy(
+        update={
+            "host": "127.0.0.1",
+            "port": 0,
+            "allowed_robots": ["127.0.0.1"],
+            "realtime_priority": realtime_priority,
         }
     )
 
@@ -120,9 +140,11 @@ async def run_demo(
     records: collections.deque[CycleRecord] = collections.deque(maxlen=keep)
     service = make_service(settings, None, True, log_format, records)
     serve_task = await serve_in_background(service)
+    true_mount = (settings.vision.synthetic.mount or settings.camera.mount).matrix()
+    start = paper_scenario.flange_start_mm_deg(true_mount)
     try:
         code, emu = await run_emulator(
-            service, duration_s, out, on_progress, extra_args=emulator_args
+            service, duration_s, out, on_progress, start, extra_args=emulator_args
         )
     finally:
         service.stop()
@@ -175,13 +197,14 @@ async def run_emulator(
 
 def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory]:
     """The run against the simulator's ground truth: the hole where the scene put it, the camera
-    where the robot's reported RIst and the mount put it, every cycle from the first one the
-    servo tracked (the time axis starts there, as the paper's does when its VS starts)."""
+    where the robot's reported RIst and the true mount put it, every cycle from the first one
+    the servo tracked (the time axis starts there, as the paper's does when its VS starts)."""
     records = list(demo.records)
     start = next((i for i, r in enumerate(records) if r.state == "tracking"), len(records))
     records = records[start:]
+    true_mount = settings.vision.synthetic.mount or settings.camera.mount
+    mount = true_mount.matrix()
     t_base_hole = paper_scenario.hole_in_base()
-    mount = paper_scenario.mount_matrix()
     t0 = records[0].t_s if records else 0.0
     times = np.array([r.t_s - t0 for r in records])
     t_cam_holes = []
@@ -196,6 +219,11 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
         traj.t_s, traj.position_error_mm, traj.axis_error_deg, traj.step_mm, traj.step_deg
     )
     emu = demo.emulator_summary
+    believed = settings.camera.mount.matrix()
+    error = invert(believed) @ mount  # believed → true camera
+    # With a wrong mount the servo still brings the camera to the goal (it closes the loop on
+    # the camera's view), but the hole's place in BASE, and so the tool's, is off.
+    hole_error = believed_hole_error(t_cam_holes[-1], believed, mount) if records else (None, None)
     summary.update(
         {
             "cycles": emu.get("cycles"),
@@ -209,6 +237,14 @@ def judge(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], Trajectory
             "fusion": settings.vision.fusion,
             "camera_fps": settings.vision.fps,
             "service": demo.service.totals(),
+            "mount_error_mm": round(float(np.linalg.norm(error[:3, 3])) * 1e3, 3),
+            "mount_error_deg": round(rotation_angle_deg(error[:3, :3]), 3),
+            "hole_in_base_error_mm": _rounded(hole_error[0]),
+            "hole_in_base_error_deg": _rounded(hole_error[1]),
         }
     )
     return summary, traj
+
+
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 3)
