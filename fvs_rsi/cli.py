@@ -20,6 +20,7 @@ COMMANDS: dict[str, str] = {
     "simulate": "simulate",
     "scan": "scan",
     "detect": "detect",
+    "plot": "plot",
 }
 
 

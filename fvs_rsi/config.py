@@ -205,6 +205,23 @@ class ScanConfig(_Model):
         return v
 
 
+class TelemetryConfig(_Model):
+    """[telemetry]: the Foxglove live view and the MCAP recording (fvs_rsi/service/recording.py).
+    Rates are in robot time; the packet path only appends to a buffer, whatever they are."""
+
+    live: bool = False  # serve the Foxglove WebSocket view (fvs-rsi serve --live)
+    live_host: str = "127.0.0.1"
+    live_port: Annotated[int, Field(ge=0, le=65535)] = 8765  # 0 = any free port (tests)
+    pose_rate_hz: Annotated[float, Field(gt=0.0, le=250.0)] = 50.0  # /tf /hole /servo /rsi
+    image_rate_hz: Annotated[float, Field(gt=0.0, le=30.0)] = 10.0  # /depth /detection
+
+    @field_validator("live_host")
+    @classmethod
+    def _live_host_is_ip(cls, v: str) -> str:
+        ipaddress.ip_address(v)
+        return v
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(
         env_prefix="FVS_",
@@ -220,6 +237,7 @@ class Settings(BaseSettings):
     vision: VisionConfig = VisionConfig()
     safety: SafetyConfig = SafetyConfig()
     scan: ScanConfig = ScanConfig()
+    telemetry: TelemetryConfig = TelemetryConfig()
 
     @classmethod
     def settings_customise_sources(

@@ -17,10 +17,9 @@ from pathlib import Path
 import uvloop
 from rich.console import Console
 
-from fvs_rsi.analysis.plots import plot_run
 from fvs_rsi.analysis.trajectory_io import write_trajectory_csv
 from fvs_rsi.commands import CommandError
-from fvs_rsi.control.features import desired_transform
+from fvs_rsi.commands.plot import plot_recording
 from fvs_rsi.service.app import SetupError
 from fvs_rsi.service.bundled import demo_settings, judge, run_demo
 from fvs_rsi.service.runner import Service
@@ -35,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--fps", type=int, choices=(15, 30, 60, 90), help="camera frame rate")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    parser.add_argument(
+        "--live", action="store_true", help="serve the Foxglove live view while it runs"
+    )
     parser.add_argument(
         "--realtime-priority",
         type=int,
@@ -65,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.realtime_priority <= 89:
         raise CommandError("--realtime-priority must be 0..89")
     settings = demo_settings(args.config, args.fusion, args.fps, args.realtime_priority)
+    if args.live:
+        live = settings.telemetry.model_copy(update={"live": True})
+        settings = settings.model_copy(update={"telemetry": live})
+    record = args.out / "run.mcap"
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -80,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
                     args.out,
                     args.log_format,
                     _progress(console, args.duration),
+                    record=record,
                 )
             )
     except SetupError as exc:
@@ -90,13 +97,12 @@ def run(args: argparse.Namespace) -> int:
             f"{args.out / 'emulator.log'}[/red]"
         )
     summary, traj = judge(settings, demo)
-    t_des = desired_transform(settings.target)
     try:
         (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         write_trajectory_csv(args.out / "trajectory.csv", traj)
-        if not args.no_plots:
-            plot_run(args.out, traj, t_des, "demo: KR 120 emulator + synthetic D435")
     except OSError as exc:
         raise CommandError(f"cannot write to {args.out}: {exc.strerror}") from None
+    if not args.no_plots:  # drawn from the recording, as `fvs-rsi plot run.mcap` draws them
+        plot_recording(record, args.out, args.config, "demo: KR 120 emulator + synthetic D435")
     console.print_json(json.dumps(summary))
     return 0 if summary["converged"] and demo.emulator_exit_code == 0 else 1

@@ -15,7 +15,14 @@ from fvs_rsi.service.app import SetupError, make_service
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config file (default: $FVS_CONFIG)")
-    parser.add_argument("--record", type=Path, help="write per-cycle telemetry to this CSV file")
+    parser.add_argument(
+        "--record",
+        type=Path,
+        help="record the run: FILE.mcap (the Foxglove channels) or FILE.csv (one row a cycle)",
+    )
+    parser.add_argument(
+        "--live", action="store_true", help="serve the Foxglove live view ([telemetry] live)"
+    )
     parser.add_argument(
         "--no-vision", action="store_true", help="run without a camera (answers zero corrections)"
     )
@@ -23,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
+    if args.live:
+        live = settings.telemetry.model_copy(update={"live": True})
+        settings = settings.model_copy(update={"telemetry": live})
     try:
         service = make_service(settings, args.record, not args.no_vision, args.log_format)
     except SetupError as exc:

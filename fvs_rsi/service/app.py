@@ -9,21 +9,34 @@ import asyncio
 from pathlib import Path
 
 from fvs_rsi.config import Settings
+from fvs_rsi.control.features import desired_transform
 from fvs_rsi.logs import LogFormat
+from fvs_rsi.pose import pose_to_matrix
 from fvs_rsi.service.events import RecordSink
+from fvs_rsi.service.publisher import SceneSpec, TelemetryPublisher
 from fvs_rsi.service.runner import Service
 from fvs_rsi.vision.worker import VisionWorker
 
-__all__ = ["SetupError", "check_recording", "make_service", "make_vision", "serve_in_background"]
+__all__ = [
+    "SetupError",
+    "check_recording",
+    "make_service",
+    "make_vision",
+    "scene_spec",
+    "serve_in_background",
+]
 
 
 class SetupError(Exception):
     """The service cannot be assembled (a missing recording, a bad telemetry path): one line."""
 
 
-def make_vision(settings: Settings, log_format: LogFormat = "json") -> VisionWorker:
+def make_vision(
+    settings: Settings, log_format: LogFormat = "json", image_rate_hz: float | None = None
+) -> VisionWorker:
     """The camera worker process for ``[vision] source`` (not started yet). The synthetic D435
-    lives in sim (the world outside the service): it is handed in from there."""
+    lives in sim (the world outside the service): it is handed in from there. ``image_rate_hz``:
+    it also hands out subsampled depth frames at this rate (for the telemetry)."""
     factory = None
     if settings.vision.source == "synthetic":
         from sim.synthetic_camera import SyntheticSourceFactory  # only the simulation needs sim
@@ -32,7 +45,11 @@ def make_vision(settings: Settings, log_format: LogFormat = "json") -> VisionWor
     elif settings.vision.source == "playback":
         check_recording(settings.vision.playback_file)
     return VisionWorker(
-        settings.vision, settings.camera.mount, source_factory=factory, log_format=log_format
+        settings.vision,
+        settings.camera.mount,
+        source_factory=factory,
+        log_format=log_format,
+        image_rate_hz=image_rate_hz,
     )
 
 
@@ -56,13 +73,48 @@ def make_service(
     log_format: LogFormat = "json",
     records: RecordSink | None = None,
 ) -> Service:
-    """The Service with its camera worker (``with_vision``) and telemetry; SetupError (one
-    line) when a file it needs cannot be used."""
+    """The Service with its camera worker (``with_vision``) and telemetry: ``record`` *.csv
+    (per-cycle rows) or *.mcap (the Foxglove channels, publisher.py), and the live view if
+    ``[telemetry] live``. SetupError (one line) when a file or port it needs cannot be used:
+    all of it is checked here, before any robot is served."""
+    suffix = record.suffix.lower() if record is not None else None
+    if suffix not in (None, ".csv", ".mcap"):
+        raise SetupError(f"{record}: name the recording *.mcap (Foxglove channels) or *.csv")
+    mcap = record if suffix == ".mcap" else None
+    publisher = None
     try:
-        vision = make_vision(settings, log_format) if with_vision else None
-        return Service(settings, vision=vision, record_path=record, records=records)
+        if mcap is not None or settings.telemetry.live:
+            publisher = TelemetryPublisher(
+                settings.telemetry, scene_spec(settings), mcap, settings.telemetry.live, records
+            )
+        rate = settings.telemetry.image_rate_hz if publisher is not None else None
+        vision = make_vision(settings, log_format, rate) if with_vision else None
+        csv = record if suffix == ".csv" else None
+        return Service(
+            settings, vision=vision, record_path=csv, records=records, publisher=publisher
+        )
     except (OSError, ValueError) as exc:
+        if publisher is not None:
+            publisher.close()
         raise SetupError(str(exc)) from None
+
+
+def scene_spec(settings: Settings) -> SceneSpec:
+    """The cell as the telemetry draws it: mount, goal, the (synthetic scene's) wall and hole;
+    where the hole truly is only when the scene is simulated."""
+    m = settings.camera.mount
+    syn = settings.vision.synthetic
+    h = syn.hole
+    true_hole = None
+    if settings.vision.source == "synthetic":
+        true_hole = pose_to_matrix(h.x, h.y, h.z, h.a, h.b, h.c)
+    return SceneSpec(
+        t_tcp_cam=pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c),
+        t_des=desired_transform(settings.target),
+        wall_size_m=(syn.wall_size_m[0], syn.wall_size_m[1]),
+        hole_radius_m=syn.hole_radius,
+        t_base_hole_true=true_hole,
+    )
 
 
 async def serve_in_background(service: Service) -> asyncio.Task[int]:

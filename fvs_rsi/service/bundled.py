@@ -113,12 +113,14 @@ async def run_demo(
     log_format: LogFormat = "json",
     on_progress: Callable[[Service, float], None] | None = None,
     emulator_args: Sequence[str] = (),
+    record: Path | None = None,
 ) -> DemoRun:
     """Serve the bundled emulator (a subprocess) for ``duration_s`` of robot time, in this
-    process's running event loop, with the synthetic camera in its worker process."""
+    process's running event loop, with the synthetic camera in its worker process; ``record``:
+    also record the run there (*.mcap or *.csv, as ``serve --record``)."""
     keep = int(duration_s / settings.control.cycle_s) + 2000
     records: collections.deque[CycleRecord] = collections.deque(maxlen=keep)
-    service = make_service(settings, None, True, log_format, records)
+    service = make_service(settings, record, True, log_format, records)
     serve_task = await serve_in_background(service)
     try:
         code, emu = await run_emulator(

@@ -250,6 +250,7 @@ class ServiceCore:
                     (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg),
                     fused.age_s,
                     self.supervisor.state.value,
+                    fused.t_cam_hole,
                 )
             )
         event = self._event(EventKind.CYCLE, error_norm, started, missed, decision.stop)

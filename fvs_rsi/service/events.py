@@ -44,6 +44,7 @@ class CycleRecord:
     korr: tuple[float, float, float, float, float, float]
     vision_age_s: float | None
     state: str
+    t_cam_hole: np.ndarray | None = None  # 4x4, m: the fused hole pose this cycle servoed on
 
 
 class RecordSink(Protocol):

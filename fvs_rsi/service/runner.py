@@ -32,6 +32,7 @@ from fvs_rsi.logs import get_logger
 from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.events import RecordSink
+from fvs_rsi.service.publisher import TelemetryPublisher
 from fvs_rsi.service.telemetry import TelemetryWriter
 from fvs_rsi.service.udp import ReplyListener, RsiDatagramProtocol
 
@@ -69,8 +70,9 @@ class Service:
     """``fvs-rsi serve``: construct, then ``await run()``; ``stop()`` asks it to end.
 
     ``record_path``: per-cycle telemetry CSV; ``records``: or keep the CycleRecords in this
-    sink instead (e.g. a bounded deque, for a program judging the run). ``subscribe`` adds a
-    callback ``(now_s, reply)`` run after each answer is sent.
+    sink instead (e.g. a bounded deque, for a program judging the run); ``publisher``: the
+    MCAP recording and live view (publisher.py; it passes the records on to ``records``).
+    ``subscribe`` adds a callback ``(now_s, reply)`` run after each answer is sent.
     """
 
     def __init__(
@@ -79,16 +81,22 @@ class Service:
         vision: Any | None = None,
         record_path: Path | None = None,
         records: RecordSink | None = None,
+        publisher: TelemetryPublisher | None = None,
     ) -> None:
         self.settings = settings
         self.telemetry = TelemetryWriter(record_path) if record_path is not None else None
         if self.telemetry is not None:
             records = self.telemetry.buffer
+        self.publisher = publisher
+        if publisher is not None:  # the MCAP recording / live view: it forwards to ``records``
+            records = publisher.records
         self.core = ServiceCore(settings, records=records)
         self.vision = vision
         self.listeners: list[ReplyListener] = []
         self.protocol: RsiDatagramProtocol | None = None
         self.local_addr: tuple[str, int] | None = None
+        if publisher is not None:
+            self.listeners.append(publisher.on_reply)
         self.ready = asyncio.Event()
         self._stop = asyncio.Event()
         self.gc_watch = GcWatch()
@@ -116,6 +124,14 @@ class Service:
         )
         self.protocol = protocol
         self.local_addr = transport.get_extra_info("sockname")[:2]
+        pump = None
+        if self.publisher is not None:
+            self.publisher.attach(
+                lambda: self.core.session_counters.last_delay,
+                lambda: protocol.answer_times_ns[-1],  # the listener runs right after it
+                self.vision,
+            )
+            pump = asyncio.create_task(self.publisher.run())
         for sig in (signal.SIGINT, signal.SIGTERM):
             with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
                 loop.add_signal_handler(sig, self._stop.set)
@@ -138,10 +154,13 @@ class Service:
                 else 0,
                 realtime_problems=[p for p in (affinity_problem, fifo_problem) if p] or None,
             )
-            return await self._serve(loop, transport)
+            return await self._serve(loop, transport, pump)
 
     async def _serve(
-        self, loop: asyncio.AbstractEventLoop, transport: asyncio.BaseTransport
+        self,
+        loop: asyncio.AbstractEventLoop,
+        transport: asyncio.BaseTransport,
+        pump: asyncio.Task[None] | None = None,
     ) -> int:
         """Serve until stopped, then let the robot go and close everything, in that order."""
         self.ready.set()
@@ -160,6 +179,11 @@ class Service:
                 await loop.run_in_executor(None, self.vision.stop)
             if self.telemetry is not None:
                 self.telemetry.close()
+            if pump is not None and self.publisher is not None:
+                pump.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await pump
+                self.publisher.close()
         log.info("stopped", **self.totals())
         return 0
 
@@ -251,6 +275,7 @@ class Service:
             "answer_us": {"p50": p50, "p99": p99, "p999": p999, "max": pmax},
             "gc_collections": self.gc_watch.collections,
             "gc_max_pause_us": round(self.gc_watch.max_pause_us, 1),
+            "telemetry": self.publisher.totals() if self.publisher is not None else None,
         }
 
 

@@ -37,6 +37,7 @@ import numpy as np
 from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.logs import LogFormat, configure_logging, get_logger
 from fvs_rsi.pose import interpolate, pose_to_matrix
+from fvs_rsi.vision.depth_tap import DepthTap
 from fvs_rsi.vision.detector import detect_hole
 from fvs_rsi.vision.frames import CameraPose, FrameSource
 from fvs_rsi.vision.handoff import Handoff
@@ -85,11 +86,13 @@ class VisionWorker:
         source_factory: SourceFactory | None = None,
         log_format: LogFormat = "json",
         log_level: str = "info",
+        image_rate_hz: float | None = None,
     ) -> None:
         """``source_factory`` builds the frame source inside the worker (it must pickle). For
         "realsense" and "playback" it defaults to the camera or the file of ``vision``; the
         synthetic camera lives in ``sim`` and is passed in by the composition root:
-        ``sim.synthetic_camera.SyntheticSourceFactory(vision)``."""
+        ``sim.synthetic_camera.SyntheticSourceFactory(vision)``. ``image_rate_hz``: also hand
+        a subsampled copy of the depth frames out at this rate (``depth_tap``; telemetry)."""
         if source_factory is None:
             if vision.source == "realsense":
                 source_factory = RealSenseFactory(vision)
@@ -107,6 +110,7 @@ class VisionWorker:
         self._ctx = mp.get_context("spawn")
         self._handoff = Handoff(self._ctx.RawArray("B", Handoff.size()))
         self._stop_event = self._ctx.Event()
+        self.depth_tap = DepthTap(image_rate_hz) if image_rate_hz else None
         self._proc: Any = None
         self._last_version = 0
         self._last_seq = 0
@@ -125,6 +129,7 @@ class VisionWorker:
                 self.t_tcp_cam,
                 self.vision.min_quality,
                 self._log,
+                self.depth_tap,
             ),
             name="fvs-vision",
             daemon=True,
@@ -181,6 +186,10 @@ class VisionWorker:
     def publish_tcp_pose(self, time_s: float, t_base_tcp: np.ndarray) -> None:
         self._handoff.publish_tcp_pose(time_s, t_base_tcp)
 
+    def peek(self) -> HoleObservation | None:
+        """The newest observation, whether or not ``poll`` returned it (for telemetry)."""
+        return self._handoff.latest_observation()
+
 
 def pose_at(samples: list[tuple[float, np.ndarray]], time_s: float) -> np.ndarray | None:
     """T_base_tcp at ``time_s`` from time-sorted samples: interpolated between the two around it,
@@ -203,11 +212,12 @@ def _worker_main(
     t_tcp_cam: np.ndarray,
     min_quality: float,
     log: tuple[LogFormat, str],
+    tap: DepthTap | None = None,
 ) -> None:
     configure_logging(*log)
     logger = get_logger("fvs_rsi.vision.worker")
     try:
-        _run(handoff, stop_event, factory, t_tcp_cam, min_quality, logger)
+        _run(handoff, stop_event, factory, t_tcp_cam, min_quality, logger, tap)
     except Exception as exc:  # whatever it was: report it, then die
         text = f"{type(exc).__name__}: {exc}"
         handoff.beat(time.monotonic(), text)
@@ -222,6 +232,7 @@ def _run(
     t_tcp_cam: np.ndarray,
     min_quality: float,
     logger: Any,
+    tap: DepthTap | None = None,
 ) -> None:
     source = factory()
     source.start()
@@ -266,6 +277,8 @@ def _run(
                 previous=prior,
             )  # fmt: skip
             detect_s.append(time.perf_counter() - t0)
+            if tap is not None:
+                tap.offer(frame, det.t_cam_hole if det.found else None, det.radius_m)
             seq += 1
             handoff.publish_observation(
                 HoleObservation(
