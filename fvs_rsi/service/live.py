@@ -1,7 +1,9 @@
 """The Foxglove WebSocket view (``fvs-rsi serve --live``): Foxglove or Lichtblick connect to
-ws://live_host:live_port (subprotocol foxglove.websocket.v1) and see the same channels as the
-recording. The SDK's server runs on its own threads (Rust, no GIL held while sending); the
-service only logs into the shared context from its telemetry pump."""
+ws://live_host:live_port and see the same channels as the recording. The SDK's server speaks the
+Foxglove WebSocket protocol under its current name, subprotocol ``foxglove.sdk.v1`` (the same
+protocol as ``foxglove.websocket.v1``; a viewer that offers only the old name is refused).
+The server runs on its own threads (Rust, no GIL held while sending); the service only logs
+into the shared context from its telemetry pump."""
 
 from __future__ import annotations
 

@@ -108,7 +108,7 @@ class TelemetryPublisher:
             if live:
                 self._server = start_live_view(config.live_host, config.live_port, ctx)
                 url = f"ws://{config.live_host}:{self._server.port}"
-                log.info("live view", url=url, subprotocol="foxglove.websocket.v1")
+                log.info("live view", url=url, subprotocol="foxglove.sdk.v1")
         except OSError:
             self._close_recording()
             raise

@@ -1,0 +1,130 @@
+"""The demo's run.mcap read back with the mcap reader: every channel with its schema, at the
+configured rates, in time order, and the transforms the same as the trajectory.csv of the
+same run. One real demo (emulator + synthetic camera), shared by the tests of this module."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fvs_rsi.analysis.mcap_read import read_recording, trajectory_from_recording
+from fvs_rsi.analysis.trajectory_io import read_trajectory_csv
+from fvs_rsi.config import TelemetryConfig, load_settings
+from fvs_rsi.control.features import desired_transform
+
+SCHEMAS = {
+    "/tf": "foxglove.FrameTransforms",
+    "/hole": "foxglove.PoseInFrame",
+    "/depth": "foxglove.RawImage",
+    "/depth/calibration": "foxglove.CameraCalibration",
+    "/detection": "foxglove.ImageAnnotations",
+    "/scene": "foxglove.SceneUpdate",
+    "/servo": "fvs_rsi.Servo",
+    "/rsi": "fvs_rsi.Rsi",
+}
+RATES = TelemetryConfig()
+RATE_HZ = {
+    "/tf": RATES.pose_rate_hz,
+    "/hole": RATES.pose_rate_hz,
+    "/servo": RATES.pose_rate_hz,
+    "/rsi": RATES.pose_rate_hz,
+    "/depth": RATES.image_rate_hz,
+    "/depth/calibration": RATES.image_rate_hz,
+    "/detection": RATES.image_rate_hz,
+    "/scene": 1.0,
+}
+FRAMES = {"tcp", "camera", "hole_measured", "hole_fused", "camera_goal", "hole_true"}
+
+
+@pytest.fixture(scope="module")
+def demo_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("demo")
+    proc = subprocess.run(
+        [sys.executable, "-m", "fvs_rsi", "demo", "--out", str(out), "--duration", "8"],
+        capture_output=True,
+        timeout=240,
+    )
+    assert (out / "run.mcap").is_file(), proc.stderr.decode()[-2000:]
+    return out
+
+
+def test_every_channel_is_recorded_with_its_schema_at_its_rate_in_time_order(
+    demo_dir: Path,
+) -> None:
+    rec = read_recording(demo_dir / "run.mcap")
+    assert {t: c.schema for t, c in rec.channels.items()} == SCHEMAS
+    # An image can only be sent if the camera delivered it: on a starved machine the synthetic
+    # camera renders fewer than image_rate_hz frames a second, and that is the image channels'
+    # expected rate then (the camera's own rate is in the run's summary).
+    summary = json.loads((demo_dir / "summary.json").read_text())
+    camera_hz = summary["service"]["vision_frames"] / (summary["cycles"] * 0.004)
+    expected = dict(RATE_HZ)
+    for topic in ("/depth", "/depth/calibration", "/detection"):
+        expected[topic] = min(RATE_HZ[topic], camera_hz)
+    for topic, channel in rec.channels.items():
+        times = np.array(channel.log_times_ns, dtype=np.int64)
+        assert np.all(np.diff(times) > 0), f"{topic}: log times not increasing"
+        rate_hz = (len(times) - 1) / ((times[-1] - times[0]) * 1e-9)
+        assert abs(rate_hz / expected[topic] - 1.0) <= 0.10, f"{topic}: {rate_hz:.2f} Hz"
+    assert set(rec.tf[-1][1]) == FRAMES
+    assert rec.channels["/servo"].encoding == "json"
+
+
+def test_the_transforms_are_the_trajectory_csv_of_the_same_run(demo_dir: Path) -> None:
+    """Each recorded /tf, turned into T_cam_hole, is the trajectory.csv row of its cycle: the
+    same pose to the CSV's 10 digits, at one constant time offset (the CSV's zero)."""
+    t_des = desired_transform(load_settings(None).target)
+    from_mcap = trajectory_from_recording(read_recording(demo_dir / "run.mcap"), t_des)
+    csv = read_trajectory_csv(demo_dir / "trajectory.csv")
+    assert len(from_mcap.t_s) > 100
+    # The first recorded cycle is the CSV row with its pose (the camera moves: one row only).
+    gap = np.abs(csv.hole_pose - from_mcap.hole_pose[0]).max(axis=1)
+    first = int(np.argmin(gap))
+    assert gap[first] < 1e-6
+    offset_s = csv.t_s[first] - from_mcap.t_s[0]
+    rows = [int(np.argmin(np.abs(csv.t_s - (t + offset_s)))) for t in from_mcap.t_s]
+    assert np.abs(csv.t_s[rows] - (from_mcap.t_s + offset_s)).max() < 1e-6
+    np.testing.assert_allclose(from_mcap.hole_pose[:, :3], csv.hole_pose[rows, :3], atol=1e-8)
+    np.testing.assert_allclose(from_mcap.hole_pose[:, 3:], csv.hole_pose[rows, 3:], atol=1e-6)
+    np.testing.assert_allclose(from_mcap.error_m, csv.error_m[rows], atol=1e-9, equal_nan=True)
+
+
+def test_the_demo_plots_come_from_the_recording_and_plot_draws_them_again(
+    demo_dir: Path, tmp_path: Path
+) -> None:
+    for name in ("errors.png", "translations.png", "rotations.png", "convergence.png"):
+        assert (demo_dir / name).stat().st_size > 10_000
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fvs_rsi",
+            "plot",
+            str(demo_dir / "run.mcap"),
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr.decode()
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "convergence.png", "errors.png", "rotations.png", "translations.png",
+    ]  # fmt: skip
+
+
+def test_plot_refuses_a_file_that_is_not_a_recording(tmp_path: Path) -> None:
+    bad = tmp_path / "run.mcap"
+    bad.write_bytes(b"not an mcap file at all")
+    proc = subprocess.run(
+        [sys.executable, "-m", "fvs_rsi", "plot", str(bad), "--out", str(tmp_path)],
+        capture_output=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2
+    err = proc.stderr.decode().strip()
+    assert err.startswith("fvs-rsi plot:") and str(bad) in err and "Traceback" not in err
+    assert len(err.splitlines()) == 1
