@@ -80,11 +80,14 @@ def test_the_transforms_are_the_trajectory_csv_of_the_same_run(demo_dir: Path) -
     from_mcap = trajectory_from_recording(read_recording(demo_dir / "run.mcap"), t_des)
     csv = read_trajectory_csv(demo_dir / "trajectory.csv")
     assert len(from_mcap.t_s) > 100
-    # The first recorded cycle is the CSV row with its pose (the camera moves: one row only).
-    gap = np.abs(csv.hole_pose - from_mcap.hole_pose[0]).max(axis=1)
-    first = int(np.argmin(gap))
-    assert gap[first] < 1e-6
-    offset_s = csv.t_s[first] - from_mcap.t_s[0]
+    # A recorded cycle halfway, where the camera moves (~0.1 mm a cycle), is the one CSV row
+    # with its pose; that fixes the offset between the two time axes.
+    mid = len(from_mcap.t_s) // 2
+    assert from_mcap.step_mm[mid] > 0.01
+    gap = np.abs(csv.hole_pose[:, :3] - from_mcap.hole_pose[mid, :3]).max(axis=1)
+    row = int(np.argmin(gap))
+    assert gap[row] < 1e-8 and np.sort(gap)[1] > 1e-6
+    offset_s = csv.t_s[row] - from_mcap.t_s[mid]
     rows = [int(np.argmin(np.abs(csv.t_s - (t + offset_s)))) for t in from_mcap.t_s]
     assert np.abs(csv.t_s[rows] - (from_mcap.t_s + offset_s)).max() < 1e-6
     np.testing.assert_allclose(from_mcap.hole_pose[:, :3], csv.hole_pose[rows, :3], atol=1e-8)
