@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import multiprocessing as mp
 import statistics
 import sys
 import tempfile
@@ -31,22 +32,25 @@ from fvs_rsi.service.bundled import demo_settings, run_demo
 from fvs_rsi.service.runner import Service
 
 
-async def _viewer(service: Service, received: list[int]) -> None:
-    """A viewer subscribed to every channel, reading everything it is sent (counted)."""
-    while service.publisher is None or not service.ready.is_set():
-        await asyncio.sleep(0.05)
-    url = f"ws://127.0.0.1:{service.publisher.live_port}"
-    async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"]) as ws:  # type: ignore[list-item]
-        subscribed = False
-        async for msg in ws:
-            if isinstance(msg, bytes):
-                received[0] += 1
-            elif not subscribed:
-                m = json.loads(msg)
-                if m["op"] == "advertise" and len(m["channels"]) == 8:
-                    subs = [{"id": c["id"], "channelId": c["id"]} for c in m["channels"]]
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-                    subscribed = True
+def _viewer_process(port: int, received: Any) -> None:
+    """A viewer in its own process (as Foxglove would be), subscribed to every channel,
+    reading everything it is sent; the count goes into ``received``."""
+
+    async def view() -> None:
+        url = f"ws://127.0.0.1:{port}"
+        async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"]) as ws:  # type: ignore[list-item]
+            subscribed = False
+            async for msg in ws:
+                if isinstance(msg, bytes):
+                    received.value += 1
+                elif not subscribed:
+                    m = json.loads(msg)
+                    if m["op"] == "advertise" and len(m["channels"]) == 8:
+                        subs = [{"id": c["id"], "channelId": c["id"]} for c in m["channels"]]
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                        subscribed = True
+
+    asyncio.run(view())
 
 
 async def _run(seconds: float, out: Path, priority: int, telemetry: bool) -> dict[str, Any]:
@@ -57,21 +61,25 @@ async def _run(seconds: float, out: Path, priority: int, telemetry: bool) -> dic
         record = out / "run.mcap"
         live = settings.telemetry.model_copy(update={"live": True, "live_port": 0})
         settings = settings.model_copy(update={"telemetry": live})
-    received = [0]
+    ctx = mp.get_context("spawn")
+    received = ctx.Value("q", 0, lock=False)
 
     def progress(service: Service, _elapsed_s: float) -> None:
         nonlocal viewer
-        if telemetry and viewer is None:
-            viewer = asyncio.create_task(_viewer(service, received))
+        if telemetry and viewer is None and service.publisher is not None:
+            port = service.publisher.live_port
+            viewer = ctx.Process(target=_viewer_process, args=(port, received), daemon=True)
+            viewer.start()
 
     demo = await run_demo(settings, seconds, out, on_progress=progress, record=record)
     if viewer is not None:
-        viewer.cancel()
+        viewer.terminate()
+        viewer.join()
     emu = dict(demo.emulator_summary)
     totals = demo.service.totals()
     emu["service_answer_us"] = totals["answer_us"]
     emu["telemetry"] = totals["telemetry"]
-    emu["viewer_messages"] = received[0]
+    emu["viewer_messages"] = received.value
     return emu
 
 
@@ -85,7 +93,8 @@ def _row(name: str, emu: dict[str, Any]) -> str:
     t = emu.get("telemetry")
     if t:
         text += (
-            f"  pump max {t['pump_max_ms']:.2f} ms  messages {t['messages']}"
+            f"  pump ms p50 {t['pump_ms_p50']:.2f} p99 {t['pump_ms_p99']:.2f} max "
+            f"{t['pump_ms_max']:.2f}  messages {t['messages']}"
             f"  viewer got {emu['viewer_messages']}"
         )
     return text

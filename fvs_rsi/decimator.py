@@ -3,8 +3,9 @@
 Kept samples follow a fixed grid ``t0 + k / rate``: a sample is kept when it is the one nearest
 the next grid time, i.e. when it reaches that time less half the last sample interval. So a
 30 fps camera thinned to 10 Hz keeps every third frame even when arrival jitter puts one a
-little early, and a 250 Hz cycle thinned to 50 Hz keeps every fifth. After a gap longer than a period (the robot paused, a camera stalled) the
-grid restarts at the next sample instead of emitting a burst to catch up.
+little early, and a 250 Hz cycle thinned to 50 Hz keeps every fifth. After a gap longer than a
+period (the robot paused, a camera stalled) the grid restarts at the next sample instead of
+emitting a burst to catch up.
 """
 
 from __future__ import annotations

@@ -39,8 +39,9 @@ class ChannelInfo:
 @dataclass
 class Recording:
     channels: dict[str, ChannelInfo] = field(default_factory=dict)
-    # per /tf message: its log time and {child frame: (parent frame, T_parent_child 4x4, m)}
-    tf: list[tuple[int, dict[str, tuple[str, np.ndarray]]]] = field(default_factory=list)
+    # per /tf message: its log time and {child frame: (parent frame, T_parent_child 4x4 in m,
+    # the transform's own timestamp ns: a camera frame's capture time for hole_measured)}
+    tf: list[tuple[int, dict[str, tuple[str, np.ndarray, int]]]] = field(default_factory=list)
     servo: dict[int, dict[str, Any]] = field(default_factory=dict)  # log time ns → values
     rsi: list[tuple[int, dict[str, Any]]] = field(default_factory=list)
 
@@ -89,7 +90,8 @@ def _take(rec: Recording, topic: str, t_ns: int, decoded: Any) -> None:
         for tf in decoded.transforms:
             q, p = tf.rotation, tf.translation
             t = make_transform(quaternion_to_matrix(q.x, q.y, q.z, q.w), (p.x, p.y, p.z))
-            frames[tf.child_frame_id] = (tf.parent_frame_id, t)
+            stamp_ns = tf.timestamp.seconds * 1_000_000_000 + tf.timestamp.nanos
+            frames[tf.child_frame_id] = (tf.parent_frame_id, t, stamp_ns)
         rec.tf.append((t_ns, frames))
     elif topic == "/servo":
         rec.servo[t_ns] = decoded

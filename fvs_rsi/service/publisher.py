@@ -2,11 +2,14 @@
 
 On the packet path: the core appends its CycleRecord to ``records`` and the protocol's listener
 appends (time, answer ns, robot missed) to ``answers`` — two stores into preallocated rings
-(record_ring.py). Everything else happens in ``pump``, an event-loop task that wakes every
-1/pose_rate_hz between packets: it takes what collected, keeps one cycle per 1/pose_rate_hz
-(Decimator), builds the Foxglove messages and logs them into one Context, from which the SDK
-writes the MCAP file and feeds the WebSocket view. The depth image comes from the camera
-worker's DepthTap at image_rate_hz. The scene (wall, hole, frustum, goal) is sent once a second.
+(record_ring.py). Everything else happens in ``pump``, on the event loop between packets: once
+per 1/pose_rate_hz the listener schedules it (``call_soon``) right after an answer went out, so
+it runs in the ~3.5 ms before the next packet instead of at a moment that may delay one (a
+fallback task pumps when no robot is talking). The pump takes what collected, keeps one cycle
+per 1/pose_rate_hz (Decimator), builds the Foxglove messages and logs them into one Context,
+from which the SDK writes the MCAP file and feeds the WebSocket view. The depth image comes
+from the camera worker's DepthTap at image_rate_hz. The scene (wall, hole, frustum, goal) is
+sent once a second.
 
 A failed write (disk full) ends the recording with one warning; the service serves on.
 """
@@ -17,6 +20,7 @@ import asyncio
 import contextlib
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -121,9 +125,13 @@ class TelemetryPublisher:
         self._last_scene_s = -math.inf
         self._window: list[tuple[float, int, bool]] = []
         self.messages = 0
-        self.pump_max_ms = 0.0
+        self.pump_ms: deque[float] = deque(maxlen=100_000)  # each pump's duration (~30 min)
         self.recording_failure: str | None = None
         self._alive = True
+        self._period_s = 1.0 / config.pose_rate_hz
+        self._next_pump_s = -math.inf
+        self._last_pump_s = -math.inf
+        self._loop: asyncio.AbstractEventLoop | None = None
 
     @property
     def live_port(self) -> int | None:
@@ -138,20 +146,26 @@ class TelemetryPublisher:
     ) -> None:
         self._core_delay = robot_delay
         self._answer_ns = last_answer_ns
+        self._loop = asyncio.get_running_loop()
         if vision is not None:
             self._tap = getattr(vision, "depth_tap", None)
             self._peek = vision.peek
 
     def on_reply(self, now_s: float, reply: Reply) -> None:
-        """The protocol's listener, on the packet path: one tuple into the ring."""
+        """The protocol's listener, on the packet path: one tuple into the ring and, once a
+        pump period, the pump put on the loop to run right after this answer."""
         self.answers.append((now_s, self._answer_ns(), reply.event.robot_missed))
+        if now_s >= self._next_pump_s and self._loop is not None:
+            self._next_pump_s = now_s + self._period_s
+            self._loop.call_soon(self._safe_pump)
 
     # -- the pump (event loop, between packets) ---------------------------------------------
     async def run(self) -> None:
-        period_s = 1.0 / self.config.pose_rate_hz
+        """The fallback: pump when no answer has scheduled it for two periods (no robot)."""
         while self._alive:
-            await asyncio.sleep(period_s)
-            self._safe_pump()
+            await asyncio.sleep(self._period_s)
+            if time.monotonic() - self._last_pump_s > 2.0 * self._period_s:
+                self._safe_pump()
 
     def _safe_pump(self) -> None:
         if not self._alive:
@@ -166,6 +180,7 @@ class TelemetryPublisher:
 
     def pump(self, now_s: float) -> None:
         t0 = time.perf_counter()
+        self._last_pump_s = now_s
         records = self.records.take()
         answers = self.answers.take()
         if self._forward is not None:
@@ -189,7 +204,7 @@ class TelemetryPublisher:
                 log_time=self._ns(now_s),
             )
         self._check_recording()
-        self.pump_max_ms = max(self.pump_max_ms, (time.perf_counter() - t0) * 1e3)
+        self.pump_ms.append((time.perf_counter() - t0) * 1e3)
 
     def _ns(self, t_s: float) -> int:
         return round((t_s + self._wall_offset_s) * 1e9)
@@ -292,7 +307,11 @@ class TelemetryPublisher:
     def totals(self) -> dict[str, Any]:
         return {
             "messages": self.messages,
-            "pump_max_ms": round(self.pump_max_ms, 3),
+            **{
+                f"pump_ms_{name}": round(float(np.percentile(self.pump_ms, q)), 3)
+                for name, q in (("p50", 50), ("p99", 99), ("max", 100))
+                if self.pump_ms
+            },
             "dropped": self.records.dropped,
             "recording_failure": self.recording_failure,
         }

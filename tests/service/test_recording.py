@@ -2,7 +2,6 @@
 configured rates, in time order, and the transforms the same as the trajectory.csv of the
 same run. One real demo (emulator + synthetic camera), shared by the tests of this module."""
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +13,7 @@ from fvs_rsi.analysis.mcap_read import read_recording, trajectory_from_recording
 from fvs_rsi.analysis.trajectory_io import read_trajectory_csv
 from fvs_rsi.config import TelemetryConfig, load_settings
 from fvs_rsi.control.features import desired_transform
+from fvs_rsi.decimator import Decimator
 
 SCHEMAS = {
     "/tf": "foxglove.FrameTransforms",
@@ -36,6 +36,7 @@ RATE_HZ = {
     "/detection": RATES.image_rate_hz,
     "/scene": 1.0,
 }
+IMAGES = ("/depth", "/depth/calibration", "/detection")
 FRAMES = {"tcp", "camera", "hole_measured", "hole_fused", "camera_goal", "hole_true"}
 
 
@@ -43,7 +44,7 @@ FRAMES = {"tcp", "camera", "hole_measured", "hole_fused", "camera_goal", "hole_t
 def demo_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("demo")
     proc = subprocess.run(
-        [sys.executable, "-m", "fvs_rsi", "demo", "--out", str(out), "--duration", "8"],
+        [sys.executable, "-m", "fvs_rsi", "demo", "--out", str(out), "--duration", "12"],
         capture_output=True,
         timeout=240,
     )
@@ -56,20 +57,29 @@ def test_every_channel_is_recorded_with_its_schema_at_its_rate_in_time_order(
 ) -> None:
     rec = read_recording(demo_dir / "run.mcap")
     assert {t: c.schema for t, c in rec.channels.items()} == SCHEMAS
-    # An image can only be sent if the camera delivered it: on a starved machine the synthetic
-    # camera renders fewer than image_rate_hz frames a second, and that is the image channels'
-    # expected rate then (the camera's own rate is in the run's summary).
-    summary = json.loads((demo_dir / "summary.json").read_text())
-    camera_hz = summary["service"]["vision_frames"] / (summary["cycles"] * 0.004)
-    expected = dict(RATE_HZ)
-    for topic in ("/depth", "/depth/calibration", "/detection"):
-        expected[topic] = min(RATE_HZ[topic], camera_hz)
+    expected = {t: RATE_HZ[t] for t in RATE_HZ if t not in IMAGES}
     for topic, channel in rec.channels.items():
         times = np.array(channel.log_times_ns, dtype=np.int64)
         assert np.all(np.diff(times) > 0), f"{topic}: log times not increasing"
-        rate_hz = (len(times) - 1) / ((times[-1] - times[0]) * 1e-9)
-        assert abs(rate_hz / expected[topic] - 1.0) <= 0.10, f"{topic}: {rate_hz:.2f} Hz"
+        if topic in expected:
+            rate_hz = (len(times) - 1) / ((times[-1] - times[0]) * 1e-9)
+            assert abs(rate_hz / expected[topic] - 1.0) <= 0.10, f"{topic}: {rate_hz:.2f} Hz"
     assert set(rec.tf[-1][1]) == FRAMES
+    # An image can only be sent if the camera delivered it: on a starved machine the synthetic
+    # camera renders fewer than image_rate_hz frames a second. The frames it delivered are at
+    # least those whose capture times show as camera→hole_measured in /tf (sampled at 50 Hz; a
+    # late pump may miss one); thinned to image_rate_hz, that many images at least must be
+    # there, and never more than image_rate_hz allows.
+    captures_s = sorted({f["hole_measured"][2] * 1e-9 for _, f in rec.tf if "hole_measured" in f})
+    thin = Decimator(RATES.image_rate_hz)
+    due = sum(thin.due(t) for t in captures_s)
+    assert due > 10, "the camera delivered (almost) nothing: is the machine starved?"
+    image_times = [rec.channels[topic].log_times_ns for topic in IMAGES]
+    assert image_times[0] == image_times[1] == image_times[2]  # image, calibration, rim
+    times = np.array(image_times[0])
+    assert len(times) >= 0.9 * due, f"{len(times)} images for {due} camera frames due"
+    rate_hz = (len(times) - 1) / ((times[-1] - times[0]) * 1e-9)
+    assert rate_hz <= 1.1 * RATES.image_rate_hz, f"images at {rate_hz:.2f} Hz"
     assert rec.channels["/servo"].encoding == "json"
 
 
