@@ -19,7 +19,6 @@ import asyncio
 import json
 import multiprocessing as mp
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -145,4 +144,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -70,8 +70,8 @@ def read_recording(path: Path, topics: Iterable[str] = ("/tf", "/servo", "/rsi")
         raise ValueError(f"{path}: {exc.strerror or exc}") from None
     except (McapError, ValueError, KeyError, EOFError) as exc:
         raise ValueError(f"{path}: not a readable MCAP recording ({exc})") from None
-    for topic, (schema, encoding) in kinds.items():
-        rec.channels[topic] = ChannelInfo(schema, encoding, times[topic])
+    for topic, (schema_name, encoding) in kinds.items():
+        rec.channels[topic] = ChannelInfo(schema_name, encoding, times[topic])
     return rec
 
 

@@ -246,14 +246,25 @@ def scene(
         color=_HOLE,
     )
 
-    def entity(frame: str, name: str, **shapes: list) -> SceneEntity:
-        return SceneEntity(timestamp=ts, frame_id=frame, id=name, frame_locked=True, **shapes)
-
+    cone = _frustum_lines(k, _FRUSTUM_DEPTH_M, _CAMERA)
+    goal_cone = _frustum_lines(k, _FRUSTUM_DEPTH_M, _GOAL)
     return SceneUpdate(
         entities=[
-            entity("hole_fused", "wall", cubes=[wall]),
-            entity("hole_fused", "hole", cylinders=[hole]),
-            entity("camera", "frustum", lines=[_frustum_lines(k, _FRUSTUM_DEPTH_M, _CAMERA)]),
-            entity("camera_goal", "goal", lines=[_frustum_lines(k, _FRUSTUM_DEPTH_M, _GOAL)]),
+            SceneEntity(
+                frame_id="hole_fused", id="wall", cubes=[wall], timestamp=ts, frame_locked=True
+            ),
+            SceneEntity(
+                frame_id="hole_fused", id="hole", cylinders=[hole], timestamp=ts, frame_locked=True
+            ),
+            SceneEntity(
+                frame_id="camera", id="frustum", lines=[cone], timestamp=ts, frame_locked=True
+            ),
+            SceneEntity(
+                frame_id="camera_goal",
+                id="goal",
+                lines=[goal_cone],
+                timestamp=ts,
+                frame_locked=True,
+            ),
         ]
     )

@@ -39,7 +39,7 @@ class McapFile(io.RawIOBase):
     def seekable(self) -> bool:
         return True
 
-    def write(self, data: bytes) -> int:  # type: ignore[override]
+    def write(self, data: bytes | bytearray) -> int:  # type: ignore[override]
         if self.failure is not None:
             raise OSError(self.failure)
         try:

@@ -15,7 +15,7 @@ import math
 import multiprocessing as mp
 import struct
 from dataclasses import dataclass
-from multiprocessing.sharedctypes import SynchronizedBase
+from typing import Any
 
 import numpy as np
 
@@ -47,9 +47,12 @@ class TappedDepth:
 class DepthTap:
     """One per VisionWorker; it pickles into the spawned worker with its shared block."""
 
-    def __init__(self, rate_hz: float, shared: SynchronizedBase | None = None) -> None:
+    def __init__(self, rate_hz: float, shared: Any = None) -> None:
+        """``shared``: the block of another DepthTap (unpickling); None: a new one."""
         self.rate_hz = rate_hz
-        self.shared = shared if shared is not None else mp.get_context("spawn").RawArray("B", _SIZE)
+        self.shared: Any = (
+            shared if shared is not None else mp.get_context("spawn").RawArray("B", _SIZE)
+        )
         self._buf = memoryview(self.shared).cast("B")
         self._decimator = Decimator(rate_hz)
         self._seq = 0
@@ -58,7 +61,7 @@ class DepthTap:
         return {"rate_hz": self.rate_hz, "shared": self.shared}
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(state["rate_hz"], state["shared"])
+        DepthTap.__init__(self, state["rate_hz"], state["shared"])
 
     # -- the worker's side ----------------------------------------------------------------------
     def offer(
