@@ -85,7 +85,7 @@ def make_service(
     try:
         if mcap is not None or settings.telemetry.live:
             publisher = TelemetryPublisher(
-                settings.telemetry, scene_spec(settings), mcap, settings.telemetry.live, records
+                settings.telemetry, scene_spec(settings), mcap, settings.telemetry.live
             )
         rate = settings.telemetry.image_rate_hz if publisher is not None else None
         vision = make_vision(settings, log_format, rate) if with_vision else None

@@ -79,13 +79,12 @@ class TelemetryPublisher:
         spec: SceneSpec,
         record_path: Path | None = None,
         live: bool = False,
-        forward: RecordSink | None = None,
     ) -> None:
         self.config = config
         self.spec = spec
         self.records: RecordRing[CycleRecord] = RecordRing(RING_SLOTS)
         self.answers: RecordRing[tuple[float, int, bool]] = RecordRing(RING_SLOTS)
-        self._forward = forward
+        self.forward: RecordSink | None = None  # where the records go on (the CSV, a judge)
         self.context = foxglove.Context()
         ctx = self.context
         self._tf = FrameTransformsChannel("/tf", context=ctx)
@@ -183,9 +182,9 @@ class TelemetryPublisher:
         self._last_pump_s = now_s
         records = self.records.take()
         answers = self.answers.take()
-        if self._forward is not None:
+        if self.forward is not None:
             for r in records:
-                self._forward.append(r)
+                self.forward.append(r)
         k = 0
         for r in records:
             while k < len(answers) and answers[k][0] <= r.t_s:

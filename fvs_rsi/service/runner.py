@@ -89,6 +89,7 @@ class Service:
             records = self.telemetry.buffer
         self.publisher = publisher
         if publisher is not None:  # the MCAP recording / live view: it forwards to ``records``
+            publisher.forward = records
             records = publisher.records
         self.core = ServiceCore(settings, records=records)
         self.vision = vision
@@ -177,13 +178,13 @@ class Service:
             gc.unfreeze()
             if self.vision is not None:
                 await loop.run_in_executor(None, self.vision.stop)
-            if self.telemetry is not None:
-                self.telemetry.close()
             if pump is not None and self.publisher is not None:
                 pump.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
                     await pump
-                self.publisher.close()
+                self.publisher.close()  # its last records go on to the CSV: close that after
+            if self.telemetry is not None:
+                self.telemetry.close()
         log.info("stopped", **self.totals())
         return 0
 

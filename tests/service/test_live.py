@@ -43,13 +43,16 @@ async def _robot(port: int, stop: asyncio.Event) -> None:
 
 
 @pytest.mark.asyncio(loop_scope="function")
-async def test_a_viewer_gets_server_info_the_channels_and_a_subscribed_channel() -> None:
+async def test_a_viewer_gets_server_info_the_channels_and_a_subscribed_channel(
+    tmp_path: Path,
+) -> None:
     settings = Settings(
         rsi=RsiConfig(host="127.0.0.1", port=0),
         safety=SafetyConfig(stop_cycles=2),
         telemetry=TelemetryConfig(live=True, live_port=0),
     )
-    service = make_service(settings, None, with_vision=False)
+    csv = tmp_path / "run.csv"  # the per-cycle CSV still written alongside the live view
+    service = make_service(settings, csv, with_vision=False)
     serving = await serve_in_background(service)
     stop = asyncio.Event()
     assert service.local_addr is not None and service.publisher is not None
@@ -81,11 +84,16 @@ async def test_a_viewer_gets_server_info_the_channels_and_a_subscribed_channel()
             body = json.loads(frame[13:])
             assert body["ipoc"] >= 1000 and body["packets"] >= 1
             assert abs(log_time_ns * 1e-9 - time.time()) < 5.0
+        async with asyncio.timeout(10):
+            while service.core.counters.cycles < 100:
+                await asyncio.sleep(0.01)
     finally:
         stop.set()
         await robot
         service.stop()
         assert await serving == 0
+    rows = csv.read_text().splitlines()
+    assert rows[0].startswith("t_s,ipoc,") and len(rows) - 1 == service.core.counters.cycles >= 100
 
 
 def test_a_live_port_in_use_is_refused_with_one_line_and_exit_2(tmp_path: Path) -> None:
