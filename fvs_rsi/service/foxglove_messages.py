@@ -61,45 +61,41 @@ __all__ = [
     "scene",
     "timestamp",
     "transform",
+    "transforms",
 ]
 
 TOPICS = ("/tf", "/hole", "/depth", "/depth/calibration", "/detection", "/scene", "/servo", "/rsi")
 
 _NUMBER_OR_NULL = {"type": ["number", "null"]}
+
+
+def _json_schema(name: str, properties: dict[str, dict]) -> Schema:
+    body = {"type": "object", "properties": properties}
+    return Schema(name=name, encoding="jsonschema", data=json.dumps(body).encode())
+
+
 JSON_SCHEMAS: dict[str, Schema] = {
-    "/servo": Schema(
-        name="fvs_rsi.Servo",
-        encoding="jsonschema",
-        data=json.dumps(
-            {
-                "type": "object",
-                "properties": {
-                    **{f"e{k}_mm": _NUMBER_OR_NULL for k in range(1, 6)},
-                    "error_norm_mm": _NUMBER_OR_NULL,
-                    "step_mm": {"type": "number"},
-                    "step_deg": {"type": "number"},
-                    "state": {"type": "string"},
-                    "vision_age_s": _NUMBER_OR_NULL,
-                },
-            }
-        ).encode(),
+    "/servo": _json_schema(
+        "fvs_rsi.Servo",
+        {
+            **{f"e{k}_mm": _NUMBER_OR_NULL for k in range(1, 6)},
+            "error_norm_mm": _NUMBER_OR_NULL,
+            "step_mm": {"type": "number"},
+            "step_deg": {"type": "number"},
+            "state": {"type": "string"},
+            "vision_age_s": _NUMBER_OR_NULL,
+        },
     ),
-    "/rsi": Schema(
-        name="fvs_rsi.Rsi",
-        encoding="jsonschema",
-        data=json.dumps(
-            {
-                "type": "object",
-                "properties": {
-                    "ipoc": {"type": "integer"},
-                    "packets": {"type": "integer"},
-                    "late": {"type": "integer"},
-                    "delay": {"type": ["integer", "null"]},
-                    "answer_us_max": {"type": "number"},
-                    "answer_us_last": {"type": "number"},
-                },
-            }
-        ).encode(),
+    "/rsi": _json_schema(
+        "fvs_rsi.Rsi",
+        {
+            "ipoc": {"type": "integer"},
+            "packets": {"type": "integer"},
+            "late": {"type": "integer"},
+            "delay": {"type": ["integer", "null"]},
+            "answer_us_max": {"type": "number"},
+            "answer_us_last": {"type": "number"},
+        },
     ),
 }
 

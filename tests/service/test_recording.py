@@ -2,6 +2,8 @@
 configured rates, in time order, and the transforms the same as the trajectory.csv of the
 same run. One real demo (emulator + synthetic camera), shared by the tests of this module."""
 
+import itertools
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -81,6 +83,19 @@ def test_every_channel_is_recorded_with_its_schema_at_its_rate_in_time_order(
     rate_hz = (len(times) - 1) / ((times[-1] - times[0]) * 1e-9)
     assert rate_hz <= 1.1 * RATES.image_rate_hz, f"images at {rate_hz:.2f} Hz"
     assert rec.channels["/servo"].encoding == "json"
+
+
+def test_the_rsi_channel_accounts_for_every_answer_in_ipoc_order(demo_dir: Path) -> None:
+    rec = read_recording(demo_dir / "run.mcap")
+    ipocs = [m["ipoc"] for _, m in rec.rsi]
+    assert all(b > a for a, b in itertools.pairwise(ipocs))
+    summary = json.loads((demo_dir / "summary.json").read_text())
+    answered = sum(m["packets"] for _, m in rec.rsi)
+    # Every answer is counted in the window of the next recorded cycle; only those after the
+    # last one (under one pose period: 5 cycles) have no window left.
+    assert 0 <= summary["service"]["packets"] - answered < 5
+    late = sum(m["late"] for _, m in rec.rsi)
+    assert late <= summary["late_packets"] + 1
 
 
 def test_the_transforms_are_the_trajectory_csv_of_the_same_run(demo_dir: Path) -> None:
