@@ -105,10 +105,10 @@ def test_the_transforms_are_the_trajectory_csv_of_the_same_run(demo_dir: Path) -
     from_mcap = trajectory_from_recording(read_recording(demo_dir / "run.mcap"), t_des)
     csv = read_trajectory_csv(demo_dir / "trajectory.csv")
     assert len(from_mcap.t_s) > 100
-    # A recorded cycle halfway, where the camera moves (~0.1 mm a cycle), is the one CSV row
+    # The recorded cycle where the camera moves fastest (~0.2 mm a cycle) is the one CSV row
     # with its pose; that fixes the offset between the two time axes.
-    mid = len(from_mcap.t_s) // 2
-    assert from_mcap.step_mm[mid] > 0.01
+    mid = int(np.argmax(from_mcap.step_mm[:-1]))
+    assert from_mcap.step_mm[mid] > 0.1
     gap = np.abs(csv.hole_pose[:, :3] - from_mcap.hole_pose[mid, :3]).max(axis=1)
     row = int(np.argmin(gap))
     assert gap[row] < 1e-8 and np.sort(gap)[1] > 1e-6
