@@ -45,12 +45,27 @@ FRAMES = {"tcp", "camera", "hole_measured", "hole_fused", "camera_goal", "hole_t
 @pytest.fixture(scope="module")
 def demo_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("demo")
+    cfg = out / "cell.toml"
+    cfg.write_text("[telemetry]\nlive_port = 0\n")  # --live on any free port: the same channels
     proc = subprocess.run(
-        [sys.executable, "-m", "fvs_rsi", "demo", "--out", str(out), "--duration", "12"],
+        [
+            sys.executable,
+            "-m",
+            "fvs_rsi",
+            "demo",
+            "--out",
+            str(out),
+            "--duration",
+            "12",
+            "--live",
+            "--config",
+            str(cfg),
+        ],
         capture_output=True,
         timeout=240,
     )
     assert (out / "run.mcap").is_file(), proc.stderr.decode()[-2000:]
+    assert b'"live view"' in proc.stdout  # the demo served the live view while it recorded
     return out
 
 
