@@ -21,6 +21,7 @@ COMMANDS: dict[str, str] = {
     "detect": "detect",
     "calibrate": "calibrate",
     "doctor": "doctor",
+    "plot": "plot",
 }
 
 

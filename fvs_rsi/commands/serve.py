@@ -17,7 +17,14 @@ from fvs_rsi.service.safety_checks import UnsafeStart, check_serve_start
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config file (default: $FVS_CONFIG)")
-    parser.add_argument("--record", type=Path, help="write per-cycle telemetry to this CSV file")
+    parser.add_argument(
+        "--record",
+        type=Path,
+        help="record the run: FILE.mcap (the Foxglove channels) or FILE.csv (one row a cycle)",
+    )
+    parser.add_argument(
+        "--live", action="store_true", help="serve the Foxglove live view ([telemetry] live)"
+    )
     parser.add_argument(
         "--status-file",
         type=Path,
@@ -31,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     settings = load_settings(args.config)
+    if args.live:
+        live = settings.telemetry.model_copy(update={"live": True})
+        settings = settings.model_copy(update={"telemetry": live})
     try:
         check_serve_start(settings, with_vision=not args.no_vision)
     except UnsafeStart as exc:

@@ -33,6 +33,7 @@ from fvs_rsi.logs import get_logger
 from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.events import RecordSink
+from fvs_rsi.service.publisher import TelemetryPublisher
 from fvs_rsi.service.safety_checks import simulated_with_real_robot
 from fvs_rsi.service.status_file import StatusFile
 from fvs_rsi.service.telemetry import TelemetryWriter
@@ -70,8 +71,9 @@ class Service:
     """``fvs-rsi serve``: construct, then ``await run()``; ``stop()`` asks it to end.
 
     ``record_path``: per-cycle telemetry CSV; ``records``: or keep the CycleRecords in this
-    sink instead (e.g. a bounded deque, for a program judging the run). ``subscribe`` adds a
-    callback ``(now_s, reply)`` run after each answer is sent.
+    sink instead (e.g. a bounded deque, for a program judging the run); ``publisher``: the
+    MCAP recording and live view (publisher.py; it passes the records on to ``records``).
+    ``subscribe`` adds a callback ``(now_s, reply)`` run after each answer is sent.
     """
 
     def __init__(
@@ -81,17 +83,24 @@ class Service:
         record_path: Path | None = None,
         records: RecordSink | None = None,
         status: StatusFile | None = None,
+        publisher: TelemetryPublisher | None = None,
     ) -> None:
         self.settings = settings
         self.telemetry = TelemetryWriter(record_path) if record_path is not None else None
         if self.telemetry is not None:
             records = self.telemetry.buffer
+        self.publisher = publisher
+        if publisher is not None:  # the MCAP recording / live view: it forwards to ``records``
+            publisher.forward = records
+            records = publisher.records
         self.core = ServiceCore(settings, records=records)
         self.vision = vision
         self.listeners: list[ReplyListener] = []
         self.status = status
         self.protocol: RsiDatagramProtocol | None = None
         self.local_addr: tuple[str, int] | None = None
+        if publisher is not None:
+            self.listeners.append(publisher.on_reply)
         self.ready = asyncio.Event()
         self._stop = asyncio.Event()
         self.gc_watch = GcWatch()
@@ -128,6 +137,14 @@ class Service:
         )
         self.protocol = protocol
         self.local_addr = transport.get_extra_info("sockname")[:2]
+        pump = None
+        if self.publisher is not None:
+            self.publisher.attach(
+                lambda: self.core.session_counters.last_delay,
+                lambda: protocol.answer_times_ns[-1],  # the listener runs right after it
+                self.vision,
+            )
+            pump = asyncio.create_task(self.publisher.run())
         for sig in (signal.SIGINT, signal.SIGTERM):
             with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
                 loop.add_signal_handler(sig, self._stop.set)
@@ -150,10 +167,13 @@ class Service:
                 else 0,
                 realtime_problems=[p for p in (affinity_problem, fifo_problem) if p] or None,
             )
-            return await self._serve(loop, transport)
+            return await self._serve(loop, transport, pump)
 
     async def _serve(
-        self, loop: asyncio.AbstractEventLoop, transport: asyncio.BaseTransport
+        self,
+        loop: asyncio.AbstractEventLoop,
+        transport: asyncio.BaseTransport,
+        pump: asyncio.Task[None] | None = None,
     ) -> int:
         """Serve until stopped, then let the robot go and close everything, in that order."""
         self.ready.set()
@@ -170,6 +190,11 @@ class Service:
             gc.unfreeze()
             if self.vision is not None:
                 await loop.run_in_executor(None, self.vision.stop)
+            if pump is not None and self.publisher is not None:
+                pump.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await pump
+                self.publisher.close()  # its last records go on to the CSV: close that after
             if self.telemetry is not None:
                 self.telemetry.close()
         log.info("stopped", **self.totals())
@@ -283,6 +308,7 @@ class Service:
             "answer_us": summary_us(np.asarray(allt, dtype=float) * 1e-9),
             "gc_collections": self.gc_watch.collections,
             "gc_max_pause_us": round(self.gc_watch.max_pause_us, 1),
+            "telemetry": self.publisher.totals() if self.publisher is not None else None,
         }
 
 

@@ -40,7 +40,7 @@ def test_bundled_calibration_recovers_the_true_mount(tmp_path: Path) -> None:
     assert s["condition"] < 1e3 and s["observations"] >= 10
     # mount.toml is a ready [camera] table: the config reads it back as the estimate
     mount = load_settings(out / "mount.toml").camera.mount
-    estimate = pose_to_matrix(mount.x, mount.y, mount.z, mount.a, mount.b, mount.c)
+    estimate = mount.matrix()
     err = invert(pose_to_matrix(*TRUE_MOUNT)) @ estimate
     assert np.linalg.norm(err[:3, 3]) < 1e-3 and rotation_angle_deg(err[:3, :3]) < 0.2
     assert (out / "residuals.png").stat().st_size > 10_000

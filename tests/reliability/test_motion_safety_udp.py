@@ -35,7 +35,7 @@ def robot_step_changes(trajectory: Path) -> tuple[float, float, int]:
     """Largest change (m, rad) of the robot's commanded camera step between consecutive
     cycles, judged against rest after a late cycle (HOLDON = 0: it stood still); cycles."""
     m = SETTINGS.camera.mount
-    mount = pose_to_matrix(m.x, m.y, m.z, m.a, m.b, m.c)
+    mount = m.matrix()
     names = ("x_mm", "y_mm", "z_mm", "a_deg", "b_deg", "c_deg")
     with trajectory.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
