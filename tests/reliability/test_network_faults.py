@@ -109,17 +109,20 @@ def _packet(ipoc: int) -> bytes:
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.integers(min_value=0, max_value=40), min_size=1, max_size=120))
+@given(st.lists(st.integers(min_value=0, max_value=16), min_size=1, max_size=120))
 def test_only_a_newer_ipoc_is_answered_as_a_new_cycle(offsets: list[int]) -> None:
-    """Any order, with repeats: an IPOC gets a (possibly non-zero) correction only if it is
-    newer than every IPOC before it; duplicates and stale ones get exactly zero."""
+    """Any order within the reordering window (64 IPOC units = 16 cycles; farther is a jump,
+    see tests/protocol/test_session.py), with repeats: an IPOC gets a (possibly non-zero)
+    correction only if it is newer than every IPOC before it; duplicates and stale ones get
+    exactly zero. A packet arrives no earlier than its cycle (the robot's clock)."""
     core = ServiceCore(SETTINGS)
     t_base_hole = paper_scenario.hole_in_base()
     core.hold_hole(t_base_hole)  # a hole pose from the start, so new cycles do move
     newest = -1
     for k, off in enumerate(offsets):
         ipoc = 1_000_000 + 4 * off
-        answer = parse_sen(core.on_datagram(_packet(ipoc), k * TAU).payload)
+        now_s = max(offsets[: k + 1]) * TAU + k * 1e-5
+        answer = parse_sen(core.on_datagram(_packet(ipoc), now_s).payload)
         assert answer.ipoc == str(ipoc)
         if ipoc > newest:
             newest = ipoc
