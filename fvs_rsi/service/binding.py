@@ -2,8 +2,9 @@
 
 ``[rsi] allowed_robots`` lists ``ip`` (any port of that address) or ``ip:port`` (``[v6]:port``
 for IPv6); empty allows any source. Allowed is not enough: the first allowed *source* (address
-and port) that sends a packet owns the session until it falls silent for the session gap (the
-core's SESSION_GAP_S: RSI_OFF, a robot-side stop, a restart). Meanwhile every datagram from any
+and port) whose packet opens an RSI session (a well-formed <Rob>: junk opens none) owns the
+session until it sends none for the session gap (the core's SESSION_GAP_S: RSI_OFF, a
+robot-side stop, a restart). Meanwhile every datagram from any
 other source is dropped before the core sees it, so a second robot, a second process on the
 robot's address or a spoofer on another port is never answered and never touches the pose
 history, the servo, the supervisor or the POSCORR mirror. A robot that restarts RSI from a new
@@ -86,14 +87,17 @@ class RobotBinding:
         if not self.allowed(source):
             self.dropped_not_allowed += 1
             return False
-        key = (_normalised(source[0]), source[1])
         if self.owner is None or now_s - self._owner_last_s > self._gap_s:
-            self.owner = key  # a new session: the first allowed source owns it
-        elif key != self.owner:
+            return True  # no session: any allowed source may open one
+        if (_normalised(source[0]), source[1]) != self.owner:
             self.dropped_not_owner += 1
             return False
-        self._owner_last_s = now_s
         return True
+
+    def claim(self, source: Source, now_s: float) -> None:
+        """The core took this source's packet as the robot's (it opened or kept a session)."""
+        self.owner = (_normalised(source[0]), source[1])
+        self._owner_last_s = now_s
 
     def warning_due(self, now_s: float) -> bool:
         """Whether to log a drop now (at most once every WARN_PERIOD_S)."""

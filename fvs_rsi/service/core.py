@@ -484,6 +484,11 @@ class ServiceCore:
         self.new_hole.reset()
 
     @property
+    def last_packet_s(self) -> float | None:
+        """When the last well-formed robot packet came (it opens or keeps a session)."""
+        return self._last_packet_s
+
+    @property
     def state(self) -> State:
         return self.supervisor.state
 

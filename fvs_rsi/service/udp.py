@@ -89,6 +89,8 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
             core.request_stop(f"internal error: {type(exc).__name__}", hard=True)
             reply = None
             log.error("internal error: hard stop", error=repr(exc)[:200])
+        if core.last_packet_s == now_s:  # well-formed: this source is the session's robot
+            binding.claim(addr[:2], now_s)
         if core.counters.hard_stops != hard_stops:
             log.error("hard stop: Stop = 1 without a ramp", reason=core.supervisor.reason)
         if reply is None:

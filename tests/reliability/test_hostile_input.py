@@ -154,16 +154,15 @@ async def test_hostile_burst_interleaved_with_the_robot(tmp_path: Path, figures)
     assert run.exit_code == 0 and run.sessions[0].exit_code == 0 and not emu["stopped"]
     n_hostile = sum(sent.values())
     assert n_hostile >= 1000 and "(send buffer full)" not in sent
-    # Every hostile datagram that reached the service was dropped: it comes from the robot's
-    # address but not from the robot's port, the session's owner (issue #13), so it never
-    # reached the parser nor became a robot cycle. During a VM stall the kernel may drop a few
-    # (a 1 kHz flood with 60 KiB datagrams fills the socket's receive buffer in ~15 ms): UDP's
-    # own loss, not the service's.
-    seen = totals["dropped_not_owner"]
+    # Every hostile datagram that reached the service was refused; none became a robot cycle.
+    # Once the robot owns the session they come from another port of its address and are
+    # dropped before the parser (issue #13); any before that were refused by it. During a VM
+    # stall the kernel may drop a few (a 1 kHz flood with 60 KiB datagrams fills the socket's
+    # receive buffer in ~15 ms): UDP's own loss, not the service's.
+    seen = totals["dropped_not_owner"] + totals["parse_errors"]
     assert 0.95 * n_hostile <= seen <= n_hostile
-    assert totals["parse_errors"] == 0
     assert totals["cycles"] + totals["zero_answers"] + totals["unanswerable"] == totals["packets"]
-    assert totals["packets"] == emu["cycles"]
+    assert totals["packets"] == emu["cycles"] + totals["parse_errors"]
     # Every good packet answered within its cycle, with its own IPOC: but for this VM's own
     # floor of late cycles, which a bare echo shows too (tests/timing_floor.py).
     assert emu["late"] <= LATE_CYCLES_FLOOR, emu

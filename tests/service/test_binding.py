@@ -34,17 +34,26 @@ def test_config_refuses_a_bad_entry_and_normalises_good_ones() -> None:
         Settings(rsi={"allowed_robots": ["127.0.0.1:x"]})
 
 
+def robot_packet(b: RobotBinding, source: tuple[str, int], now_s: float) -> bool:
+    """A well-formed packet: admitted, and then claimed as the core took it."""
+    if b.admit(source, now_s):
+        b.claim(source, now_s)
+        return True
+    return False
+
+
 def test_first_allowed_source_owns_the_session_until_it_falls_silent() -> None:
     b = RobotBinding([], GAP_S)
-    assert b.admit(("127.0.0.1", 5000), 0.0)
+    assert b.admit(("127.0.0.9", 7), 0.0)  # junk before any session: to the core (no claim)
+    assert robot_packet(b, ("127.0.0.1", 5000), 0.0)
     assert not b.admit(("127.0.0.1", 5001), 0.001)  # same address, other port
     assert not b.admit(("127.0.0.2", 5000), 0.002)  # other address
-    assert b.admit(("127.0.0.1", 5000), 0.004)
+    assert robot_packet(b, ("127.0.0.1", 5000), 0.004)
     assert b.dropped_not_owner == 2
     # The other source keeps sending: it never takes over while the robot talks...
-    assert not b.admit(("127.0.0.1", 5001), 0.4)
+    assert not robot_packet(b, ("127.0.0.1", 5001), 0.4)
     # ...but a robot restarting from a new port after the session gap opens a new session.
-    assert b.admit(("127.0.0.1", 6000), 0.004 + GAP_S + 0.001)
+    assert robot_packet(b, ("127.0.0.1", 6000), 0.004 + GAP_S + 0.001)
     assert b.owner == ("127.0.0.1", 6000)
     assert not b.admit(("127.0.0.1", 5000), 0.6)
 
@@ -53,7 +62,7 @@ def test_allowed_entries_filter_by_address_or_by_source() -> None:
     b = RobotBinding(["127.0.0.1:5000", "127.0.0.3"], GAP_S)
     assert not b.admit(("127.0.0.1", 5001), 0.0)
     assert b.dropped_not_allowed == 1 and b.owner is None
-    assert b.admit(("127.0.0.1", 5000), 0.0)
+    assert robot_packet(b, ("127.0.0.1", 5000), 0.0)
     assert not b.admit(("127.0.0.3", 9), 0.001)  # allowed, but not the owner
     assert (b.dropped_not_allowed, b.dropped_not_owner) == (1, 1)
 
