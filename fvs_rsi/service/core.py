@@ -368,7 +368,7 @@ class ServiceCore:
             dxyz_mm, dabc_deg = camera_step_to_rkorr(
                 dp_m * scale, drot_rad * scale, t_base_tcp, self._t_tcp_cam, self._frame
             )
-            worst = self._worst(CartesianPose(*dxyz_mm, *dabc_deg), t_base_tcp)
+            worst = self._worst(CartesianPose(*dxyz_mm, *dabc_deg), t_base_tcp)[0]
             if worst <= _FIT:
                 return dp_m * scale, drot_rad * scale
             if not math.isfinite(worst):
@@ -376,12 +376,13 @@ class ServiceCore:
             scale *= _FIT * 0.999 / worst
         return None
 
-    def _worst(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> float:
-        """The largest of camera, TCP and rotation motion of ``korr``, over its limit."""
+    def _worst(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> tuple[float, float, float]:
+        """The largest of camera, TCP and rotation motion of ``korr`` over its limit; and the
+        larger translation (mm) and the rotation (deg) themselves."""
         camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
-        tcp_mm = math.hypot(korr.x_mm, korr.y_mm, korr.z_mm)
-        limit_mm = self._max_step_m * 1e3
-        return max(camera_mm / limit_mm, tcp_mm / limit_mm, step_deg / self._max_step_deg)
+        moved_mm = max(camera_mm, math.hypot(korr.x_mm, korr.y_mm, korr.z_mm))
+        worst = max(moved_mm / (self._max_step_m * 1e3), step_deg / self._max_step_deg)
+        return worst, moved_mm, step_deg
 
     def _braked_to_rest(self, acc_t: np.ndarray, korr: CartesianPose) -> np.ndarray:
         """Where the accumulated correction ends if the ramps brake from this step on: the
@@ -412,11 +413,10 @@ class ServiceCore:
             )
             wanted = [v + r for v, r in zip((*dxyz_mm, *dabc_deg), self._wire_rest, strict=True)]
             korr = CartesianPose(*(round(v, _WIRE_DECIMALS) for v in wanted))
-            worst = self._worst(korr, t_base_tcp)
+            worst, moved_mm, step_deg = self._worst(korr, t_base_tcp)
             if worst <= 1.0:
-                camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
                 c = self.counters
-                c.max_step_mm = max(c.max_step_mm, camera_mm, math.hypot(*korr.as_tuple()[:3]))
+                c.max_step_mm = max(c.max_step_mm, moved_mm)
                 c.max_step_deg = max(c.max_step_deg, step_deg)
                 self._wire_rest = [w - k for w, k in zip(wanted, korr.as_tuple(), strict=True)]
                 return korr
