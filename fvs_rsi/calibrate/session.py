@@ -47,18 +47,21 @@ class Collector:
     frames: int = 0  # attempts seen (found or not)
     moving: int = 0  # good detections left out: the robot was still moving
 
-    def __call__(self, obs: HoleObservation, watch: RobotWatch) -> None:
+    def __call__(self, obs: HoleObservation, watch: RobotWatch) -> bool:
+        """Whether the frame counts as an attempt at the pose: not when the robot was still
+        moving at its capture (the scan then waits for a frame taken at rest)."""
         self.frames += 1
         at = watch.tcp_at(obs.capture_time_s, _HISTORY_TOLERANCE_S)
         t_cam_hole = obs.t_cam_hole
         if not (obs.found and obs.quality >= self.min_quality) or at is None or t_cam_hole is None:
-            return
+            return True
         before = watch.tcp_at(obs.capture_time_s - STILL_WINDOW_S, _HISTORY_TOLERANCE_S)
         if not still(before, at):
             self.moving += 1
-            return
+            return False
         centre, axis = t_cam_hole[:3, 3].copy(), t_cam_hole[:3, 2].copy()
         self.observations.append(Observation(at, centre, axis))
+        return True
 
 
 @dataclass

@@ -59,8 +59,10 @@ _BASE_DOWN = np.array([0.0, 0.0, -1.0])  # the hole frame's x reference (paper-n
 
 ProgressCallback = Callable[[int, int, str], None]  # done, total, status text
 # Each attempt's observation, with the watch that holds the RIst history (for a caller that
-# wants more than the success counts: the calibration records the views).
-AttemptCallback = Callable[[HoleObservation, RobotWatch], None]
+# wants more than the success counts: the calibration records the views). It returns whether
+# the frame counts as one of the viewpoint's attempts: False (the robot was still creeping when
+# it was captured) makes the scan wait for another frame, up to the viewpoint's deadline.
+AttemptCallback = Callable[[HoleObservation, RobotWatch], bool]
 
 
 class Route(Protocol):
@@ -280,8 +282,8 @@ class RsiScanner:
             for obs in self.tap.take():
                 if obs.capture_time_s < since or len(attempts) >= frames:
                     continue
-                if self.on_attempt is not None:
-                    self.on_attempt(obs, self.watch)
+                if self.on_attempt is not None and not self.on_attempt(obs, self.watch):
+                    continue
                 truth = None
                 if self.truth is not None:
                     t_base_tcp = self._tcp_at(obs.capture_time_s)

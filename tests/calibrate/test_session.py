@@ -41,7 +41,7 @@ def test_still_means_less_than_the_thresholds() -> None:
 def test_a_good_detection_from_a_still_robot_is_kept_with_its_rist() -> None:
     watch = watch_with(history(lambda k: tcp(0.0)))
     keep = Collector(min_quality=0.5)
-    keep(obs(10.1), watch)
+    assert keep(obs(10.1), watch)  # counts as the pose's attempt
     assert keep.frames == 1 and len(keep.observations) == 1
     o = keep.observations[0]
     assert np.allclose(o.t_base_tcp, tcp(0.0))
@@ -54,10 +54,10 @@ def test_moving_robot_missed_or_poor_detections_are_left_out() -> None:
     creeping = watch_with(history(lambda k: tcp(0.02 * k)))  # 5 mm/s
     keep = Collector(min_quality=0.5)
     t_s = 10.0 + STILL_WINDOW_S + 0.06
-    keep(obs(t_s), creeping)
+    assert not keep(obs(t_s), creeping)  # not an attempt: the scan waits for a frame at rest
     assert keep.moving == 1
     still_watch = watch_with(history(lambda k: tcp(0.0)))
-    keep(obs(t_s, found=False), still_watch)
-    keep(obs(t_s, quality=0.4), still_watch)
+    assert keep(obs(t_s, found=False), still_watch)  # a miss at rest is an attempt
+    assert keep(obs(t_s, quality=0.4), still_watch)
     keep(obs(99.0), still_watch)  # captured outside the RIst history
     assert keep.frames == 4 and keep.observations == [] and keep.moving == 1
