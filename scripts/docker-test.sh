@@ -76,7 +76,7 @@ if ! docker info >/dev/null 2>&1; then
     docker info >/dev/null 2>&1 || die "dockerd did not start: $(tail -3 "$WORK/dockerd.log")"
 fi
 if [ "$COLD" = 1 ]; then
-    docker rmi -f "$IMAGE" "$LOCAL_BASE" >/dev/null 2>&1 || true
+    docker rmi -f "$IMAGE" "$IMAGE-build" "$LOCAL_BASE" >/dev/null 2>&1 || true
     docker image prune -f >/dev/null 2>&1 || true # the dangling layers of earlier builds
 fi
 
@@ -128,8 +128,14 @@ PIP_CACHE=()
 SOURCE_DATE_EPOCH=315532800 python3 -m pip wheel --quiet "${PIP_CACHE[@]}" --wheel-dir "$WHEELS" . \
     || die "pip wheel failed"
 log "docker build -t $IMAGE (BASE=$BASE, WHEELS=$WHEELS)"
-docker build -q -t "$IMAGE" --build-arg BASE="$BASE" --build-arg WHEELS="$WHEELS" . \
-    >"$WORK/build.log" 2>&1 || die "docker build failed: $(tail -5 "$WORK/build.log")"
+# The build stage is tagged too, so that the earlier runs' images, and only they, are left
+# untagged: pruning those keeps the disk from filling up and this run's build cache intact.
+for target in build ""; do
+    docker build -q -t "$IMAGE${target:+-$target}" ${target:+--target "$target"} \
+        --build-arg BASE="$BASE" --build-arg WHEELS="$WHEELS" . \
+        >>"$WORK/build.log" 2>&1 || die "docker build failed: $(tail -5 "$WORK/build.log")"
+done
+docker image prune -f >/dev/null
 
 # --- 1. --version, --help ------------------------------------------------------------------
 want=$(python3 -m fvs_rsi --version)
