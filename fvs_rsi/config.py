@@ -132,6 +132,9 @@ class CameraConfig(_Model):
     mount: PoseConfig = PoseConfig()
 
 
+ShareFloat = Annotated[float, Field(ge=0.0, le=1.0)]  # a share, 0..1
+
+
 class SyntheticVisionConfig(_Model):
     # The hole frame in robot BASE. Default: a wall 2.4 m in front of the robot (hole axis = base
     # +X, into the wall; its x axis = base -Z, the reference direction), 1.1 m up.
@@ -143,6 +146,20 @@ class SyntheticVisionConfig(_Model):
     # the hole, in m behind the wall's front surface (None: nothing behind, no depth there).
     wall_size_m: tuple[PositiveFloat, PositiveFloat] = (2.0, 2.0)
     back_wall_m: Annotated[float, Field(gt=0.02, le=10.0)] | None = 0.5
+    back_wall_tilt_deg: Annotated[float, Field(ge=-60.0, le=60.0)] = 0.0
+    # D435 artifacts (with noise = true; sim/d435.py DepthArtifacts). Realistic by default.
+    flying_pixel_share: tuple[ShareFloat, ShareFloat] = (0.1, 0.5)  # of the edge band, per frame
+    flying_band_px: Annotated[int, Field(ge=1, le=5)] = 2
+    flying_beyond_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    rim_dropout_max: ShareFloat = 0.25  # share of the rim without depth, up to, per frame
+    invalid_patches_per_frame: Annotated[float, Field(ge=0.0, le=50.0)] = 1.0
+    close_speckle_max: ShareFloat = 0.15  # share of pixels dropped at the minimum range
+
+    @model_validator(mode="after")
+    def _share_ordered(self) -> SyntheticVisionConfig:
+        if self.flying_pixel_share[0] > self.flying_pixel_share[1]:
+            raise ValueError("flying_pixel_share must be [low, high] with low <= high")
+        return self
 
 
 class VisionConfig(_Model):

@@ -13,10 +13,17 @@ or what lies behind), the back wall, spheres. Then, as a D435 gives it:
 - noise: σ_z = z²·σ_d/(f·B) with subpixel matching noise σ_d ≈ 0.08 px (0.94 mm at 0.5 m, 3.8 mm
   at 1 m), Gaussian (drawn from a per-camera bank of normals at a random offset and sign per
   frame: drawing 400 k normals costs 4 ms, a slice nothing);
-- flying pixels: at a depth edge inside a hole's or a sphere's image box the far-side pixel takes,
-  with some probability, a depth between the two sides;
-- invalid patches: irregular, ragged blobs of 0 (low texture, specular spots), a Poisson number
-  per frame;
+- flying (mixed) pixels: in a band of ``flying_band_px`` on both sides of every depth edge
+  inside a hole's or a sphere's image box (also where depth meets no depth), a share of the band
+  drawn per frame from ``flying_pixel_share`` takes a depth anywhere between the two surfaces or
+  up to ``flying_beyond_m`` beyond either (the stereo window straddles the edge); where the far
+  side has no depth, the mixed depth lies up to ``flying_beyond_m`` behind the near one;
+- rim dropouts: per frame and hole, an arc of up to ``rim_dropout_max`` of the rim (dark,
+  chamfered or shiny edge; half the time centred on the rim's left side, where the IR
+  projector's shadow falls) has no depth in a band of a few pixels around it;
+- close range (below ``close_range_m``, worst at the minimum range): speckle, i.e. up to
+  ``close_speckle_max`` of the pixels drop out and the matching noise doubles, and more invalid
+  patches;
 - range 0.3–3 m (outside -> 0) and Z16 quantisation at 1 mm units.
 
 Deterministic for a given seed and sequence of calls. Every frame carries its ground truth.
@@ -28,7 +35,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
+from fvs_rsi.config import SyntheticVisionConfig
 from fvs_rsi.pose import invert
 from fvs_rsi.vision.intrinsics import D435_848X480, Intrinsics
 from sim.scene import Scene
@@ -46,13 +55,52 @@ class DepthArtifacts:
     """What makes a D435 image imperfect (see the module header). ``IDEAL`` switches all off."""
 
     subpixel_rms_px: float = 0.08  # σ_d of stereo matching
-    flying_pixel_prob: float = 0.3  # chance that a far-side edge pixel takes a mixed depth
+    flying_pixel_share: tuple[float, float] = (0.1, 0.5)  # of the edge band, drawn per frame
+    flying_band_px: int = 2  # band half-width on each side of a depth edge
+    flying_beyond_m: float = 0.03  # how far beyond either surface a mixed depth may lie
+    rim_dropout_max: float = 0.25  # share of the rim an arc of no depth may take, per frame
     invalid_patches_per_frame: float = 1.0  # Poisson mean of invalid blobs
     patch_radius_px: tuple[float, float] = (4.0, 14.0)
     stereo_occlusion: bool = True  # the left band and the shadows beside foreground edges
+    close_range_m: float = 0.45  # below this depth speckle and invalid patches grow
+    close_speckle_max: float = 0.15  # share of pixels dropped at the minimum range
+
+    def __post_init__(self) -> None:
+        lo, hi = self.flying_pixel_share
+        if not 0.0 <= lo <= hi <= 1.0:
+            raise ValueError("flying_pixel_share must be 0 <= low <= high <= 1")
+        if self.flying_band_px < 1 or self.flying_beyond_m < 0.0:
+            raise ValueError("flying_band_px must be >= 1 and flying_beyond_m >= 0")
+        if not 0.0 <= self.rim_dropout_max <= 1.0 or not 0.0 <= self.close_speckle_max <= 1.0:
+            raise ValueError("rim_dropout_max and close_speckle_max must be in [0, 1]")
+
+    @property
+    def flying(self) -> bool:
+        return self.flying_pixel_share[1] > 0.0
 
 
-IDEAL = DepthArtifacts(0.0, 0.0, 0.0, stereo_occlusion=False)
+IDEAL = DepthArtifacts(
+    subpixel_rms_px=0.0,
+    flying_pixel_share=(0.0, 0.0),
+    rim_dropout_max=0.0,
+    invalid_patches_per_frame=0.0,
+    stereo_occlusion=False,
+    close_speckle_max=0.0,
+)
+
+
+def artifacts_from_config(syn: SyntheticVisionConfig) -> DepthArtifacts:
+    """The ``[vision.synthetic]`` artifact knobs (``noise = false``: an ideal camera)."""
+    if not syn.noise:
+        return IDEAL
+    return DepthArtifacts(
+        flying_pixel_share=syn.flying_pixel_share,
+        flying_band_px=syn.flying_band_px,
+        flying_beyond_m=syn.flying_beyond_m,
+        rim_dropout_max=syn.rim_dropout_max,
+        invalid_patches_per_frame=syn.invalid_patches_per_frame,
+        close_speckle_max=syn.close_speckle_max,
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,8 +159,10 @@ class SyntheticD435:
         """One Z16 frame of ``scene`` seen from the camera pose ``t_world_cam`` (metres)."""
         t_cam_world = invert(np.asarray(t_world_cam, dtype=float))
         depth = self.render_metres(scene, t_cam_world)
-        self._apply_noise(depth)
-        patches = self._apply_invalid_patches(depth)
+        closeness = self._closeness(depth)
+        self._apply_noise(depth, closeness)
+        patches = self._apply_invalid_patches(depth, closeness)
+        self._apply_speckle(depth, closeness)
         z16 = self._quantise(depth)
         truth = tuple(t_cam_world @ scene.t_world_hole(i) for i in range(len(scene.holes)))
         visible = bool(scene.holes) and self._rim_visible(scene, t_cam_world, 0)
@@ -143,14 +193,19 @@ class SyntheticD435:
         on_wall = (self._cols[None, :] >= lo[:, None]) & (self._cols[None, :] <= hi[:, None])
         np.divide(np.float32(geo.dn), nd, out=depth, where=on_wall)
         if scene.back_wall_m is not None:
-            beyond = ~on_wall & (nd > _MAX_VIEW_EDGE_ANGLE)
-            np.divide(np.float32(geo.dn + scene.back_wall_m), nd, out=depth, where=beyond)
+            # The back plane m·p = h in the camera frame (m its normal, tilted about wall x).
+            m, h_m = geo.back_plane(scene)
+            nb = (m[0] * self._xn)[None, :] + (m[1] * self._yn + m[2])[:, None]
+            beyond = ~on_wall & (nb > _MAX_VIEW_EDGE_ANGLE)
+            np.divide(np.float32(h_m), nb, out=depth, where=beyond)
         edge_boxes = []
+        hole_boxes = []
         for index in range(len(scene.holes)):
             box = self._hole_box(scene, geo, index)
             if box is not None:
                 self._cast_hole(scene, geo, index, box, depth)
                 edge_boxes.append(box)
+                hole_boxes.append((index, box))
         for sphere in scene.clutter:
             box = self._cast_sphere(sphere, t_cam_world, depth)
             if box is not None:
@@ -158,9 +213,13 @@ class SyntheticD435:
         if self.artifacts.stereo_occlusion:
             self._occlude_wall_shadow(scene, geo, lo, hi, depth)
             self._occlude_left_band(depth)
-        if self.artifacts.flying_pixel_prob > 0.0:
+        if self.artifacts.flying:
+            share = float(self._rng.uniform(*self.artifacts.flying_pixel_share))
             for box in edge_boxes:
-                self._fly_pixels(depth[box])
+                self._fly_pixels(depth[box], share)
+        if self.artifacts.rim_dropout_max > 0.0:
+            for index, box in hole_boxes:
+                self._drop_rim_arc(scene, geo, index, box, depth)
         return depth
 
     # -- the scene ------------------------------------------------------------------------------
@@ -225,12 +284,7 @@ class SyntheticD435:
     ) -> None:
         """Rays through hole ``index``'s front disc hit its cylinder wall or what lies behind."""
         hole = scene.holes[index]
-        xn = self._xn[box[1]].astype(np.float64)[None, :]
-        yn = self._yn[box[0]].astype(np.float64)[:, None]
-        nd = geo.n[0] * xn + geo.n[1] * yn + geo.n[2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a = (geo.g1[0] * xn + geo.g1[1] * yn + geo.g1[2]) / nd
-            b = (geo.g2[0] * xn + geo.g2[1] * yn + geo.g2[2]) / nd
+        xn, yn, nd, a, b = self._wall_hits(geo, box)
         in_disc = (a - hole.x_m) ** 2 + (b - hole.y_m) ** 2 < hole.radius_m**2
         # Where the disc sticks out of the wall's outline the back wall is already there.
         on_wall = (np.abs(a) <= scene.width_m / 2.0) & (np.abs(b) <= scene.height_m / 2.0)
@@ -253,13 +307,30 @@ class SyntheticD435:
         hit_cylinder = (qa > 1e-12) & (z_exit < scene.thickness_m)
         t_hit = np.where(hit_cylinder, t_exit, np.nan)
         if scene.back_wall_m is not None:
-            t_back = (scene.back_wall_m - c[2]) / d[:, 2]
+            # The back plane n_b·p = h_b in wall coordinates (tilted about the wall's x axis).
+            n_b, h_b = _back_plane_in_wall(scene)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_back = (h_b - float(n_b @ c)) / (d @ n_b)
+            t_back = np.where(t_back > 0.0, t_back, np.nan)
             t_hit = np.where(hit_cylinder, t_hit, t_back)
         t_hit = np.nan_to_num(t_hit, nan=0.0)
         if self.artifacts.stereo_occlusion:
             points_w = c + t_hit[:, None] * d
             t_hit[~self._right_imager_sees(scene, geo, points_w) & (t_hit > 0.0)] = 0.0
         sub[vv, uu] = t_hit.astype(np.float32)
+
+    def _wall_hits(
+        self, geo: _WallGeometry, box: tuple[slice, slice]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per pixel of ``box``: its ray (xn, yn), n·r, and the wall coordinates (a, b) where the
+        ray meets the wall's front plane."""
+        xn = self._xn[box[1]].astype(np.float64)[None, :]
+        yn = self._yn[box[0]].astype(np.float64)[:, None]
+        nd = geo.n[0] * xn + geo.n[1] * yn + geo.n[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = (geo.g1[0] * xn + geo.g1[1] * yn + geo.g1[2]) / nd
+            b = (geo.g2[0] * xn + geo.g2[1] * yn + geo.g2[2]) / nd
+        return xn, yn, nd, a, b
 
     def _cast_sphere(
         self, sphere, t_cam_world: np.ndarray, depth: np.ndarray
@@ -360,29 +431,69 @@ class SyntheticD435:
         return bool(np.all(inside & seen_right))
 
     # -- the camera's imperfections ---------------------------------------------------------------
-    def _fly_pixels(self, box: np.ndarray) -> None:
-        """Far-side pixels of depth edges take, with some probability, a depth between the sides."""
-        p = self.artifacts.flying_pixel_prob
-        clean = box.copy()
-        for axis in (0, 1):
-            near = np.moveaxis(clean, axis, 0)
-            out = np.moveaxis(box, axis, 0)
-            first, second = near[:-1], near[1:]
-            both = (first > 0.0) & (second > 0.0)
-            jump = both & (np.abs(second - first) > _EDGE_JUMP_M)
-            vv, uu = np.nonzero(jump)
-            if vv.size == 0:
-                continue
-            pick = self._rng.random(vv.size) < p
-            vv, uu = vv[pick], uu[pick]
-            za, zb = first[vv, uu], second[vv, uu]
-            far_is_second = zb > za
-            alpha = self._rng.uniform(0.1, 0.9, vv.size).astype(np.float32)
-            z_near = np.minimum(za, zb)
-            mixed = z_near + alpha * np.abs(zb - za)
-            out[vv + far_is_second, uu] = mixed
+    def _fly_pixels(self, box: np.ndarray, share: float) -> None:
+        """Mixed pixels: a ``share`` of the pixels within ``flying_band_px`` of a depth edge (a
+        jump between surfaces, or depth next to no depth) take a depth between the two sides or
+        up to ``flying_beyond_m`` beyond them."""
+        size = 2 * self.artifacts.flying_band_px + 1
+        beyond = self.artifacts.flying_beyond_m
+        valid = box > 0.0
+        near = ndimage.minimum_filter(np.where(valid, box, np.inf), size=size)
+        far = ndimage.maximum_filter(box, size=size)
+        next_to_nothing = ndimage.minimum_filter(box, size=size) == 0.0
+        has_near = np.isfinite(near)
+        jump = has_near & (far - np.where(has_near, near, 0.0) > _EDGE_JUMP_M)
+        band = has_near & (jump | next_to_nothing)
+        pick = band & (self._rng.random(box.shape, dtype=np.float32) < share)
+        lo = near[pick]
+        hi = np.where(jump[pick], far[pick], lo + beyond)
+        mixed = self._rng.uniform(lo - beyond, hi + beyond).astype(np.float32)
+        box[pick] = np.maximum(mixed, np.float32(0.01))
 
-    def _apply_noise(self, depth: np.ndarray) -> None:
+    def _drop_rim_arc(
+        self,
+        scene: Scene,
+        geo: _WallGeometry,
+        index: int,
+        box: tuple[slice, slice],
+        depth: np.ndarray,
+    ) -> None:
+        """No depth on an arc of the rim, from 1 px inside it to 3 px outside: up to
+        ``rim_dropout_max`` of the circle, half the time centred on its image-left side (the IR
+        projector's shadow beside an edge), else anywhere."""
+        share = float(self._rng.uniform(0.0, self.artifacts.rim_dropout_max))
+        if share <= 0.0:
+            return
+        hole = scene.holes[index]
+        left = geo.r.T @ np.array([-1.0, 0.0, 0.0])  # image-left, in wall coordinates
+        if self._rng.random() < 0.5:
+            centre = math.atan2(left[1], left[0])
+        else:
+            centre = float(self._rng.uniform(-np.pi, np.pi))
+        _, _, nd, a, b = self._wall_hits(geo, box)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            px_m = geo.dn / nd / self.intrinsics.fx  # one pixel's footprint on the wall
+        rho = np.hypot(a - hole.x_m, b - hole.y_m)
+        ring = (nd > _MAX_VIEW_EDGE_ANGLE) & (rho > hole.radius_m - px_m)
+        ring &= rho < hole.radius_m + 3.0 * px_m
+        off = np.angle(np.exp(1j * (np.arctan2(b - hole.y_m, a - hole.x_m) - centre)))
+        depth[box][ring & (np.abs(off) < share * np.pi)] = 0.0
+
+    def _closeness(self, depth: np.ndarray) -> np.ndarray | None:
+        """Per pixel, 0 at ``close_range_m`` and beyond, rising to 1 at the minimum range; None
+        when nothing is that close (or close-range effects are off)."""
+        arts = self.artifacts
+        if arts.close_speckle_max <= 0.0 or arts.close_range_m <= self.min_range_m:
+            return None
+        valid = depth > 0.0
+        if not np.any(valid & (depth < arts.close_range_m)):
+            return None
+        span = arts.close_range_m - self.min_range_m
+        c = np.clip((arts.close_range_m - depth) / np.float32(span), 0.0, 1.0)
+        c[~valid] = 0.0
+        return c
+
+    def _apply_noise(self, depth: np.ndarray, closeness: np.ndarray | None) -> None:
         if self._noise_bank is None:
             return
         n = depth.size
@@ -393,14 +504,31 @@ class SyntheticD435:
             sign * self.artifacts.subpixel_rms_px / (self.intrinsics.fx * self.baseline_m)
         )
         normals = self._noise_bank[offset : offset + n].reshape(depth.shape)
+        if closeness is not None:
+            # Close range: the projector's pattern saturates and matching degrades (up to 2×).
+            normals = normals * (1.0 + closeness)
         depth += depth * depth * (k * normals)
 
-    def _apply_invalid_patches(self, depth: np.ndarray) -> list[tuple[int, int, int, int]]:
+    def _apply_speckle(self, depth: np.ndarray, closeness: np.ndarray | None) -> None:
+        """Close-range speckle: 2x2 clumps of no depth, up to ``close_speckle_max`` of them."""
+        if closeness is None:
+            return
+        h, w = depth.shape
+        c = closeness[::2, ::2]
+        drop = self._rng.random(c.shape, dtype=np.float32) < self.artifacts.close_speckle_max * c
+        full = np.repeat(np.repeat(drop, 2, axis=0), 2, axis=1)[:h, :w]
+        depth[full] = 0.0
+
+    def _apply_invalid_patches(
+        self, depth: np.ndarray, closeness: np.ndarray | None
+    ) -> list[tuple[int, int, int, int]]:
         """Irregular blobs of no depth (what low texture or a specular spot gives): star-shaped
         around a centre, radius r0·(1 + Σ a_k·cos(k·θ + φ_k)) for k = 2..4, a_k up to 0.3, with
         a ragged outline as a D435 gives it (stereo matching fails pixel by pixel there).
         Returns the image box (v0, v1, u0, u1) of each."""
         lam = self.artifacts.invalid_patches_per_frame
+        if closeness is not None:
+            lam *= 1.0 + 4.0 * float(np.mean(closeness))  # up to 5x at the minimum range
         boxes: list[tuple[int, int, int, int]] = []
         if lam <= 0.0:
             return boxes
@@ -453,6 +581,12 @@ class _WallGeometry:
     cam_in_wall: np.ndarray
     right_in_wall: np.ndarray  # the right imager's centre (B, 0, 0)_cam in wall coordinates
 
+    def back_plane(self, scene: Scene) -> tuple[np.ndarray, float]:
+        """The back wall as m·p = h in the camera frame."""
+        n_b, h_b = _back_plane_in_wall(scene)
+        m = self.r @ n_b
+        return m, h_b + float(m @ self.o)
+
     def __init__(self, t_cam_wall: np.ndarray, baseline_m: float) -> None:
         r = t_cam_wall[:3, :3]
         o = t_cam_wall[:3, 3]
@@ -483,6 +617,14 @@ def _circle(hole, z_m: float) -> np.ndarray:
             np.full(ang.shape, z_m),
         )
     )
+
+
+def _back_plane_in_wall(scene: Scene) -> tuple[np.ndarray, float]:
+    """The back wall as n_b·p = h_b in wall coordinates: through (0, 0, back_wall_m), turned by
+    ``back_wall_tilt_deg`` about the wall's x axis."""
+    tilt = math.radians(scene.back_wall_tilt_deg)
+    n_b = np.array([0.0, -math.sin(tilt), math.cos(tilt)])
+    return n_b, float(n_b[2] * (scene.back_wall_m or 0.0))
 
 
 def _on_material(scene: Scene, x: np.ndarray, y: np.ndarray) -> np.ndarray:

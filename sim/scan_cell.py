@@ -17,7 +17,7 @@ import numpy as np
 
 from fvs_rsi.config import VisionConfig
 from fvs_rsi.vision.intrinsics import nominal_d435
-from sim.d435 import IDEAL, DepthArtifacts, SyntheticD435, SyntheticFrame
+from sim.d435 import SyntheticD435, SyntheticFrame, artifacts_from_config
 from sim.kr120 import Kr120
 from sim.robot_model import DEFAULT_START_AXES_DEG
 from sim.scene import scene_from_config
@@ -35,7 +35,7 @@ class SyntheticViewpointCamera:
         syn = self.vision.synthetic
         camera = SyntheticD435(
             intrinsics=nominal_d435(self.vision.width, self.vision.height),
-            artifacts=DepthArtifacts() if syn.noise else IDEAL,
+            artifacts=artifacts_from_config(syn),
             seed=seed,
         )
         scene = scene_from_config(syn)

@@ -49,6 +49,7 @@ class Scene:
     back_wall_m: float | None = 0.5
     clutter: tuple[Sphere, ...] = ()
     reference_dir_world: tuple[float, float, float] = BASE_DOWN
+    back_wall_tilt_deg: float = 0.0  # the back wall turned about the wall's x axis
 
     def __post_init__(self) -> None:
         t = np.array(self.t_world_wall, dtype=float)
@@ -58,6 +59,8 @@ class Scene:
             raise ValueError("wall size must be > 0 and thickness >= 0")
         if self.back_wall_m is not None and self.back_wall_m <= self.thickness_m:
             raise ValueError("the back wall must lie behind the wall's back face")
+        if not abs(self.back_wall_tilt_deg) < 80.0:
+            raise ValueError("back wall tilt must be within ±80°")
         for hole in self.holes:
             if hole.radius_m <= 0.0:
                 raise ValueError("hole radius must be > 0")
@@ -80,6 +83,7 @@ def single_hole_scene(
     back_wall_m: float | None = 0.5,
     thickness_m: float = 0.01,
     reference_dir_world: tuple[float, float, float] = BASE_DOWN,
+    back_wall_tilt_deg: float = 0.0,
 ) -> Scene:
     """A wall centred on one hole whose frame (z into the wall) is ``t_world_hole``."""
     return Scene(
@@ -90,6 +94,7 @@ def single_hole_scene(
         thickness_m=thickness_m,
         back_wall_m=back_wall_m,
         reference_dir_world=reference_dir_world,
+        back_wall_tilt_deg=back_wall_tilt_deg,
     )
 
 
@@ -103,4 +108,5 @@ def scene_from_config(cfg: SyntheticVisionConfig) -> Scene:
         width_m=width_m,
         height_m=height_m,
         back_wall_m=cfg.back_wall_m,
+        back_wall_tilt_deg=cfg.back_wall_tilt_deg,
     )

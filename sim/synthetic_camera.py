@@ -27,7 +27,7 @@ from fvs_rsi.vision.frames import (
 )
 from fvs_rsi.vision.intrinsics import nominal_d435
 from fvs_rsi.vision.software_device import SoftwareDepthCamera
-from sim.d435 import IDEAL, DepthArtifacts, SyntheticD435
+from sim.d435 import SyntheticD435, artifacts_from_config
 from sim.scene import Scene, scene_from_config
 
 
@@ -103,7 +103,7 @@ class SyntheticSourceFactory:
         syn = self.vision.synthetic
         camera = SyntheticD435(
             intrinsics=nominal_d435(self.vision.width, self.vision.height),
-            artifacts=DepthArtifacts() if syn.noise else IDEAL,
+            artifacts=artifacts_from_config(syn),
             seed=syn.seed,
         )
         return SyntheticSource(scene_from_config(syn), camera, self.vision.fps)

@@ -1,13 +1,18 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from fvs_rsi.config import SyntheticVisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, make_transform
-from sim.d435 import BASELINE_M, IDEAL, DepthArtifacts, SyntheticD435
+from sim.d435 import BASELINE_M, IDEAL, DepthArtifacts, SyntheticD435, artifacts_from_config
 from sim.scene import Hole, Scene, Sphere
 
 DOWN = (0.0, 1.0, 0.0)
 FX = 425.0
 ONE_HOLE = (Hole(0.0, 0.0, 0.02),)
+NOISE_ONLY = replace(IDEAL, subpixel_rms_px=0.08)
+OCCLUSION_ONLY = replace(IDEAL, stereo_occlusion=True)
 
 
 def wall(dist_m: float, holes=ONE_HOLE, b_deg: float = 0.0, **kw) -> Scene:
@@ -51,7 +56,7 @@ def test_out_of_range_is_zero():
 
 def test_noise_follows_z_squared():
     # σ_z = z²·σ_d/(f·B): 3.76 mm at 1 m, 0.94 mm at 0.5 m.
-    arts = DepthArtifacts(0.08, 0.0, 0.0, stereo_occlusion=False)
+    arts = NOISE_ONLY
     for dist, sigma in ((1.0, 3.76e-3), (0.5, 0.94e-3)):
         frame = render(wall(dist, holes=()), artifacts=arts, seed=3)
         err = frame.depth[100:400, 200:700] * 0.001 - dist
@@ -70,7 +75,7 @@ def test_same_seed_same_frames_other_seed_other_noise():
 
 
 def test_left_band_the_right_imager_cannot_see():
-    arts = DepthArtifacts(0.0, 0.0, 0.0, stereo_occlusion=True)
+    arts = OCCLUSION_ONLY
     frame = render(wall(0.5, holes=()), artifacts=arts)
     band = FX * BASELINE_M / 0.5  # 42.5 px
     assert not frame.depth[:, :42].any()
@@ -81,7 +86,7 @@ def test_left_band_the_right_imager_cannot_see():
 def test_shadow_inside_the_right_rim():
     # Wall at 0.6 m, back wall at 1.1 m: the right imager misses f·B·(1/0.6 − 1/1.1) = 16.1 px
     # of the background just inside the hole's right rim (the foreground's left edge).
-    arts = DepthArtifacts(0.0, 0.0, 0.0, stereo_occlusion=True)
+    arts = OCCLUSION_ONLY
     frame = render(wall(0.6, thickness_m=0.0, back_wall_m=0.5), artifacts=arts)
     row = frame.depth[240, 400:450]
     hole = np.nonzero(row != 600)[0]
@@ -97,15 +102,80 @@ def test_bore_of_a_thick_wall_is_seen_obliquely():
     assert np.count_nonzero(bore) > 20
 
 
-def test_flying_pixels_at_the_rim():
-    arts = DepthArtifacts(0.0, 1.0, 0.0, stereo_occlusion=False)
-    d = render(wall(0.6, thickness_m=0.0), artifacts=arts).depth
-    mixed = (d > 620) & (d < 1080)
-    assert 20 < np.count_nonzero(mixed) < 300
+def test_flying_pixels_fill_the_edge_band_on_both_sides():
+    arts = replace(IDEAL, flying_pixel_share=(1.0, 1.0), flying_band_px=2, flying_beyond_m=0.03)
+    ideal = render(wall(0.6, thickness_m=0.0)).depth.astype(float)
+    d = render(wall(0.6, thickness_m=0.0), artifacts=arts).depth.astype(float)
+    changed = np.abs(d - ideal) > 0.5
+    # The rim's image is a circle of 14.2 px at (423.5, 239.5): every changed pixel lies within
+    # the 2 px band (plus a pixel of rounding) of it, on both sides.
+    vv, uu = np.nonzero(changed)
+    off = np.hypot(uu - 423.5, vv - 239.5) - 425.0 * 0.02 / 0.6
+    assert np.all(np.abs(off) < 3.5)
+    assert np.count_nonzero(off < -1.0) > 30 and np.count_nonzero(off > 1.0) > 30
+    # Depths between the wall (600 mm) and the back wall (1100 mm), or up to 30 mm beyond.
+    assert np.all((d[changed] >= 569) & (d[changed] <= 1131))
+    assert np.count_nonzero(changed) > 0.8 * 2 * np.pi * 14.2 * 4
+
+
+def test_flying_pixel_share_is_drawn_per_frame():
+    arts = replace(IDEAL, flying_pixel_share=(0.1, 0.5))
+    ideal = render(wall(0.6, thickness_m=0.0)).depth
+    cam = SyntheticD435(artifacts=arts, seed=4)
+    counts = [
+        np.count_nonzero(cam.render(wall(0.6, thickness_m=0.0), np.eye(4)).depth != ideal)
+        for _ in range(12)
+    ]
+    assert max(counts) > 2 * min(counts) > 0
+
+
+def test_rim_dropout_takes_at_most_its_share_mostly_on_the_left():
+    arts = replace(IDEAL, rim_dropout_max=0.25)
+    ideal = render(wall(0.6, back_wall_m=0.5, thickness_m=0.0)).depth
+    cam = SyntheticD435(artifacts=arts, seed=5)
+    left = 0
+    for _ in range(20):
+        d = cam.render(wall(0.6, back_wall_m=0.5, thickness_m=0.0), np.eye(4)).depth
+        lost = (d == 0) & (ideal > 0)
+        vv, uu = np.nonzero(lost)
+        if vv.size == 0:
+            continue
+        ang = np.arctan2(vv - 239.5, uu - 423.5)
+        bins = np.unique(((ang + np.pi) / (2 * np.pi) * 36).astype(int))
+        assert bins.size <= 0.25 * 36 + 2  # at most a quarter of the rim (+ the arc's ends)
+        left += np.mean(np.cos(ang)) < -0.7
+    assert left >= 5  # about half the arcs are centred on the left side
+
+
+def test_close_range_speckle():
+    arts = replace(IDEAL, close_speckle_max=0.15)
+    near = render(wall(0.31, holes=()), artifacts=arts, seed=1).depth
+    far = render(wall(0.6, holes=()), artifacts=arts, seed=1).depth
+    assert 0.08 < np.mean(near == 0) < 0.2
+    assert not np.any(far == 0)
+
+
+def test_tilted_back_wall_seen_through_the_hole():
+    scene = wall(0.6, holes=(Hole(0.0, 0.0, 0.05),), thickness_m=0.0, back_wall_tilt_deg=30.0)
+    d = render(scene).depth.astype(float)
+    top, bottom = d[240 - 20, 424], d[240 + 20, 424]
+    # The back plane through (0, 0, 0.5) turned 30° about the wall's x: its depth runs with y.
+    assert abs(top - bottom) > 10 and min(top, bottom) > 0
+
+
+def test_artifacts_from_config():
+    syn = SyntheticVisionConfig(flying_band_px=3, rim_dropout_max=0.1)
+    arts = artifacts_from_config(syn)
+    assert arts.flying_band_px == 3 and arts.rim_dropout_max == 0.1 and arts.flying
+    assert artifacts_from_config(SyntheticVisionConfig(noise=False)) == IDEAL
+    with pytest.raises(ValueError):
+        DepthArtifacts(flying_pixel_share=(0.5, 0.1))
+    with pytest.raises(ValueError, match="flying_pixel_share"):
+        SyntheticVisionConfig(flying_pixel_share=(0.5, 0.1))
 
 
 def test_invalid_patches_and_rim_clear():
-    arts = DepthArtifacts(0.0, 0.0, 8.0, stereo_occlusion=False)
+    arts = replace(IDEAL, invalid_patches_per_frame=8.0)
     frames = [render(wall(0.6), artifacts=arts, seed=s) for s in range(6)]
     for f in frames:
         zeros = np.count_nonzero(f.depth[:, :] == 0)
