@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage, optimize
 
+from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.intrinsics import Intrinsics
 
@@ -60,7 +61,8 @@ _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
 _RIM_BINS = 24  # angular bins for the seen fraction of the rim
 _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered points
-_MIN_RANSAC_SHARE = 0.6  # below this share on the best RANSAC circle a candidate is dropped early
+_MIN_RANSAC_SHARE = 0.5
+_RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim  # below this share on the best RANSAC circle a candidate is dropped early
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 # At most this many regions (the largest) get the full-resolution fit. A wall at the camera's
@@ -78,16 +80,34 @@ class DetectorParams:
     flatness_m: float = 0.001  # wall unevenness allowed on top of the noise
     min_range_m: float = 0.15
     max_range_m: float = 4.0
-    min_radius_m: float = 0.004
-    max_radius_m: float = 0.15
+    # The hole looked for ([vision] expected_radius_m, radius_tolerance): radii within
+    # expected·(1 ± tolerance) are candidates, others (other holes, round things) are not.
+    expected_radius_m: float = 0.02
+    radius_tolerance: float = 0.3
     min_rim_points: int = 12
     # Rejection limits (each also the zero of its factor in the quality score):
     min_rim_fraction: float = 0.6  # share of the rim's angular bins holding rim points
-    min_rim_inlier_share: float = 0.85  # share of the edge points on the fitted circle
+    # Share of the (not hidden) edge points on the fitted circle: mixed pixels the vote leaves
+    # make the rim ragged, 10-30 % of the edge points lie over 1.5 px off it on real-like data.
+    min_rim_inlier_share: float = 0.65
     max_rim_rms_px: float = 0.9  # RMS distance of rim points from the circle, in pixels
     max_planes: int = 3
     ransac_hypotheses: int = 96
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.expected_radius_m) and self.expected_radius_m > 0.0):
+            raise ValueError("expected_radius_m must be > 0")
+        if not 0.0 < self.radius_tolerance < 1.0:
+            raise ValueError("radius_tolerance must be in (0, 1)")
+
+    @property
+    def min_radius_m(self) -> float:
+        return self.expected_radius_m * (1.0 - self.radius_tolerance)
+
+    @property
+    def max_radius_m(self) -> float:
+        return self.expected_radius_m * (1.0 + self.radius_tolerance)
 
 
 @dataclass(frozen=True, slots=True)
@@ -340,7 +360,7 @@ class _Run:
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
         tol2 = self._tol2(wp)
-        wall = (diff * diff < tol2) & (wp > 0.0)
+        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0)
         in_front = diff * diff >= tol2
         in_front &= diff > 0.0
         labels, count = ndimage.label(~wall)
@@ -422,6 +442,8 @@ class _Run:
         # the rim inwards on that side.
         tol2 = self._tol2(wp)
         wall_f = (diff * diff < np.where(diff < 0.0, self.deep_share2 * tol2, tol2)) & (wp > 0.0)
+        no_depth = w_roi == 0.0
+        wall_f = vote_wall(wall_f, ~no_depth)
         lab_f, n_f = ndimage.label(~wall_f)
         if n_f == 0:
             return None
@@ -433,9 +455,10 @@ class _Run:
         hits = hits[hits > 0]
         if hits.size == 0:
             return None
-        region = lab_f == np.bincount(hits).argmax()
-        edge_u, edge_v = _edge_points(region)
-        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0)
+        # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
+        region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
+        edge_u, edge_v, unseen = _edge_points(region, no_depth)
+        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen)
 
     def _local_plane(
         self, coef: np.ndarray, win: tuple[slice, slice], wall_win: np.ndarray
@@ -466,6 +489,7 @@ class _Run:
         plane_rms_m: float,
         edge_u: np.ndarray,
         edge_v: np.ndarray,
+        unseen: np.ndarray,
     ) -> _Candidate:
         norm = float(np.linalg.norm(coef))
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
@@ -505,7 +529,11 @@ class _Run:
         bins = np.unique(((ang + np.pi) / (2 * np.pi) * _RIM_BINS).astype(int) % _RIM_BINS)
         rim_fraction = bins.size / _RIM_BINS
         n_in = int(np.count_nonzero(inl))
-        share = n_in / len(q)
+        # An edge point with no depth on its hole side, outside the circle, is where a dropout
+        # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
+        # says; it does not contradict the circle.
+        hidden = ~inl & unseen & (_circle_residuals(q, circle, far_dir) > 0.0)
+        share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
         centre = foot + cx * e1 + cy * e2
@@ -534,18 +562,29 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
     return float(np.count_nonzero(m & (nbrs >= 2))) / max(1, gy.size)
 
 
-def _edge_points(region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it."""
-    us, vs = [], []
-    horiz = region[:, :-1] != region[:, 1:]
-    v, u = np.nonzero(horiz)
-    us.append(u + 0.5)
-    vs.append(v.astype(float))
-    vert = region[:-1, :] != region[1:, :]
-    v, u = np.nonzero(vert)
-    us.append(u.astype(float))
-    vs.append(v + 0.5)
-    return np.concatenate(us), np.concatenate(vs)
+def _edge_points(
+    region: np.ndarray, no_depth: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it, and for
+    each whether the region's pixel there has no depth (the rim there is not seen, only bounded)."""
+    us, vs, unseen = [], [], []
+    for axis in (1, 0):
+        a = [slice(None), slice(None)]
+        b = [slice(None), slice(None)]
+        a[axis], b[axis] = slice(None, -1), slice(1, None)
+        cross = region[tuple(a)] != region[tuple(b)]
+        v, u = np.nonzero(cross)
+        inside_first = region[tuple(a)][v, u]
+        # The region's pixel of each pair: the first one or the next along the axis.
+        rv, ru = (v, u + ~inside_first) if axis == 1 else (v + ~inside_first, u)
+        unseen.append(no_depth[rv, ru])
+        if axis == 1:
+            us.append(u + 0.5)
+            vs.append(v.astype(float))
+        else:
+            us.append(u.astype(float))
+            vs.append(v + 0.5)
+    return np.concatenate(us), np.concatenate(vs), np.concatenate(unseen)
 
 
 def _robust_circle(
@@ -558,7 +597,7 @@ def _robust_circle(
     none = np.zeros(n, dtype=bool)
     if n < 6:
         return None, none
-    thr = 1.0 * footprint
+    thr = _RIM_INLIER_PX * footprint
     tri = rng.integers(0, n, (64, 3))
     pts = q[tri]  # (64, 3, 2)
     a = np.concatenate((pts, np.ones((64, 3, 1))), axis=2)
@@ -637,5 +676,5 @@ def _score(
         ramp(rim_fraction, p.min_rim_fraction, 0.9)
         * ramp(-rms_px, -p.max_rim_rms_px, -0.5)
         * ramp(rim_points, p.min_rim_points, 3 * p.min_rim_points)
-        * ramp(inlier_share, p.min_rim_inlier_share, 0.95)
+        * ramp(inlier_share, p.min_rim_inlier_share, 0.85)
     )
