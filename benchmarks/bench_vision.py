@@ -1,16 +1,26 @@
-"""Accuracy and speed of the hole detector on synthetic D435 frames (prints a table).
+"""The hole detector against the realistic synthetic D435: the artifact matrix (prints tables).
 
-"Found" counts what the service would use: found with quality >= [vision] min_quality (0.5);
-the table also gives the low-quality finds the service would drop.
+"Found" counts what the service would use: found with quality >= [vision] min_quality (0.5), in
+views where the rim is fully in view (SyntheticFrame.hole_visible). A find more than 5 mm or 2°
+off the truth is a *wrong* find (a confident bad pose), counted apart.
 
-Views over the paper's scan ranges: the camera 0.3–1.2 m from the wall along the hole axis,
-0–0.45 m off it, tilted θ, φ in [−10°, 10°] (and rolled ±20° about its optical axis), noise and
-artifacts on (sim.d435.DepthArtifacts defaults), hole radius 20 mm in a 10 mm thick 2 x 2 m wall,
-a back wall 0.5 m behind. Per distance band: detection rate where the hole is fully in view,
-median and p95 centre and axis errors. Then 0.6 m head-on, views of a wall without a hole (any
-"found" is false), and the detection time.
+Matrix: artifact set × distance × tilt × radius. Each view: the camera on the hole's axis at the
+distance, shifted up to 0.1 m sideways (the rim kept in view), tilted by the cell's tilt about a
+random axis in the image plane and rolled ±20°; the detector is told the radius
+([vision] expected_radius_m) and tolerance 0.3. The artifact sets (sim.d435.DepthArtifacts):
 
-    python benchmarks/bench_vision.py [--views 400] [--seed 1]
+- ``realistic``: the defaults (what [vision.synthetic] gives): noise, stereo shadow and left band,
+  flying pixels (10–50 % of a 2 px band), rim dropouts (up to a quarter), close-range speckle,
+  invalid patches; a back wall 0.5 m behind;
+- ``nothing_behind``, ``behind_5cm``, ``behind_2m``, ``behind_tilted`` (5 cm, 30°): the same
+  with what lies behind the hole changed;
+- ``flying_worst`` (50 % of a 3 px band, 50 mm beyond), ``dropout_worst`` (a quarter every frame).
+
+Then hole-less views (flat and tilted walls, spheres, flying pixels, a hole of twice the expected
+radius): any find is false. Then the time per 848x480 frame, full frame and tracked.
+
+    python benchmarks/bench_vision.py            # the short run (about a minute)
+    python benchmarks/bench_vision.py --full     # the whole matrix (long)
 """
 
 from __future__ import annotations
@@ -18,17 +28,58 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fvs_rsi.config import SyntheticVisionConfig, VisionConfig
+from fvs_rsi.config import VisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, invert
-from fvs_rsi.vision.detector import detect_hole
-from sim.d435 import SyntheticD435
-from sim.scene import BASE_DOWN, Scene, scene_from_config
+from fvs_rsi.vision.detector import DetectorParams, detect_hole
+from sim.d435 import DepthArtifacts, SyntheticD435
+from sim.scene import BASE_DOWN, Hole, Scene, Sphere, single_hole_scene
 
-BANDS_M = ((0.3, 0.5), (0.5, 0.7), (0.7, 0.9), (0.9, 1.2))
 MIN_QUALITY = VisionConfig().min_quality
+WRONG_MM, WRONG_DEG = 5.0, 2.0
+T_WORLD_HOLE = np.array(
+    [[0.0, 0.0, 1.0, 2.4], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 1.1], [0.0, 0.0, 0.0, 1.0]]
+)  # [vision.synthetic] default: hole axis = base +X, its x axis = base −Z
+
+
+@dataclass(frozen=True)
+class ArtifactSet:
+    artifacts: DepthArtifacts
+    back_wall_m: float | None = 0.5
+    back_tilt_deg: float = 0.0
+
+
+REALISTIC = DepthArtifacts()
+SETS = {
+    "realistic": ArtifactSet(REALISTIC),
+    "nothing_behind": ArtifactSet(REALISTIC, None),
+    "behind_5cm": ArtifactSet(REALISTIC, 0.05),
+    "behind_2m": ArtifactSet(REALISTIC, 2.0),
+    "behind_tilted": ArtifactSet(REALISTIC, 0.05, 30.0),
+    "flying_worst": ArtifactSet(
+        replace(REALISTIC, flying_pixel_share=(0.5, 0.5), flying_band_px=3, flying_beyond_m=0.05)
+    ),
+    "dropout_worst": ArtifactSet(replace(REALISTIC, rim_dropout_max=0.25)),
+}
+SHORT = {
+    "sets": ("realistic", "nothing_behind", "behind_tilted"),
+    "dist": (0.3, 0.45, 0.6, 0.9, 1.2),
+    "tilt": (0.0, 20.0),
+    "radius": (0.01, 0.02, 0.05),
+    "frames": 4,
+    "blank": 200,
+}
+FULL = {
+    "sets": tuple(SETS),
+    "dist": (0.3, 0.35, 0.4, 0.5, 0.6, 0.7, 0.9, 1.2, 1.5),
+    "tilt": (0.0, 10.0, 20.0, 25.0),
+    "radius": (0.01, 0.02, 0.03, 0.05),
+    "frames": 10,
+    "blank": 500,
+}
 
 
 def camera_pose(
@@ -52,115 +103,146 @@ def camera_pose(
     return t
 
 
-def random_view(rng: np.random.Generator, t_world_hole: np.ndarray) -> tuple[float, np.ndarray]:
-    dist = rng.uniform(0.3, 1.2)
-    rho, phi = 0.45 * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
-    tilt = tuple(rng.uniform(-10.0, 10.0, 2))
-    pose = camera_pose(
-        t_world_hole, dist, (rho * math.cos(phi), rho * math.sin(phi)), tilt, rng.uniform(-20, 20)
-    )
-    return dist, pose
+def view(rng: np.random.Generator, dist_m: float, tilt_deg: float) -> np.ndarray:
+    side = min(0.1, 0.15 * dist_m)
+    rho, phi = side * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+    psi = rng.uniform(0, 2 * math.pi)
+    tilt = (tilt_deg * math.cos(psi), tilt_deg * math.sin(psi))
+    lateral = (rho * math.cos(phi), rho * math.sin(phi))
+    return camera_pose(T_WORLD_HOLE, dist_m, lateral, tilt, rng.uniform(-20, 20))
 
 
-def measure(cam: SyntheticD435, scene: Scene, t_world_cam: np.ndarray) -> dict:
+def measure(
+    cam: SyntheticD435, scene: Scene, t_world_cam: np.ndarray, params: DetectorParams
+) -> dict:
     frame = cam.render(scene, t_world_cam)
     ref = invert(t_world_cam)[:3, :3] @ np.array(BASE_DOWN)
     t0 = time.perf_counter()
-    det = detect_hole(frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m)
-    out = {"time_ms": (time.perf_counter() - t0) * 1e3, "any": det.found}
-    # What the service would use: found with quality at or above [vision] min_quality.
-    out["found"] = det.found and det.score >= MIN_QUALITY
-    out["visible"] = frame.hole_visible
-    out["clear"] = frame.rim_clear
-    if det.found and frame.t_cam_hole is not None:
-        out["score"] = det.score
+    det = detect_hole(
+        frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m, params=params
+    )
+    out = {
+        "time_ms": (time.perf_counter() - t0) * 1e3,
+        "used": det.found and det.score >= MIN_QUALITY,
+        "visible": frame.hole_visible,
+        "reason": det.reason,
+    }
+    if det.found and det.t_cam_hole is not None and frame.t_cam_hole is not None:
         truth = frame.t_cam_hole
         out["centre_mm"] = float(np.linalg.norm(det.t_cam_hole[:3, 3] - truth[:3, 3])) * 1e3
         out["axis_deg"] = angle_between_deg(det.t_cam_hole[:3, 2], truth[:3, 2])
-        out["x_deg"] = angle_between_deg(det.t_cam_hole[:3, 0], truth[:3, 0])
+        out["wrong"] = out["used"] and (out["centre_mm"] > WRONG_MM or out["axis_deg"] > WRONG_DEG)
     return out
-
-
-def _rate(views: list[dict]) -> str:
-    if not views:
-        return "-"
-    found = sum(1 for r in views if r["found"])
-    return f"{found}/{len(views)} = {100.0 * found / len(views):.1f} %"
 
 
 def _pct(values: list[float], q: float) -> str:
     return f"{np.percentile(values, q):.2f}" if values else "-"
 
 
+def matrix(plan: dict, seed: int) -> list[float]:
+    rng = np.random.default_rng(seed)
+    times: list[float] = []
+    print(
+        "| artifacts | distance m | tilt deg | radius mm | in view | found | wrong | "
+        "centre mm med / p95 | axis deg med / p95 | ms med | top miss reason |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    totals: dict[str, list[int]] = {}
+    for name in plan["sets"]:
+        arts = SETS[name]
+        cam = SyntheticD435(artifacts=arts.artifacts, seed=seed)
+        for radius in plan["radius"]:
+            scene = single_hole_scene(
+                T_WORLD_HOLE,
+                radius,
+                back_wall_m=arts.back_wall_m,
+                back_wall_tilt_deg=arts.back_tilt_deg,
+            )
+            params = DetectorParams(expected_radius_m=radius)
+            for dist in plan["dist"]:
+                for tilt in plan["tilt"]:
+                    res = [
+                        measure(cam, scene, view(rng, dist, tilt), params)
+                        for _ in range(plan["frames"])
+                    ]
+                    times += [r["time_ms"] for r in res]
+                    vis = [r for r in res if r["visible"]]
+                    found = [r for r in vis if r["used"] and not r["wrong"]]
+                    wrong = sum(1 for r in res if r.get("wrong"))
+                    misses = [r["reason"] or "low_quality" for r in vis if not r["used"]]
+                    top = max(set(misses), key=misses.count) if misses else ""
+                    c = [r["centre_mm"] for r in found]
+                    a = [r["axis_deg"] for r in found]
+                    key = "target" if 0.3 <= dist <= 1.2 and tilt <= 20.0 else "beyond"
+                    tot = totals.setdefault(f"{name} {key}", [0, 0, 0])
+                    tot[0] += len(vis)
+                    tot[1] += len(found)
+                    tot[2] += wrong
+                    print(
+                        f"| {name} | {dist:.2f} | {tilt:.0f} | {radius * 1e3:.0f} | {len(vis)} | "
+                        f"{len(found)} | {wrong} | {_pct(c, 50)} / {_pct(c, 95)} | "
+                        f"{_pct(a, 50)} / {_pct(a, 95)} | {np.median([r['time_ms'] for r in res]):.1f}"
+                        f" | {top} |"
+                    )
+    print("\n| artifacts, range | in view | found | rate | wrong finds |")
+    print("|---|---|---|---|---|")
+    for key, (vis, found, wrong) in totals.items():
+        rate = f"{100.0 * found / vis:.1f} %" if vis else "-"
+        print(f"| {key} | {vis} | {found} | {rate} | {wrong} |")
+    return times
+
+
+def blanks(count: int, seed: int) -> tuple[int, list[float]]:
+    """Views without the expected hole: flat and tilted walls, spheres, flying pixels at their
+    edges, and a hole of twice the expected radius. Returns the false finds and the times."""
+    rng = np.random.default_rng(seed + 1)
+    cam = SyntheticD435(seed=seed + 1)
+    params = DetectorParams(expected_radius_m=0.02)
+    false = 0
+    times: list[float] = []
+    for i in range(count):
+        kind = i % 4
+        holes: tuple[Hole, ...] = ()
+        clutter: tuple[Sphere, ...] = ()
+        if kind == 2:
+            holes = (Hole(0.0, 0.0, 0.04),)  # another hole, twice the radius looked for
+        t_wall = T_WORLD_HOLE
+        if kind == 1:
+            t_wall = T_WORLD_HOLE @ np.block(
+                [[abc_to_matrix(0.0, rng.uniform(-25, 25), rng.uniform(-25, 25)), np.zeros((3, 1))],
+                 [np.zeros((1, 3)), np.ones((1, 1))]]
+            )  # fmt: skip
+        dist = rng.uniform(0.3, 1.2)
+        pose = view(rng, dist, rng.uniform(0.0, 20.0))
+        if kind == 3:
+            # Spheres 2-5 cm across between the camera and the wall.
+            for _ in range(3):
+                along = rng.uniform(0.2, 0.8) * dist
+                p = pose[:3, 3] + along * pose[:3, 2] + rng.uniform(-0.1, 0.1, 3) * along
+                clutter += (Sphere(tuple(p), rng.uniform(0.01, 0.025)),)
+        scene = Scene(t_world_wall=t_wall, holes=holes, clutter=clutter)
+        res = measure(cam, scene, pose, params)
+        false += res["used"]
+        times.append(res["time_ms"])
+    return false, times
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--views", type=int, default=400)
+    parser.add_argument("--full", action="store_true", help="the whole matrix (long)")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
-    rng = np.random.default_rng(args.seed)
-    scene = scene_from_config(SyntheticVisionConfig())
-    t_world_hole = scene.t_world_hole(0)
-    cam = SyntheticD435(seed=args.seed)
-    times: list[float] = []
-
-    rows = {band: [] for band in BANDS_M}
-    for _ in range(args.views):
-        dist, pose = random_view(rng, t_world_hole)
-        band = next(b for b in BANDS_M if b[0] <= dist <= b[1])
-        res = measure(cam, scene, pose)
-        rows[band].append(res)
-        times.append(res["time_ms"])
-
-    print(f"random views: {args.views} (seed {args.seed}); hole r = 20 mm, noise and artifacts on")
+    plan = FULL if args.full else SHORT
+    t0 = time.perf_counter()
+    times = matrix(plan, args.seed)
+    false, blank_times = blanks(plan["blank"], args.seed)
+    print(f"\nhole-less views: {plan['blank']}, false finds (quality >= {MIN_QUALITY}): {false}")
+    times += blank_times
     print(
-        "| distance m | views | in view | found: in view, rim clear | found: in view, patch on "
-        "rim | found, not in view: n, max centre err mm | centre err mm med / p95 | axis err "
-        "deg med / p95 |"
+        f"detection time per 848x480 frame, full frame: median {np.median(times):.1f} ms, "
+        f"p99 {np.percentile(times, 99):.1f} ms, max {np.max(times):.1f} ms over {len(times)}"
     )
-    print("|---|---|---|---|---|---|---|---|")
-    for band, res in rows.items():
-        vis = [r for r in res if r["visible"]]
-        found_vis = [r for r in vis if r["found"]]
-        hidden = [r["centre_mm"] for r in res if r["found"] and not r["visible"]]
-        hidden_any = sum(1 for r in res if r["any"] and not r["visible"])
-        c = [r["centre_mm"] for r in found_vis]
-        a = [r["axis_deg"] for r in found_vis]
-        print(
-            f"| {band[0]:.1f}–{band[1]:.1f} | {len(res)} | {len(vis)} | "
-            f"{_rate([r for r in vis if r['clear']])} | "
-            f"{_rate([r for r in vis if not r['clear']])} | "
-            f"{len(hidden)}, {max(hidden, default=0.0):.2f} ({hidden_any} at any quality) | "
-            f"{_pct(c, 50)} / {_pct(c, 95)} | {_pct(a, 50)} / {_pct(a, 95)} |"
-        )
-
-    head_on_pose = camera_pose(t_world_hole, 0.6, (0.0, 0.0), (0.0, 0.0), 0.0)
-    head_on = [measure(cam, scene, head_on_pose) for _ in range(50)]
-    c = [r["centre_mm"] for r in head_on if r["found"]]
-    a = [r["axis_deg"] for r in head_on if r["found"]]
-    times += [r["time_ms"] for r in head_on]
-    print(
-        f"\n0.6 m head-on, 50 frames: found {len(c)}/50, centre error median {_pct(c, 50)} mm "
-        f"(p95 {_pct(c, 95)}), axis error median {_pct(a, 50)} deg (p95 {_pct(a, 95)})"
-    )
-
-    blank = Scene(t_world_wall=scene.t_world_wall, holes=(), back_wall_m=scene.back_wall_m)
-    n_blank = max(args.views // 2, 50)
-    false_found = false_any = 0
-    for _ in range(n_blank):
-        _, pose = random_view(rng, t_world_hole)
-        res = measure(cam, blank, pose)
-        false_found += res["found"]
-        false_any += res["any"]
-        times.append(res["time_ms"])
-    print(
-        f"views of a wall without a hole: {n_blank}, found with quality >= {MIN_QUALITY}: "
-        f"{false_found} (at any quality: {false_any})"
-    )
-
-    print(
-        f"detection time per 848x480 frame: median {np.median(times):.1f} ms, p95 "
-        f"{np.percentile(times, 95):.1f} ms, max {np.max(times):.1f} ms over {len(times)} frames"
-    )
+    print(f"wall time {time.perf_counter() - t0:.0f} s")
 
 
 if __name__ == "__main__":

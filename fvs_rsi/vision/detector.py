@@ -19,7 +19,7 @@ Steps:
 3. Per candidate at full resolution: a local plane from the wall around it (the hole axis is
    its normal), the wall/not-wall edge between pixel pairs (midpoints: ±0.5 px), each edge point
    carried along its ray onto the local plane (so depth noise does not enter the rim at all),
-   a circle fitted in the plane (RANSAC start, Levenberg–Marquardt on the inliers, re-selected
+   a circle fitted in the plane (RANSAC start, Gauss-Newton with Huber weights on the inliers, re-selected
    once), and checks: enough rim points, enough of the rim seen, a small residual, a plausible
    radius.
 4. Several holes: the one nearest the previous estimate when one is given, else the one nearest
@@ -36,7 +36,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage, optimize
+from scipy import ndimage
 
 from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
@@ -53,6 +53,7 @@ REASONS: tuple[str, ...] = (
     "rim_not_circular",
     "radius_out_of_range",
     "reference_parallel_to_axis",
+    "no_depth_edge",
 )
 
 SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous")
@@ -61,8 +62,10 @@ _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
 _RIM_BINS = 24  # angular bins for the seen fraction of the rim
 _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered points
-_MIN_RANSAC_SHARE = 0.5
-_RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim  # below this share on the best RANSAC circle a candidate is dropped early
+_MIN_RANSAC_SHARE = 0.5  # below this share on the best RANSAC circle a candidate is dropped early
+_RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim
+_IRLS_ITERATIONS = 12
+_UNSEEN_OUTER_PX = 0.75  # ... an unseen one outside the circle only within this many
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 # At most this many regions (the largest) get the full-resolution fit. A wall at the camera's
@@ -91,6 +94,10 @@ class DetectorParams:
     # make the rim ragged, 10-30 % of the edge points lie over 1.5 px off it on real-like data.
     min_rim_inlier_share: float = 0.65
     max_rim_rms_px: float = 0.9  # RMS distance of rim points from the circle, in pixels
+    # Share of the rim points with depth on their hole side (a depth edge: a surface behind, the
+    # bore, or mixed pixels straddling the rim). A blob of no depth in the wall (low texture, a
+    # specular spot) has none and can be as round as a hole with nothing behind it.
+    min_depth_edge_share: float = 0.04
     max_planes: int = 3
     ransac_hypotheses: int = 96
     seed: int = 0
@@ -472,7 +479,8 @@ class _Run:
         a = np.column_stack((xn, yn, np.ones_like(xn)))
         inl = np.ones(vy.size, dtype=bool)
         for _ in range(2):
-            coef = np.linalg.lstsq(a[inl], wv[inl], rcond=None)[0]
+            ai = a[inl]
+            coef = np.linalg.solve(ai.T @ ai, ai.T @ wv[inl])  # normal equations: 3x3
             resid = a @ coef - wv
             inl = resid**2 < self._tol2(np.abs(a @ coef)).astype(np.float64)
             if np.count_nonzero(inl) < 20:
@@ -518,7 +526,7 @@ class _Run:
         far = np.array([lateral @ e1, lateral @ e2])
         tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
         far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
-        circle, inl = _robust_circle(q, footprint, far_dir, self.rng)
+        circle, inl = _robust_circle(q, unseen, footprint, far_dir, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
         if circle is None:
             return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
@@ -546,6 +554,8 @@ class _Run:
             reason = "rim_mostly_hidden"
         elif rms_m >= self.p.max_rim_rms_px * footprint or share <= self.p.min_rim_inlier_share:
             reason = "rim_not_circular"
+        elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share:
+            reason = "no_depth_edge"
         return _Candidate(centre, normal, radius, quality, reason)
 
 
@@ -588,10 +598,14 @@ def _edge_points(
 
 
 def _robust_circle(
-    q: np.ndarray, footprint: float, far_dir: np.ndarray | None, rng: np.random.Generator
+    q: np.ndarray,
+    unseen: np.ndarray,
+    footprint: float,
+    far_dir: np.ndarray | None,
+    rng: np.random.Generator,
 ) -> tuple[tuple[float, float, float, float] | None, np.ndarray]:
     """Circle (cx, cy, r, bore s) through 2-D points with outliers: RANSAC of 3-point circles,
-    then Levenberg–Marquardt (SciPy's MINPACK) on the inliers, re-selected once. Without a far
+    then Gauss-Newton with Huber weights on the inliers, re-selected once. Without a far
     direction (a view along the axis) s stays 0."""
     n = len(q)
     none = np.zeros(n, dtype=bool)
@@ -618,12 +632,17 @@ def _robust_circle(
     if counts[best] < _MIN_RANSAC_SHARE * n:
         return None, none  # no circle carries most of these edge points: not a round hole
     params = np.array([cxs[best], cys[best], rs[best], 0.0])
-    inl = dist[:, best] < thr
+    # An unseen edge point (no depth on its hole side) only bounds the rim from outside: where a
+    # dropout hides the rim it lies a few pixels out. Outside the circle it counts only when close.
+    outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)
+    res = _circle_residuals(q, (cxs[best], cys[best], rs[best], 0.0), None)
+    inl = (res > -thr) & (res < outer)
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
             return None, none
-        params = _lm_circle(q[inl], params, far_dir)
-        inl = np.abs(_circle_residuals(q, params, far_dir)) < thr
+        params = _irls_circle(q[inl], params, far_dir, footprint)
+        res = _circle_residuals(q, params, far_dir)
+        inl = (res > -thr) & (res < outer)
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
         return None, none
     return (float(params[0]), float(params[1]), float(params[2]), float(params[3])), inl
@@ -641,26 +660,35 @@ def _circle_residuals(
     return res
 
 
-def _lm_circle(q: np.ndarray, start: np.ndarray, far_dir: np.ndarray | None) -> np.ndarray:
-    def jac(p: np.ndarray) -> np.ndarray:
-        dx, dy = q[:, 0] - p[0], q[:, 1] - p[1]
+def _irls_circle(
+    q: np.ndarray, start: np.ndarray, far_dir: np.ndarray | None, scale: float
+) -> np.ndarray:
+    """Gauss-Newton on the rim model with Huber weights (iteratively reweighted): points more
+    than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
+    quadratically. Without a far direction the bore term s stays 0."""
+    params = np.array(start, dtype=float)
+    k = 4 if far_dir is not None else 3
+    for _ in range(_IRLS_ITERATIONS):
+        dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
         d = np.maximum(np.hypot(dx, dy), 1e-12)
         ux, uy = dx / d, dy / d
-        cols = [-ux, -uy, -np.ones_like(d)]
+        jac = np.empty((len(q), k))
+        jac[:, 0], jac[:, 1], jac[:, 2] = -ux, -uy, -1.0
         if far_dir is not None:
             cos_far = ux * far_dir[0] + uy * far_dir[1]
             on = cos_far > 0.0
             # d cos/dc = −(f − cos·u)/d
-            cols[0] = cols[0] - p[3] * on * (far_dir[0] - cos_far * ux) / d
-            cols[1] = cols[1] - p[3] * on * (far_dir[1] - cos_far * uy) / d
-            cols.append(np.maximum(cos_far, 0.0))
-        return np.column_stack(cols)
-
-    x0 = start if far_dir is not None else start[:3]
-    fit = optimize.least_squares(
-        lambda p: _circle_residuals(q, p, far_dir), x0, jac=jac, method="lm"
-    ).x
-    return fit if far_dir is not None else np.append(fit, 0.0)
+            jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
+            jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
+            jac[:, 3] = np.maximum(cos_far, 0.0)
+        res = _circle_residuals(q, params, far_dir)
+        weight = np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
+        jw = jac * weight[:, None]
+        step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
+        params[:k] += step
+        if not np.all(np.isfinite(params)) or float(np.abs(step).max()) < 1e-4 * scale:
+            break
+    return params
 
 
 def _score(
