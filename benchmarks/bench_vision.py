@@ -66,7 +66,7 @@ SETS = {
 }
 SHORT = {
     "sets": ("realistic", "nothing_behind", "behind_tilted"),
-    "dist": (0.3, 0.45, 0.6, 0.9, 1.2),
+    "dist": (0.31, 0.45, 0.6, 0.9, 1.2),
     "tilt": (0.0, 20.0),
     "radius": (0.01, 0.02, 0.05),
     "frames": 4,
@@ -74,7 +74,7 @@ SHORT = {
 }
 FULL = {
     "sets": tuple(SETS),
-    "dist": (0.3, 0.35, 0.4, 0.5, 0.6, 0.7, 0.9, 1.2, 1.5),
+    "dist": (0.31, 0.35, 0.4, 0.5, 0.6, 0.7, 0.9, 1.2, 1.5),
     "tilt": (0.0, 10.0, 20.0, 25.0),
     "radius": (0.01, 0.02, 0.03, 0.05),
     "frames": 10,
@@ -171,6 +171,7 @@ def matrix(plan: dict, seed: int) -> list[float]:
                     wrong = sum(1 for r in res if r.get("wrong"))
                     misses = [r["reason"] or "low_quality" for r in vis if not r["used"]]
                     top = max(set(misses), key=misses.count) if misses else ""
+                    ms = np.median([r["time_ms"] for r in res])
                     c = [r["centre_mm"] for r in found]
                     a = [r["axis_deg"] for r in found]
                     key = "target" if 0.3 <= dist <= 1.2 and tilt <= 20.0 else "beyond"
@@ -181,7 +182,7 @@ def matrix(plan: dict, seed: int) -> list[float]:
                     print(
                         f"| {name} | {dist:.2f} | {tilt:.0f} | {radius * 1e3:.0f} | {len(vis)} | "
                         f"{len(found)} | {wrong} | {_pct(c, 50)} / {_pct(c, 95)} | "
-                        f"{_pct(a, 50)} / {_pct(a, 95)} | {np.median([r['time_ms'] for r in res]):.1f}"
+                        f"{_pct(a, 50)} / {_pct(a, 95)} | {ms:.1f}"
                         f" | {top} |"
                     )
     print("\n| artifacts, range | in view | found | rate | wrong finds |")
@@ -227,6 +228,38 @@ def blanks(count: int, seed: int) -> tuple[int, list[float]]:
     return false, times
 
 
+def tracked(frames: int, seed: int) -> tuple[list[float], list[float], int]:
+    """A camera approaching the hole from 0.9 to 0.5 m, 1 mm and 0.05° a frame (about what the
+    servo does at 30 fps): each frame detected in full and tracked (told the previous pose).
+    Returns both times and the frames the tracked search found."""
+    rng = np.random.default_rng(seed + 2)
+    cam = SyntheticD435(seed=seed + 2)
+    scene = single_hole_scene(T_WORLD_HOLE, 0.02)
+    params = DetectorParams()
+    full_ms: list[float] = []
+    track_ms: list[float] = []
+    found = 0
+    previous = None
+    lateral = rng.uniform(-0.05, 0.05, 2)
+    for i in range(frames):
+        dist = 0.9 - 0.4 * i / max(1, frames - 1)
+        pose = camera_pose(T_WORLD_HOLE, dist, tuple(lateral), (5.0 - 0.05 * i, 3.0), 0.0)
+        frame = cam.render(scene, pose)
+        ref = invert(pose)[:3, :3] @ np.array(BASE_DOWN)
+        args = (frame.depth, frame.intrinsics, ref)
+        t0 = time.perf_counter()
+        det = detect_hole(*args, params=params)
+        t1 = time.perf_counter()
+        if previous is not None:
+            det_t = detect_hole(*args, params=params, previous=previous)
+            track_ms.append((time.perf_counter() - t1) * 1e3)
+            found += det_t.found and det_t.selection == "tracked"
+            det = det_t if det_t.found else det
+        full_ms.append((t1 - t0) * 1e3)
+        previous = det.t_cam_hole if det.found and det.score >= MIN_QUALITY else None
+    return full_ms, track_ms, found
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="the whole matrix (long)")
@@ -241,6 +274,13 @@ def main() -> None:
     print(
         f"detection time per 848x480 frame, full frame: median {np.median(times):.1f} ms, "
         f"p99 {np.percentile(times, 99):.1f} ms, max {np.max(times):.1f} ms over {len(times)}"
+    )
+    full_ms, track_ms, n_tracked = tracked(120, args.seed)
+    print(
+        f"approach 0.9 -> 0.5 m, {len(full_ms)} frames: full frame median {np.median(full_ms):.1f}"
+        f" ms, p99 {np.percentile(full_ms, 99):.1f} ms; tracked median {np.median(track_ms):.1f}"
+        f" ms, p99 {np.percentile(track_ms, 99):.1f} ms (found in the region: {n_tracked}/"
+        f"{len(track_ms)})"
     )
     print(f"wall time {time.perf_counter() - t0:.0f} s")
 

@@ -174,6 +174,10 @@ class VisionConfig(_Model):
     # librealsense post-processing before the detector (live camera); no hole filling, on purpose
     filters: tuple[Literal["decimation", "spatial", "temporal"], ...] = ()
     min_quality: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
+    # The hole looked for: rims of radius expected·(1 ± tolerance) are candidates, others (other
+    # holes, round things) are not.
+    expected_radius_m: Annotated[float, Field(gt=0.002, le=0.5)] = 0.02
+    radius_tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.3
     max_jump_m: PositiveFloat = 0.02
     max_jump_deg: PositiveFloat = 3.0
     synthetic: SyntheticVisionConfig = SyntheticVisionConfig()

@@ -13,17 +13,25 @@ Steps:
    second plane does not spoil them), least-squares refit on the inliers, which must form a
    coherent patch (not points that fit by chance); up to three planes, biggest first, each tried
    until one holds a hole.
-2. Candidates at half resolution: pixels off the plane (invalid, deeper, or in front of it)
-   form connected regions; a hole is one surrounded by wall (not touching the image border),
-   of plausible size at that depth, mostly not *in front* of the wall (that would be clutter).
+2. Candidates at half resolution: pixels off the plane (invalid, deeper, or in front of it),
+   after the mixed-pixel vote (vision/edge_band.py: a 3x3 majority of wall/not-wall that gives
+   pixels without depth no vote), form connected regions; a hole is one surrounded by wall (not
+   touching the image border), of the expected size at that depth ([vision] expected_radius_m
+   ± radius_tolerance), mostly not *in front* of the wall (that would be clutter).
 3. Per candidate at full resolution: a local plane from the wall around it (the hole axis is
-   its normal), the wall/not-wall edge between pixel pairs (midpoints: ±0.5 px), each edge point
-   carried along its ray onto the local plane (so depth noise does not enter the rim at all),
-   a circle fitted in the plane (RANSAC start, Gauss-Newton with Huber weights on the inliers, re-selected
-   once), and checks: enough rim points, enough of the rim seen, a small residual, a plausible
-   radius.
+   its normal); wall/not-wall again with the vote, islands of wall-like mixed pixels inside the
+   hole filled; the edge between pixel pairs (midpoints: ±0.5 px), each edge point carried along
+   its ray onto the local plane (so depth noise does not enter the rim at all), and marked
+   *unseen* when its hole-side pixel has no depth (a dropout, the stereo shadow, nothing behind:
+   there the edge only bounds the rim from outside); a circle fitted in the plane (RANSAC
+   start, Gauss-Newton with Huber weights on the inliers, re-selected once); checks: enough rim
+   points, enough of the rim seen, a small residual, a plausible radius, and some depth edge
+   (a round blob of no depth in the wall is not a hole).
 4. Several holes: the one nearest the previous estimate when one is given, else the one nearest
    the image centre; the result says which rule chose it.
+
+Tracking: given the previous pose, the region around its image is searched first (a few ms);
+the full frame only when that finds nothing.
 
 A hole the image border cuts never becomes a candidate (its region touches the border), so it
 is "not found", never a confident wrong pose.
@@ -33,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -54,9 +62,11 @@ REASONS: tuple[str, ...] = (
     "radius_out_of_range",
     "reference_parallel_to_axis",
     "no_depth_edge",
+    "bad_frame",  # the frame itself is unusable (wrong size or type for its intrinsics)
 )
 
-SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous")
+# "tracked": found in the region around the previous pose's image (then the rule inside it).
+SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous", "tracked")
 
 _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
@@ -65,9 +75,17 @@ _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered point
 _MIN_RANSAC_SHARE = 0.5  # below this share on the best RANSAC circle a candidate is dropped early
 _RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim
 _IRLS_ITERATIONS = 12
-_UNSEEN_OUTER_PX = 0.75  # ... an unseen one outside the circle only within this many
+# Tracking: the search region around the previous hole's image, widened by this margin for the
+# motion between frames (at 30 fps and 0.25 m/s the hole moves about 10 px at 0.6 m), at least
+# this half-size, and not used when it would cover most of the image.
+_TRACK_MARGIN_PX = 24.0
+_TRACK_MIN_HALF_PX = 48.0
+_TRACK_MAX_SHARE = 0.6
+_UNSEEN_OUTER_PX = 0.75
+_UNSEEN_WEIGHT = 0.2  # ... an unseen one outside the circle only within this many
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
+_LOCAL_PLANE_MAX_POINTS = 3000
 # At most this many regions (the largest) get the full-resolution fit. A wall at the camera's
 # minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
 # seconds a frame. A real hole is among the largest regions off its wall.
@@ -178,9 +196,65 @@ def detect_hole(
             f"depth image is {'x'.join(map(str, depth.shape[::-1]))}, intrinsics say "
             f"{intrinsics.width}x{intrinsics.height}"
         )
+    if depth.dtype == np.bool_ or not (
+        np.issubdtype(depth.dtype, np.integer) or np.issubdtype(depth.dtype, np.floating)
+    ):
+        raise ValueError(f"depth image must be integer (Z16) or float metres, not {depth.dtype}")
+    if not (math.isfinite(depth_units_m) and depth_units_m > 0.0):
+        raise ValueError("depth units must be a finite number > 0")
     ref = np.asarray(reference_dir, dtype=float)
     if ref.shape != (3,) or not np.all(np.isfinite(ref)) or not np.any(ref):
         raise ValueError("reference direction must be a finite non-zero 3-vector")
+    prev = None
+    if previous is not None:
+        prev = np.asarray(previous, dtype=float)
+        if prev.shape != (4, 4) or not np.all(np.isfinite(prev)):
+            raise ValueError("previous must be a finite 4x4 pose")
+        roi = tracking_roi(prev, intrinsics, params)
+        if roi is not None:
+            (v0, v1), (u0, u1) = roi
+            crop = Intrinsics(
+                u1 - u0, v1 - v0, intrinsics.fx, intrinsics.fy,
+                intrinsics.ppx - u0, intrinsics.ppy - v0,
+            )  # fmt: skip
+            tracked = _detect(depth[v0:v1, u0:u1], crop, ref, depth_units_m, prev, params)
+            if tracked.found:
+                return replace(tracked, selection="tracked")
+    return _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+
+
+def tracking_roi(
+    previous: np.ndarray, intrinsics: Intrinsics, params: DetectorParams = DetectorParams()
+) -> tuple[tuple[int, int], tuple[int, int]] | None:
+    """The image rows (v0, v1) and columns (u0, u1) to search first when the hole was at
+    ``previous`` (T_cam_hole) a frame ago: its rim's image and the wall the local plane takes
+    around it, plus a margin for the motion between frames. None when it is not ahead of the
+    camera or the region would be most of the image anyway."""
+    centre = previous[:3, 3]
+    z = float(centre[2])
+    if not z > 0.05:
+        return None
+    u, v = intrinsics.project(centre[None, :])[0]
+    px_per_m = intrinsics.fx / z
+    half = params.max_radius_m * px_per_m + _LOCAL_PLANE_M * px_per_m + _TRACK_MARGIN_PX
+    half = max(half, _TRACK_MIN_HALF_PX)
+    u0, u1 = max(0, int(u - half)), min(intrinsics.width, int(u + half) + 1)
+    v0, v1 = max(0, int(v - half)), min(intrinsics.height, int(v + half) + 1)
+    if u1 - u0 < 2 * _TRACK_MIN_HALF_PX or v1 - v0 < 2 * _TRACK_MIN_HALF_PX:
+        return None  # the previous hole is (nearly) out of the image
+    if (u1 - u0) * (v1 - v0) > _TRACK_MAX_SHARE * intrinsics.width * intrinsics.height:
+        return None
+    return (v0, v1), (u0, u1)
+
+
+def _detect(
+    depth: np.ndarray,
+    intrinsics: Intrinsics,
+    ref: np.ndarray,
+    depth_units_m: float,
+    previous: np.ndarray | None,
+    params: DetectorParams,
+) -> HoleDetection:
     run = _Run(depth, intrinsics, depth_units_m, params)
     if run.valid_count == 0:
         return _not_found("no_valid_depth", None)
@@ -215,6 +289,10 @@ def detect_hole(
 
 def _not_found(reason: str, quality: HoleQuality | None) -> HoleDetection:
     return HoleDetection(False, reason, None, None, quality, None, 0)
+
+
+# What a caller reports for a frame detect_hole refused (ValueError: wrong size or type).
+BAD_FRAME = _not_found("bad_frame", None)
 
 
 def _select(
@@ -473,6 +551,11 @@ class _Run:
         vy, vx = np.nonzero(wall_win)
         if vy.size < 20:
             return None, 0, 0.0
+        if vy.size > _LOCAL_PLANE_MAX_POINTS:
+            # An evenly spread subset: the normal's error falls with the window's extent far
+            # more than with the number of points in it (and each point costs time).
+            keep = slice(None, None, vy.size // _LOCAL_PLANE_MAX_POINTS + 1)
+            vy, vx = vy[keep], vx[keep]
         xn = self.xs[win[1]][vx].astype(np.float64)
         yn = self.ys[win[0]][vy].astype(np.float64)
         wv = self.ws[win][vy, vx].astype(np.float64)
@@ -637,10 +720,14 @@ def _robust_circle(
     outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)
     res = _circle_residuals(q, (cxs[best], cys[best], rs[best], 0.0), None)
     inl = (res > -thr) & (res < outer)
+    # Beside no depth, mixed pixels that look like wall fatten the wall into the hole (nothing
+    # votes against them), pulling the rim in there: where most of the rim is seen against a
+    # surface behind, the unseen part (the stereo shadow) weighs less.
+    prior = np.where(unseen, _UNSEEN_WEIGHT, 1.0) if np.mean(unseen) < 0.5 else np.ones(n)
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
             return None, none
-        params = _irls_circle(q[inl], params, far_dir, footprint)
+        params = _irls_circle(q[inl], params, far_dir, footprint, prior[inl])
         res = _circle_residuals(q, params, far_dir)
         inl = (res > -thr) & (res < outer)
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
@@ -661,7 +748,11 @@ def _circle_residuals(
 
 
 def _irls_circle(
-    q: np.ndarray, start: np.ndarray, far_dir: np.ndarray | None, scale: float
+    q: np.ndarray,
+    start: np.ndarray,
+    far_dir: np.ndarray | None,
+    scale: float,
+    prior: np.ndarray,
 ) -> np.ndarray:
     """Gauss-Newton on the rim model with Huber weights (iteratively reweighted): points more
     than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
@@ -682,7 +773,7 @@ def _irls_circle(
             jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
             jac[:, 3] = np.maximum(cos_far, 0.0)
         res = _circle_residuals(q, params, far_dir)
-        weight = np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
+        weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
         jw = jac * weight[:, None]
         step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
         params[:k] += step

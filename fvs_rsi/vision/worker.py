@@ -15,7 +15,10 @@ In the worker, for each frame:
   ring of recent TCP poses;
 - the reference direction (the hole frame's x axis): base −Z seen from the camera at capture
   time; before any TCP pose has come, camera +y (the image's down) stands in;
-- the detector, told the previous estimate (if under 1 s old) so it keeps to the same hole.
+- the detector, told the previous estimate (if under 1 s old): it searches the region around
+  that hole's image first (a tracked frame costs a few ms; the full frame when that fails) and
+  keeps to the same hole. A frame that does not fit its intrinsics is an observation with
+  reason "bad_frame", never a pose.
 
 A crash (an exception in the camera or the detector, or the process killed) ends the process:
 ``alive`` turns False and ``error`` tells why; the service decides what to do (``restart``).
@@ -37,7 +40,7 @@ import numpy as np
 from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.logs import LogFormat, configure_logging, get_logger
 from fvs_rsi.pose import interpolate, pose_to_matrix
-from fvs_rsi.vision.detector import detect_hole
+from fvs_rsi.vision.detector import BAD_FRAME, DetectorParams, detect_hole
 from fvs_rsi.vision.frames import CameraPose, FrameSource
 from fvs_rsi.vision.handoff import Handoff
 from fvs_rsi.vision.observation import HoleObservation
@@ -124,6 +127,7 @@ class VisionWorker:
                 self._factory,
                 self.t_tcp_cam,
                 self.vision.min_quality,
+                detector_params(self.vision),
                 self._log,
             ),
             name="fvs-vision",
@@ -182,6 +186,13 @@ class VisionWorker:
         self._handoff.publish_tcp_pose(time_s, t_base_tcp)
 
 
+def detector_params(vision: VisionConfig) -> DetectorParams:
+    """The detector's settings from ``[vision]``."""
+    return DetectorParams(
+        expected_radius_m=vision.expected_radius_m, radius_tolerance=vision.radius_tolerance
+    )
+
+
 def pose_at(samples: list[tuple[float, np.ndarray]], time_s: float) -> np.ndarray | None:
     """T_base_tcp at ``time_s`` from time-sorted samples: interpolated between the two around it,
     else the nearest one if within _POSE_MAX_GAP_S, else None."""
@@ -202,12 +213,13 @@ def _worker_main(
     factory: SourceFactory,
     t_tcp_cam: np.ndarray,
     min_quality: float,
+    params: DetectorParams,
     log: tuple[LogFormat, str],
 ) -> None:
     configure_logging(*log)
     logger = get_logger("fvs_rsi.vision.worker")
     try:
-        _run(handoff, stop_event, factory, t_tcp_cam, min_quality, logger)
+        _run(handoff, stop_event, factory, t_tcp_cam, min_quality, params, logger)
     except Exception as exc:  # whatever it was: report it, then die
         text = f"{type(exc).__name__}: {exc}"
         handoff.beat(time.monotonic(), text)
@@ -221,6 +233,7 @@ def _run(
     factory: SourceFactory,
     t_tcp_cam: np.ndarray,
     min_quality: float,
+    params: DetectorParams,
     logger: Any,
 ) -> None:
     source = factory()
@@ -261,10 +274,16 @@ def _run(
             if previous is not None and frame.capture_time_s - previous[0] < _PREVIOUS_MAX_AGE_S:
                 prior = previous[1]
             t0 = time.perf_counter()
-            det = detect_hole(
-                frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m,
-                previous=prior,
-            )  # fmt: skip
+            try:
+                det = detect_hole(
+                    frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m,
+                    previous=prior, params=params,
+                )  # fmt: skip
+            except ValueError as exc:
+                # A frame that does not fit its own description (e.g. a recording whose
+                # resolution changed mid-stream): no pose from it, and the worker goes on.
+                logger.warning("unusable depth frame", error=str(exc))
+                det = BAD_FRAME
             detect_s.append(time.perf_counter() - t0)
             seq += 1
             handoff.publish_observation(
