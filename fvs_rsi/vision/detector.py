@@ -82,10 +82,15 @@ _TRACK_MARGIN_PX = 24.0
 _TRACK_MIN_HALF_PX = 48.0
 _TRACK_MAX_SHARE = 0.6
 _UNSEEN_OUTER_PX = 0.75
-_UNSEEN_WEIGHT = 0.2  # ... an unseen one outside the circle only within this many
+_UNSEEN_WEIGHT = 0.2
+_SEEN_SPAN = 0.75
+# The quality score's core: the rim centre's predicted standard error, pixels (see _score).
+_SIGMA_GOOD_PX = 0.1
+_SIGMA_BAD_PX = 0.4  # ... an unseen one outside the circle only within this many
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
+_MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
 # At most this many regions (the largest) get the full-resolution fit. A wall at the camera's
 # minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
 # seconds a frame. A real hole is among the largest regions off its wall.
@@ -164,6 +169,8 @@ class HoleDetection:
 class _Plane:
     coef: np.ndarray  # (a, b, c): w = a·xn + b·yn + c
     support: int
+    # Measured noise over the model's (>= 1): close range, a poorly textured or lit wall.
+    noise_scale: float = 1.0
 
 
 @dataclass(slots=True)
@@ -380,12 +387,25 @@ class _Run:
                 if np.count_nonzero(inl) < 3:
                     break
                 coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
+            if np.count_nonzero(inl) < 3 or not np.all(np.isfinite(coef)):
+                return
+            # The noise model (σ_d = 0.08 px) is what a D435 gives on a well-textured wall at
+            # working range; closer than about 0.45 m or on a poor surface the matching noise
+            # grows. Measure it (MAD of the residuals within 3 tolerances, in model σ) and widen
+            # every tolerance on this plane by it, else the wall itself breaks up into "holes".
+            resid = pts @ coef - wv
+            near = remaining & (resid**2 < 9.0 * tol2)
+            z = np.abs(resid[near]) / np.sqrt(tol2[near] / self.p.inlier_sigmas**2)
+            scale = float(np.clip(1.4826 * np.median(z), 1.0, _MAX_NOISE_SCALE))
+            inl = remaining & (resid**2 < tol2 * scale**2)
+            if np.count_nonzero(inl) >= 3:
+                coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
             support = int(np.count_nonzero(inl))
             if support < min_support or not np.all(np.isfinite(coef)):
                 return
             if _coherence(gy[inl], gx[inl], wg.shape) < _MIN_COHERENCE:
                 return  # points that agree with a plane only by chance: no surface
-            yield _Plane(coef, support)
+            yield _Plane(coef, support, scale)
             remaining &= ~inl
 
     def _ransac(
@@ -444,7 +464,7 @@ class _Run:
         s = _SEARCH_STRIDE
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
-        tol2 = self._tol2(wp)
+        tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
         wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0)
         in_front = diff * diff >= tol2
         in_front &= diff > 0.0
@@ -510,7 +530,8 @@ class _Run:
             slice(max(box[0].start - my, 0), min(box[0].stop + my, hs)),
             slice(max(box[1].start - mx, 0), min(box[1].stop + mx, ws_)),
         )
-        coef, inliers, rms_m = self._local_plane(plane.coef, win, wall[win])
+        scale2 = np.float32(plane.noise_scale**2)
+        coef, inliers, rms_m = self._local_plane(win, wall[win], scale2)
         if coef is None:
             return None
         # Full-resolution window around the candidate, one search pixel of margin and more.
@@ -525,7 +546,7 @@ class _Run:
         # inside the rim a thick wall shows its bore, a few mm deeper than the surface and
         # growing away from the rim; a loose limit would call its first pixels wall and pull
         # the rim inwards on that side.
-        tol2 = self._tol2(wp)
+        tol2 = self._tol2(wp) * scale2
         wall_f = (diff * diff < np.where(diff < 0.0, self.deep_share2 * tol2, tol2)) & (wp > 0.0)
         no_depth = w_roi == 0.0
         wall_f = vote_wall(wall_f, ~no_depth)
@@ -546,9 +567,10 @@ class _Run:
         return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen)
 
     def _local_plane(
-        self, coef: np.ndarray, win: tuple[slice, slice], wall_win: np.ndarray
+        self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
     ) -> tuple[np.ndarray | None, int, float]:
-        vy, vx = np.nonzero(wall_win)
+        # Wall pixels with depth (the vote also calls speckle inside the wall "wall").
+        vy, vx = np.nonzero(wall_win & (self.ws[win] > 0.0))
         if vy.size < 20:
             return None, 0, 0.0
         if vy.size > _LOCAL_PLANE_MAX_POINTS:
@@ -565,7 +587,7 @@ class _Run:
             ai = a[inl]
             coef = np.linalg.solve(ai.T @ ai, ai.T @ wv[inl])  # normal equations: 3x3
             resid = a @ coef - wv
-            inl = resid**2 < self._tol2(np.abs(a @ coef)).astype(np.float64)
+            inl = resid**2 < (self._tol2(np.abs(a @ coef)) * scale2).astype(np.float64)
             if np.count_nonzero(inl) < 20:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
@@ -711,7 +733,10 @@ def _robust_circle(
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
     dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
     counts = np.count_nonzero(dist < thr, axis=0)
-    best = int(np.argmax(counts))
+    # The hypothesis is chosen by its seen support first: an unseen edge (a dropout's outer
+    # edge) is a few pixels outside the rim, and a circle through it must not win on it.
+    seen_counts = np.count_nonzero((dist < thr) & ~unseen[:, None], axis=0)
+    best = int(np.argmax(seen_counts + _UNSEEN_WEIGHT * (counts - seen_counts)))
     if counts[best] < _MIN_RANSAC_SHARE * n:
         return None, none  # no circle carries most of these edge points: not a round hole
     params = np.array([cxs[best], cys[best], rs[best], 0.0])
@@ -723,7 +748,13 @@ def _robust_circle(
     # Beside no depth, mixed pixels that look like wall fatten the wall into the hole (nothing
     # votes against them), pulling the rim in there: where most of the rim is seen against a
     # surface behind, the unseen part (the stereo shadow) weighs less.
-    prior = np.where(unseen, _UNSEEN_WEIGHT, 1.0) if np.mean(unseen) < 0.5 else np.ones(n)
+    # Only where the seen part alone spans most of the rim: an arc leaves the centre free to
+    # slide towards its open side.
+    ang = np.arctan2(q[:, 1] - cys[best], q[:, 0] - cxs[best])
+    seen_bins = np.unique(((ang[~unseen] + np.pi) / (2 * np.pi) * _RIM_BINS).astype(int))
+    prior = np.ones(n)
+    if seen_bins.size >= _SEEN_SPAN * _RIM_BINS:
+        prior[unseen] = _UNSEEN_WEIGHT
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
             return None, none
@@ -785,15 +816,20 @@ def _irls_circle(
 def _score(
     rim_fraction: float, rms_px: float, rim_points: int, inlier_share: float, p: DetectorParams
 ) -> float:
-    """Overall quality in [0, 1]: 1 for a whole, clean, well-sampled rim; each figure that
-    approaches its rejection limit pulls it down linearly, and any at the limit makes it 0."""
+    """Overall quality in [0, 1]. Its core is the centre's predicted standard error in pixels,
+    rms·sqrt(2/n) for a whole rim, growing as 1/fraction² when only an arc is seen: 1 up to
+    0.1 px, 0 at 0.4 px. Each check's figure then pulls it down linearly over the last stretch
+    before its rejection limit (rim fraction, inlier share, rim points), so a find near any
+    limit says so; at a limit it is 0 (and rejected anyway)."""
 
     def ramp(x: float, bad: float, good: float) -> float:
         return min(max((x - bad) / (good - bad), 0.0), 1.0)
 
+    sigma_px = rms_px * math.sqrt(2.0 / max(rim_points, 1)) / max(rim_fraction, 1e-3) ** 2
     return (
-        ramp(rim_fraction, p.min_rim_fraction, 0.9)
-        * ramp(-rms_px, -p.max_rim_rms_px, -0.5)
-        * ramp(rim_points, p.min_rim_points, 3 * p.min_rim_points)
-        * ramp(inlier_share, p.min_rim_inlier_share, 0.85)
+        ramp(-sigma_px, -_SIGMA_BAD_PX, -_SIGMA_GOOD_PX)
+        * ramp(rim_fraction, p.min_rim_fraction, p.min_rim_fraction + 0.15)
+        * ramp(-rms_px, -p.max_rim_rms_px, -0.7)
+        * ramp(rim_points, p.min_rim_points, 2 * p.min_rim_points)
+        * ramp(inlier_share, p.min_rim_inlier_share, p.min_rim_inlier_share + 0.1)
     )

@@ -68,15 +68,18 @@ def test_synthetic_worker_observes_the_hole_and_survives_a_kill():
         assert 25 <= len(got) <= 60  # 30 fps for 1.5 s
         seqs = [o.seq for _, o in got]
         assert seqs == sorted(set(seqs))  # each observation once, in order
-        # Now and then a random invalid patch covers the rim: that frame is not found.
-        assert sum(o.found for _, o in got) >= 0.9 * len(got)
+        # Now and then a random invalid patch covers the rim, or the realistic artifacts make
+        # a find doubtful (quality under [vision] min_quality): the service does not use those.
+        used = [o for _, o in got if o.found and o.quality >= vision.min_quality]
+        assert len(used) >= 0.9 * len(got)
         for polled_at, obs in got:
             assert obs.capture_time_s in published  # rendered from a published TCP pose
             assert 0.0 < polled_at - obs.capture_time_s < 0.5
             if not obs.found:
                 assert obs.t_cam_hole is None and obs.quality == 0.0
                 continue
-            assert obs.quality > 0.5
+            if obs.quality < vision.min_quality:
+                continue
             # Truth: hole at base (2.4, 0, 1.1), camera at (1.8, 0.05, 1.12): in the camera
             # frame x = −Δy_base, y = −Δz_base, z = Δx_base.
             np.testing.assert_allclose(obs.t_cam_hole[:3, 3], [0.05, 0.02, 0.6], atol=2e-3)
