@@ -84,6 +84,7 @@ _TRACK_MAX_SHARE = 0.6
 _UNSEEN_OUTER_PX = 0.75
 _UNSEEN_WEIGHT = 0.2
 _SEEN_SPAN = 0.75
+_BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 # The quality score's core: the rim centre's predicted standard error, pixels (see _score).
 _SIGMA_GOOD_PX = 0.1
 _SIGMA_BAD_PX = 0.4  # ... an unseen one outside the circle only within this many
@@ -344,6 +345,7 @@ class _Run:
         self.tol_a = np.float32(k2 * sigma_w**2)
         self.tol_b = np.float32(k2 * (quant_m**2 / 12.0 + params.flatness_m**2))
         self.deep_share2 = np.float32((params.rim_deeper_sigmas / params.inlier_sigmas) ** 2)
+        self.beside_share2 = np.float32((_BESIDE_NONE_SIGMAS / params.inlier_sigmas) ** 2)
 
     # -- conversions ------------------------------------------------------------------------------
     def _inverse_depth(self, raw: np.ndarray) -> np.ndarray:
@@ -547,8 +549,15 @@ class _Run:
         # growing away from the rim; a loose limit would call its first pixels wall and pull
         # the rim inwards on that side.
         tol2 = self._tol2(wp) * scale2
-        wall_f = (diff * diff < np.where(diff < 0.0, self.deep_share2 * tol2, tol2)) & (wp > 0.0)
         no_depth = w_roi == 0.0
+        # A depth edge seen: depth, and off the wall by more than its full tolerance.
+        off_wall = ~no_depth & (diff * diff >= tol2)
+        # Next to no depth (the stereo shadow inside a rim, nothing behind the hole) the mixed
+        # pixels that fatten the wall into the hole lie within a few cm of it and nothing there
+        # votes against them: a pixel there is wall only within a tighter band.
+        beside_none = _beside(no_depth) & ~no_depth
+        tol2 = np.where(beside_none, tol2 * np.float32(self.beside_share2), tol2)
+        wall_f = (diff * diff < np.where(diff < 0.0, self.deep_share2 * tol2, tol2)) & (wp > 0.0)
         wall_f = vote_wall(wall_f, ~no_depth)
         lab_f, n_f = ndimage.label(~wall_f)
         if n_f == 0:
@@ -563,7 +572,7 @@ class _Run:
             return None
         # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
         region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
-        edge_u, edge_v, unseen = _edge_points(region, no_depth)
+        edge_u, edge_v, unseen = _edge_points(region, ~off_wall)
         return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen)
 
     def _local_plane(
@@ -664,6 +673,16 @@ class _Run:
         return _Candidate(centre, normal, radius, quality, reason)
 
 
+def _beside(mask: np.ndarray) -> np.ndarray:
+    """Pixels with a 4-neighbour in ``mask`` (or in it)."""
+    out = mask.copy()
+    out[1:, :] |= mask[:-1, :]
+    out[:-1, :] |= mask[1:, :]
+    out[:, 1:] |= mask[:, :-1]
+    out[:, :-1] |= mask[:, 1:]
+    return out
+
+
 def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
     """Share of a plane's grid inliers with at least two inlier 4-neighbours: about 1 for a
     surface (all but its outline), about 0 for points scattered over the image by chance."""
@@ -678,10 +697,11 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
 
 
 def _edge_points(
-    region: np.ndarray, no_depth: np.ndarray
+    region: np.ndarray, unseen_px: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it, and for
-    each whether the region's pixel there has no depth (the rim there is not seen, only bounded)."""
+    each whether the region's pixel there is ``unseen_px`` (no depth edge seen: the rim there
+    is only bounded)."""
     us, vs, unseen = [], [], []
     for axis in (1, 0):
         a = [slice(None), slice(None)]
@@ -692,7 +712,7 @@ def _edge_points(
         inside_first = region[tuple(a)][v, u]
         # The region's pixel of each pair: the first one or the next along the axis.
         rv, ru = (v, u + ~inside_first) if axis == 1 else (v + ~inside_first, u)
-        unseen.append(no_depth[rv, ru])
+        unseen.append(unseen_px[rv, ru])
         if axis == 1:
             us.append(u + 0.5)
             vs.append(v.astype(float))

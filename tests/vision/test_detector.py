@@ -1,18 +1,28 @@
+import math
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fvs_rsi.config import VisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, make_transform
-from fvs_rsi.vision.detector import REASONS, SELECTIONS, detect_hole
+from fvs_rsi.vision.detector import (
+    REASONS,
+    SELECTIONS,
+    DetectorParams,
+    detect_hole,
+    tracking_roi,
+)
 from fvs_rsi.vision.intrinsics import D435_848X480
-from sim.d435 import IDEAL, DepthArtifacts
+from sim.d435 import IDEAL, DepthArtifacts, SyntheticD435
 from sim.scene import Hole, Sphere
-from tests.vision.scenes import CAMERA_DOWN, shot, wall_ahead
+from tests.vision.scenes import CAMERA_DOWN, D435_ARTIFACTS, shot, wall_ahead
 
 NO_PATCHES = DepthArtifacts(invalid_patches_per_frame=0.0)
+MIN_QUALITY = VisionConfig().min_quality
 
 
 def errors(det, truth: np.ndarray) -> tuple[float, float]:
@@ -24,16 +34,16 @@ def detect(frame, **kwargs):
     return detect_hole(frame.depth, frame.intrinsics, CAMERA_DOWN, **kwargs)
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_accuracy_at_0_6_m_head_on(seed):
-    # Benchmark (bench_vision.py): median 0.19 mm, p95 0.20 mm, axis p95 0.03°.
-    frame = shot(wall_ahead(0.6), seed=seed)
-    det = detect(frame)
-    assert det.found and det.reason is None
-    centre_mm, axis_deg = errors(det, frame.t_cam_hole)
-    assert centre_mm < 0.5 and axis_deg < 0.2
-    assert det.radius_m == pytest.approx(0.02, abs=0.001)
-    assert det.score > 0.8
+def test_accuracy_at_0_6_m_head_on():
+    # The issue's target at 0.5-0.7 m on realistic frames: centre median <= 0.5 mm, axis 0.3°.
+    cam = SyntheticD435(seed=11)
+    dets = [(detect(f), f) for f in (cam.render(wall_ahead(0.6), np.eye(4)) for _ in range(12))]
+    used = [(d, f) for d, f in dets if d.found and d.score >= MIN_QUALITY]
+    assert len(used) >= 11
+    errs = np.array([errors(d, f.t_cam_hole) for d, f in used])
+    assert np.median(errs[:, 0]) < 0.5 and np.median(errs[:, 1]) < 0.3
+    assert np.all(errs[:, 0] < 2.0)
+    assert np.median([d.radius_m for d, _ in used]) == pytest.approx(0.02, abs=0.001)
 
 
 @pytest.mark.parametrize(
@@ -41,11 +51,12 @@ def test_accuracy_at_0_6_m_head_on(seed):
 )
 def test_accuracy_at_0_6_m_oblique(x, y, b, c):
     # Benchmark at 0.5-0.7 m over the scan ranges: median 0.22 mm, p95 0.55 mm, axis p95 0.03°.
-    frame = shot(wall_ahead(0.6, holes=(Hole(x, y, 0.02),), b_deg=b, c_deg=c), seed=7)
-    det = detect(frame)
-    assert det.found
-    centre_mm, axis_deg = errors(det, frame.t_cam_hole)
-    assert centre_mm < 1.0 and axis_deg < 0.3
+    cam = SyntheticD435(seed=7)
+    scene = wall_ahead(0.6, holes=(Hole(x, y, 0.02),), b_deg=b, c_deg=c)
+    frames = [cam.render(scene, np.eye(4)) for _ in range(8)]
+    errs = np.array([errors(d, f.t_cam_hole) for f in frames if (d := detect(f)).found])
+    assert len(errs) >= 7
+    assert np.median(errs[:, 0]) < 1.0 and np.median(errs[:, 1]) < 0.3
 
 
 def test_x_axis_follows_the_reference_direction():
@@ -70,27 +81,60 @@ def test_float_metres_and_z16_give_the_same_hole():
 
 
 def test_noise_grows_with_distance_and_the_plane_rms_follows_it():
-    near = detect(shot(wall_ahead(0.4), seed=3, artifacts=NO_PATCHES))
-    far = detect(shot(wall_ahead(1.2), seed=3, artifacts=NO_PATCHES))
+    arts = replace(NO_PATCHES, close_speckle_max=0.0)  # the plain noise law, no close-range boost
+    near = detect(shot(wall_ahead(0.4), seed=3, artifacts=arts))
+    far = detect(shot(wall_ahead(1.2), seed=3, artifacts=arts))
     assert near.found and far.found
     # σ_z = z²·0.08/(425·0.05): 0.6 mm at 0.4 m, 5.4 mm at 1.2 m.
     assert near.quality.plane_rms_m == pytest.approx(0.0006, rel=0.3)
     assert far.quality.plane_rms_m == pytest.approx(0.0054, rel=0.3)
 
 
+def median_error(scene, artifacts, frames: int = 8, seed: int = 4) -> tuple[int, float]:
+    """Finds the service would use, and their median centre error (mm), over a few frames."""
+    cam = SyntheticD435(artifacts=artifacts, seed=seed)
+    errs = []
+    for _ in range(frames):
+        frame = cam.render(scene, np.eye(4))
+        det = detect(frame)
+        if det.found and det.score >= MIN_QUALITY:
+            errs.append(errors(det, frame.t_cam_hole)[0])
+    return len(errs), float(np.median(errs)) if errs else math.inf
+
+
 def test_nothing_behind_the_hole():
-    frame = shot(wall_ahead(0.6, holes=(Hole(0.05, 0.03, 0.02),), back_wall_m=None), seed=4)
-    det = detect(frame)
-    assert det.found
-    assert errors(det, frame.t_cam_hole)[0] < 1.0
+    scene = wall_ahead(0.6, holes=(Hole(0.05, 0.03, 0.02),), back_wall_m=None)
+    found, err_mm = median_error(scene, D435_ARTIFACTS)
+    assert found >= 7 and err_mm < 1.0
 
 
-def test_flying_pixels_everywhere_on_the_rim():
-    arts = DepthArtifacts(flying_pixel_prob=1.0, invalid_patches_per_frame=0.0)
-    frame = shot(wall_ahead(0.6, holes=(Hole(0.1, 0.0, 0.02),), b_deg=10.0), artifacts=arts)
-    det = detect(frame)
-    assert det.found
-    assert errors(det, frame.t_cam_hole)[0] < 1.0
+# Each artifact at its worst setting (the issue's ranges) on top of the realistic defaults.
+WORST = {
+    "flying": replace(D435_ARTIFACTS, flying_pixel_share=(0.5, 0.5), flying_band_px=3,
+                      flying_beyond_m=0.05),
+    "dropout": replace(D435_ARTIFACTS, rim_dropout_max=0.25),
+    "patches": replace(D435_ARTIFACTS, invalid_patches_per_frame=3.0),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(WORST))
+@pytest.mark.parametrize("back_wall_m", [None, 0.05, 2.0])
+def test_each_artifact_at_its_worst(name, back_wall_m):
+    scene = wall_ahead(0.6, holes=(Hole(0.1, 0.0, 0.02),), b_deg=10.0, back_wall_m=back_wall_m)
+    found, err_mm = median_error(scene, WORST[name])
+    assert found >= 6 and err_mm < 1.0
+
+
+def test_a_tilted_surface_behind_the_hole():
+    scene = wall_ahead(0.6, back_wall_m=0.05, back_wall_tilt_deg=40.0)
+    found, err_mm = median_error(scene, D435_ARTIFACTS)
+    assert found >= 7 and err_mm < 1.0
+
+
+@pytest.mark.parametrize("dist", [0.31, 0.35, 0.4, 0.45])
+def test_close_range_speckle_and_noise(dist):
+    found, err_mm = median_error(wall_ahead(dist), D435_ARTIFACTS)
+    assert found >= 6 and err_mm < 1.0
 
 
 @pytest.mark.parametrize("hole_x", [0.482, 0.49, 0.505, 0.515])
@@ -115,13 +159,66 @@ def test_hole_half_outside_the_image_is_reported_as_cut():
 
 def test_two_holes_nearest_the_image_centre_or_the_previous_estimate():
     holes = (Hole(0.12, 0.05, 0.02), Hole(-0.05, -0.02, 0.02))
-    frame = shot(wall_ahead(0.7, holes=holes), seed=5, artifacts=NO_PATCHES)
-    det = detect(frame)
-    assert det.found and det.candidates == 2 and det.selection == "image_centre"
-    assert errors(det, frame.t_cam_holes[1])[0] < 1.0
-    followed = detect(frame, previous=frame.t_cam_holes[0])
-    assert followed.selection == "previous"
-    assert errors(followed, frame.t_cam_holes[0])[0] < 1.0
+    cam = SyntheticD435(artifacts=NO_PATCHES, seed=5)
+    centre_err, followed_err = [], []
+    for _ in range(6):
+        frame = cam.render(wall_ahead(0.7, holes=holes), np.eye(4))
+        det = detect(frame)
+        assert det.found and det.candidates == 2 and det.selection == "image_centre"
+        centre_err.append(errors(det, frame.t_cam_holes[1])[0])
+        followed = detect(frame, previous=frame.t_cam_holes[0])
+        assert followed.selection == "tracked"  # found in the region around the previous hole
+        followed_err.append(errors(followed, frame.t_cam_holes[0])[0])
+    assert np.median(centre_err) < 1.0 and np.median(followed_err) < 1.0
+
+
+def test_the_expected_radius_chooses_among_holes():
+    # A 40 mm and a 20 mm hole: [vision] expected_radius_m picks one, the other is no candidate.
+    holes = (Hole(0.0, 0.0, 0.04), Hole(0.15, 0.05, 0.02))
+    frame = shot(wall_ahead(0.7, holes=holes), seed=3, artifacts=NO_PATCHES)
+    for index, radius in ((0, 0.04), (1, 0.02)):
+        det = detect(frame, params=DetectorParams(expected_radius_m=radius))
+        assert det.found and det.candidates == 1
+        assert det.radius_m == pytest.approx(radius, rel=0.1)
+        assert errors(det, frame.t_cam_holes[index])[0] < 2.0
+    det = detect(frame, params=DetectorParams(expected_radius_m=0.01, radius_tolerance=0.2))
+    assert not det.found and det.t_cam_hole is None
+
+
+def test_tracking_searches_around_the_previous_pose_first():
+    cam = SyntheticD435(seed=9)
+    scene = wall_ahead(0.6, holes=(Hole(0.05, 0.02, 0.02),))
+    frames = [cam.render(scene, np.eye(4)) for _ in range(6)]
+    first = detect(frames[0])
+    assert first.found and first.selection == "only"
+    roi = tracking_roi(first.t_cam_hole, frames[0].intrinsics)
+    assert roi is not None
+    (v0, v1), (u0, u1) = roi
+    u, v = frames[0].intrinsics.project(first.t_cam_hole[None, :3, 3])[0]
+    assert u0 < u < u1 and v0 < v < v1
+    assert (v1 - v0) * (u1 - u0) < 0.25 * 848 * 480
+    full_s, tracked_s = [], []
+    for frame in frames[1:]:
+        t0 = time.perf_counter()
+        detect(frame)
+        t1 = time.perf_counter()
+        det = detect(frame, previous=first.t_cam_hole)
+        tracked_s.append(time.perf_counter() - t1)
+        full_s.append(t1 - t0)
+        assert det.found and det.selection == "tracked"
+        assert errors(det, frame.t_cam_hole)[0] < 2.0
+    assert np.median(tracked_s) < np.median(full_s)
+    # A previous pose far off (another place in the image): the region holds no hole, the full
+    # frame is searched and the hole found all the same.
+    wrong = first.t_cam_hole.copy()
+    wrong[:3, 3] += (-0.25, -0.12, 0.0)
+    det = detect(frames[1], previous=wrong)
+    assert det.found and det.selection == "only"
+    assert errors(det, frames[1].t_cam_hole)[0] < 2.0
+    # Behind the camera or out of the image: no region.
+    behind = first.t_cam_hole.copy()
+    behind[2, 3] = -0.5
+    assert tracking_roi(behind, frames[0].intrinsics) is None
 
 
 def test_clutter_in_front_of_the_wall_is_not_a_hole():
@@ -195,7 +292,18 @@ def test_bad_inputs_raise():
         detect_hole(np.zeros((480, 848), np.uint16), intr, (0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="reference"):
         detect_hole(np.zeros((480, 848), np.uint16), intr, (np.nan, 1.0, 0.0))
-    assert set(SELECTIONS) == {"only", "image_centre", "previous"}
+    assert set(SELECTIONS) == {"only", "image_centre", "previous", "tracked"}
+    for bad in (np.zeros((480, 848), bool), np.zeros((480, 848), complex)):
+        with pytest.raises(ValueError, match="integer"):
+            detect_hole(bad, intr)
+    with pytest.raises(ValueError, match="units"):
+        detect_hole(np.zeros((480, 848), np.uint16), intr, depth_units_m=math.nan)
+    with pytest.raises(ValueError, match="previous"):
+        detect_hole(np.zeros((480, 848), np.uint16), intr, previous=np.full((4, 4), np.nan))
+    with pytest.raises(ValueError, match="not finite"):
+        replace(intr, fx=math.nan)
+    with pytest.raises(ValueError, match="expected_radius_m"):
+        DetectorParams(expected_radius_m=0.0)
 
 
 @settings(max_examples=20, deadline=None)
