@@ -84,6 +84,7 @@ _TRACK_MAX_SHARE = 0.6
 _UNSEEN_OUTER_PX = 0.75
 _UNSEEN_WEIGHT = 0.2
 _SEEN_SPAN = 0.75
+_MAX_WALL_M = 0.02  # the thickest wall whose bore the rim model allows for
 _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 # The quality score's core: the rim centre's predicted standard error, pixels (see _score).
 _SIGMA_GOOD_PX = 0.1
@@ -557,8 +558,11 @@ class _Run:
         # votes against them: a pixel there is wall only within a tighter band.
         beside_none = _beside(no_depth) & ~no_depth
         tol2 = np.where(beside_none, tol2 * np.float32(self.beside_share2), tol2)
-        wall_f = (diff * diff < np.where(diff < 0.0, self.deep_share2 * tol2, tol2)) & (wp > 0.0)
-        wall_f = vote_wall(wall_f, ~no_depth)
+        near_wall = (diff * diff < tol2) & (wp > 0.0)
+        wall_f = near_wall & ((diff >= 0.0) | (diff * diff < self.deep_share2 * tol2))
+        # The vote fixes mixed pixels, but must not undo the stricter limit for the bore: a
+        # pixel a little deeper than the wall stays not-wall (that is the rim's first bore).
+        wall_f = vote_wall(wall_f, ~no_depth) & ~(near_wall & ~wall_f)
         lab_f, n_f = ndimage.label(~wall_f)
         if n_f == 0:
             return None
@@ -640,7 +644,9 @@ class _Run:
         far = np.array([lateral @ e1, lateral @ e2])
         tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
         far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
-        circle, inl = _robust_circle(q, unseen, footprint, far_dir, self.rng)
+        # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
+        bore_max_m = _MAX_WALL_M * tan_view
+        circle, inl = _robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
         if circle is None:
             return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
@@ -727,6 +733,7 @@ def _robust_circle(
     unseen: np.ndarray,
     footprint: float,
     far_dir: np.ndarray | None,
+    bore_max_m: float,
     rng: np.random.Generator,
 ) -> tuple[tuple[float, float, float, float] | None, np.ndarray]:
     """Circle (cx, cy, r, bore s) through 2-D points with outliers: RANSAC of 3-point circles,
@@ -778,7 +785,7 @@ def _robust_circle(
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
             return None, none
-        params = _irls_circle(q[inl], params, far_dir, footprint, prior[inl])
+        params = _irls_circle(q[inl], params, far_dir, footprint, prior[inl], bore_max_m)
         res = _circle_residuals(q, params, far_dir)
         inl = (res > -thr) & (res < outer)
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
@@ -804,6 +811,7 @@ def _irls_circle(
     far_dir: np.ndarray | None,
     scale: float,
     prior: np.ndarray,
+    bore_max_m: float,
 ) -> np.ndarray:
     """Gauss-Newton on the rim model with Huber weights (iteratively reweighted): points more
     than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
@@ -828,6 +836,9 @@ def _irls_circle(
         jw = jac * weight[:, None]
         step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
         params[:k] += step
+        # The bore only pulls the rim in, and no more than the wall's thickness allows: left
+        # free, s trades against the centre when part of the rim is unseen.
+        params[3] = min(max(params[3], 0.0), bore_max_m)
         if not np.all(np.isfinite(params)) or float(np.abs(step).max()) < 1e-4 * scale:
             break
     return params

@@ -8,9 +8,10 @@ the hole some land within the wall's noise and look like wall. Either way they a
 their neighbourhood as long as under half of the band is mixed, so a majority vote over the 3x3
 neighbourhood puts the wall/not-wall boundary back where the rim is, unbiased for a straight edge
 (for a rim of R px the vote moves it by well under a pixel, about 1/(3R) px). Pixels with no depth
-(speckle, dropouts, the stereo shadow, nothing behind the hole) carry no vote: they neither make a
-wall nor take one away, so isolated speckle in the wall disappears and a dropout arc stays
-"unknown" instead of pushing the rim outwards.
+(speckle, dropouts, the stereo shadow, nothing behind the hole) carry half a vote against the
+wall: enough that mixed pixels beside them are not made wall, too little to erode the wall at a
+speckle; and they become wall themselves only when surrounded by it (speckle), so a dropout arc
+stays "unknown" instead of pushing the rim outwards.
 """
 
 from __future__ import annotations
@@ -19,13 +20,16 @@ import numpy as np
 
 
 def vote_wall(wall: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Wall after the 3x3 vote. A pixel with depth is wall when more of its valid neighbours
-    (itself included) are wall than not (ties keep its own class). A pixel without depth becomes
-    wall only when at least 6 of its 8 neighbours are wall (speckle inside the wall): beside a
-    rim, where no depth is the hole's inside or its shadow, at most 3-5 are, and the rim stays.
+    """Wall after the 3x3 vote. A pixel with depth is wall when its neighbourhood (itself
+    included) votes so: +1 per wall pixel, −1 per not-wall pixel, −½ per pixel without depth
+    (ties keep its own class). The half vote matters beside no depth (the stereo shadow inside a
+    rim, nothing behind the hole): a mixed pixel there sees mostly wall among the neighbours
+    that have depth, and would be made wall, fattening the wall into the hole. A pixel without
+    depth becomes wall only when at least 6 of its 8 neighbours are wall (speckle inside the
+    wall): beside a rim at most 3-5 are, and the rim stays.
     ``wall`` and ``valid``: boolean images of the same shape (``wall`` implies ``valid``)."""
-    # +1 per wall vote, -1 per not-wall vote, 0 for no depth; the 3x3 sum decides.
-    d = wall.astype(np.int8) - (valid & ~wall).astype(np.int8)
+    # In half votes: +2 wall, −2 not wall, −1 no depth.
+    d = 2 * wall.astype(np.int8) - 2 * (valid & ~wall).astype(np.int8) - (~valid).astype(np.int8)
     votes = _box3(d)
     walls = _box3(wall.astype(np.int8))
     return np.where(valid, (votes > 0) | ((votes == 0) & wall), walls >= _SPECKLE_WALLS)
