@@ -81,6 +81,7 @@ _IRLS_ITERATIONS = 12
 _TRACK_MARGIN_PX = 24.0
 _TRACK_MIN_HALF_PX = 48.0
 _TRACK_MAX_SHARE = 0.6
+_TRACK_MIN_SCORE = 0.5  # a doubtful find in the region: the full frame is searched as well
 _UNSEEN_OUTER_PX = 0.75
 _UNSEEN_WEIGHT = 0.2
 _SEEN_SPAN = 0.75
@@ -227,8 +228,12 @@ def detect_hole(
                 intrinsics.ppx - u0, intrinsics.ppy - v0,
             )  # fmt: skip
             tracked = _detect(depth[v0:v1, u0:u1], crop, ref, depth_units_m, prev, params)
-            if tracked.found:
+            if tracked.found and tracked.score >= _TRACK_MIN_SCORE:
                 return replace(tracked, selection="tracked")
+            full = _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+            if tracked.found and tracked.score > full.score:
+                return replace(tracked, selection="tracked")
+            return full
     return _detect(depth, intrinsics, ref, depth_units_m, prev, params)
 
 
