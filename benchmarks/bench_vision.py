@@ -117,12 +117,13 @@ def measure(
 ) -> dict:
     frame = cam.render(scene, t_world_cam)
     ref = invert(t_world_cam)[:3, :3] @ np.array(BASE_DOWN)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     det = detect_hole(
         frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m, params=params
     )
     out = {
         "time_ms": (time.perf_counter() - t0) * 1e3,
+        "cpu_ms": (time.thread_time() - c0) * 1e3,
         "used": det.found and det.score >= MIN_QUALITY,
         "visible": frame.hole_visible,
         "reason": det.reason,
@@ -139,12 +140,13 @@ def _pct(values: list[float], q: float) -> str:
     return f"{np.percentile(values, q):.2f}" if values else "-"
 
 
-def matrix(plan: dict, seed: int) -> list[float]:
+def matrix(plan: dict, seed: int) -> tuple[list[float], list[float]]:
     rng = np.random.default_rng(seed)
     times: list[float] = []
+    cpu: list[float] = []
     print(
         "| artifacts | distance m | tilt deg | radius mm | in view | found | wrong | "
-        "centre mm med / p95 | axis deg med / p95 | ms med | top miss reason |"
+        "centre mm med / p95 | axis deg med / p95 | CPU ms med | top miss reason |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     totals: dict[str, list[int]] = {}
@@ -166,12 +168,13 @@ def matrix(plan: dict, seed: int) -> list[float]:
                         for _ in range(plan["frames"])
                     ]
                     times += [r["time_ms"] for r in res]
+                    cpu += [r["cpu_ms"] for r in res]
                     vis = [r for r in res if r["visible"]]
                     found = [r for r in vis if r["used"] and not r["wrong"]]
                     wrong = sum(1 for r in res if r.get("wrong"))
                     misses = [r["reason"] or "low_quality" for r in vis if not r["used"]]
                     top = max(set(misses), key=misses.count) if misses else ""
-                    ms = np.median([r["time_ms"] for r in res])
+                    ms = np.median([r["cpu_ms"] for r in res])
                     c = [r["centre_mm"] for r in found]
                     a = [r["axis_deg"] for r in found]
                     key = "target" if 0.3 <= dist <= 1.2 and tilt <= 20.0 else "beyond"
@@ -190,10 +193,10 @@ def matrix(plan: dict, seed: int) -> list[float]:
     for key, (vis, found, wrong) in totals.items():
         rate = f"{100.0 * found / vis:.1f} %" if vis else "-"
         print(f"| {key} | {vis} | {found} | {rate} | {wrong} |")
-    return times
+    return times, cpu
 
 
-def blanks(count: int, seed: int) -> tuple[int, list[float]]:
+def blanks(count: int, seed: int) -> tuple[int, list[float], list[float]]:
     """Views without the expected hole: flat and tilted walls, spheres, flying pixels at their
     edges, and a hole of twice the expected radius. Returns the false finds and the times."""
     rng = np.random.default_rng(seed + 1)
@@ -201,6 +204,7 @@ def blanks(count: int, seed: int) -> tuple[int, list[float]]:
     params = DetectorParams(expected_radius_m=0.02)
     false = 0
     times: list[float] = []
+    cpu: list[float] = []
     for i in range(count):
         kind = i % 4
         holes: tuple[Hole, ...] = ()
@@ -225,7 +229,8 @@ def blanks(count: int, seed: int) -> tuple[int, list[float]]:
         res = measure(cam, scene, pose, params)
         false += res["used"]
         times.append(res["time_ms"])
-    return false, times
+        cpu.append(res["cpu_ms"])
+    return false, times, cpu
 
 
 def tracked(frames: int, seed: int) -> tuple[list[float], list[float], int]:
@@ -247,12 +252,12 @@ def tracked(frames: int, seed: int) -> tuple[list[float], list[float], int]:
         frame = cam.render(scene, pose)
         ref = invert(pose)[:3, :3] @ np.array(BASE_DOWN)
         args = (frame.depth, frame.intrinsics, ref)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         det = detect_hole(*args, params=params)
-        t1 = time.perf_counter()
+        t1 = time.thread_time()
         if previous is not None:
             det_t = detect_hole(*args, params=params, previous=previous)
-            track_ms.append((time.perf_counter() - t1) * 1e3)
+            track_ms.append((time.thread_time() - t1) * 1e3)
             found += det_t.found and det_t.selection == "tracked"
             det = det_t if det_t.found else det
         full_ms.append((t1 - t0) * 1e3)
@@ -267,17 +272,20 @@ def main() -> None:
     args = parser.parse_args()
     plan = FULL if args.full else SHORT
     t0 = time.perf_counter()
-    times = matrix(plan, args.seed)
-    false, blank_times = blanks(plan["blank"], args.seed)
+    times, cpu = matrix(plan, args.seed)
+    false, blank_times, blank_cpu = blanks(plan["blank"], args.seed)
     print(f"\nhole-less views: {plan['blank']}, false finds (quality >= {MIN_QUALITY}): {false}")
     times += blank_times
-    print(
-        f"detection time per 848x480 frame, full frame: median {np.median(times):.1f} ms, "
-        f"p99 {np.percentile(times, 99):.1f} ms, max {np.max(times):.1f} ms over {len(times)}"
-    )
+    cpu += blank_cpu
+    for name, t in (("wall clock", times), ("thread CPU time", cpu)):
+        print(
+            f"detection time per 848x480 frame ({name}), full frame: median {np.median(t):.1f} "
+            f"ms, p99 {np.percentile(t, 99):.1f} ms, max {np.max(t):.1f} ms over {len(t)}"
+        )
     full_ms, track_ms, n_tracked = tracked(120, args.seed)
     print(
-        f"approach 0.9 -> 0.5 m, {len(full_ms)} frames: full frame median {np.median(full_ms):.1f}"
+        f"approach 0.9 -> 0.5 m, {len(full_ms)} frames (thread CPU time): full frame median "
+        f"{np.median(full_ms):.1f}"
         f" ms, p99 {np.percentile(full_ms, 99):.1f} ms; tracked median {np.median(track_ms):.1f}"
         f" ms, p99 {np.percentile(track_ms, 99):.1f} ms (found in the region: {n_tracked}/"
         f"{len(track_ms)})"

@@ -582,6 +582,8 @@ class _Run:
         # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
         region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
         edge_u, edge_v, unseen = _edge_points(region, ~off_wall)
+        if edge_u.size < self.p.min_rim_points:
+            return None  # a region of a few pixels: no rim to fit
         return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen)
 
     def _local_plane(
