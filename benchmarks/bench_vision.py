@@ -150,6 +150,7 @@ def matrix(plan: dict, seed: int) -> tuple[list[float], list[float]]:
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     totals: dict[str, list[int]] = {}
+    goal: dict[str, tuple[list[float], list[float]]] = {}  # 0.5-0.7 m: centre mm, axis deg
     for name in plan["sets"]:
         arts = SETS[name]
         cam = SyntheticD435(artifacts=arts.artifacts, seed=seed)
@@ -182,6 +183,10 @@ def matrix(plan: dict, seed: int) -> tuple[list[float], list[float]]:
                     tot[0] += len(vis)
                     tot[1] += len(found)
                     tot[2] += wrong
+                    if 0.5 <= dist <= 0.7:
+                        g = goal.setdefault(name, ([], []))
+                        g[0].extend(c)
+                        g[1].extend(a)
                     print(
                         f"| {name} | {dist:.2f} | {tilt:.0f} | {radius * 1e3:.0f} | {len(vis)} | "
                         f"{len(found)} | {wrong} | {_pct(c, 50)} / {_pct(c, 95)} | "
@@ -193,6 +198,12 @@ def matrix(plan: dict, seed: int) -> tuple[list[float], list[float]]:
     for key, (vis, found, wrong) in totals.items():
         rate = f"{100.0 * found / vis:.1f} %" if vis else "-"
         print(f"| {key} | {vis} | {found} | {rate} | {wrong} |")
+    print("\n| artifacts, 0.5-0.7 m | finds | centre mm med / p95 | axis deg med / p95 |")
+    print("|---|---|---|---|")
+    for name, (c, a) in goal.items():
+        print(
+            f"| {name} | {len(c)} | {_pct(c, 50)} / {_pct(c, 95)} | {_pct(a, 50)} / {_pct(a, 95)} |"
+        )
     return times, cpu
 
 

@@ -503,7 +503,7 @@ class SyntheticD435:
         k = np.float32(
             sign * self.artifacts.subpixel_rms_px / (self.intrinsics.fx * self.baseline_m)
         )
-        normals = self._noise_bank[offset : offset + n].reshape(depth.shape)
+        normals: np.ndarray = self._noise_bank[offset : offset + n].reshape(depth.shape)
         if closeness is not None:
             # Close range: the projector's pattern saturates and matching degrades (up to 2×).
             normals = normals * (1.0 + closeness)

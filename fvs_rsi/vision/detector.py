@@ -508,10 +508,10 @@ class _Run:
                 continue
             if front_counts[i] > 0.3 * sizes[i]:
                 continue  # something in front of the wall, not a hole in it
-            regions.append(i)
+            regions.append(int(i))
         largest = set(sorted(regions, key=lambda j: -sizes[j])[:_MAX_CANDIDATES])
-        for i in (j for j in regions if j in largest):  # in label order, as the RANSAC draws
-            cand = self._fit_candidate(plane, labels, i, boxes[i - 1], wall)
+        for label in (j for j in regions if j in largest):  # in label order, as RANSAC draws
+            cand = self._fit_candidate(plane, labels, label, boxes[label - 1], wall)
             if cand is not None:
                 (accepted if cand.reason is None else rejected).append(cand)
         return accepted, rejected, cut
