@@ -49,6 +49,8 @@ from scipy import ndimage
 from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.intrinsics import Intrinsics
+from fvs_rsi.vision.rim_circle import RIM_BINS, circle_residuals, robust_circle
+from fvs_rsi.vision.tracking import tracking_roi
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
 REASONS: tuple[str, ...] = (
@@ -70,26 +72,13 @@ SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous", "tracked")
 
 _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
-_RIM_BINS = 24  # angular bins for the seen fraction of the rim
 _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered points
-_MIN_RANSAC_SHARE = 0.5  # below this share on the best RANSAC circle a candidate is dropped early
-_RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim
-_IRLS_ITERATIONS = 12
-# Tracking: the search region around the previous hole's image, widened by this margin for the
-# motion between frames (at 30 fps and 0.25 m/s the hole moves about 10 px at 0.6 m), at least
-# this half-size, and not used when it would cover most of the image.
-_TRACK_MARGIN_PX = 24.0
-_TRACK_MIN_HALF_PX = 48.0
-_TRACK_MAX_SHARE = 0.6
-_TRACK_MIN_SCORE = 0.5  # a doubtful find in the region: the full frame is searched as well
-_UNSEEN_OUTER_PX = 0.75
-_UNSEEN_WEIGHT = 0.2
-_SEEN_SPAN = 0.75
+_TRACK_MIN_SCORE = 0.5  # a doubtful find in the tracked region: the full frame is searched too
 _MAX_WALL_M = 0.02  # the thickest wall whose bore the rim model allows for
 _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 # The quality score's core: the rim centre's predicted standard error, pixels (see _score).
 _SIGMA_GOOD_PX = 0.1
-_SIGMA_BAD_PX = 0.4  # ... an unseen one outside the circle only within this many
+_SIGMA_BAD_PX = 0.4
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
@@ -220,7 +209,7 @@ def detect_hole(
         prev = np.asarray(previous, dtype=float)
         if prev.shape != (4, 4) or not np.all(np.isfinite(prev)):
             raise ValueError("previous must be a finite 4x4 pose")
-        roi = tracking_roi(prev, intrinsics, params)
+        roi = tracking_roi(prev, intrinsics, params.max_radius_m + _LOCAL_PLANE_M)
         if roi is not None:
             (v0, v1), (u0, u1) = roi
             crop = Intrinsics(
@@ -235,30 +224,6 @@ def detect_hole(
                 return replace(tracked, selection="tracked")
             return full
     return _detect(depth, intrinsics, ref, depth_units_m, prev, params)
-
-
-def tracking_roi(
-    previous: np.ndarray, intrinsics: Intrinsics, params: DetectorParams = DetectorParams()
-) -> tuple[tuple[int, int], tuple[int, int]] | None:
-    """The image rows (v0, v1) and columns (u0, u1) to search first when the hole was at
-    ``previous`` (T_cam_hole) a frame ago: its rim's image and the wall the local plane takes
-    around it, plus a margin for the motion between frames. None when it is not ahead of the
-    camera or the region would be most of the image anyway."""
-    centre = previous[:3, 3]
-    z = float(centre[2])
-    if not z > 0.05:
-        return None
-    u, v = intrinsics.project(centre[None, :])[0]
-    px_per_m = intrinsics.fx / z
-    half = params.max_radius_m * px_per_m + _LOCAL_PLANE_M * px_per_m + _TRACK_MARGIN_PX
-    half = max(half, _TRACK_MIN_HALF_PX)
-    u0, u1 = max(0, int(u - half)), min(intrinsics.width, int(u + half) + 1)
-    v0, v1 = max(0, int(v - half)), min(intrinsics.height, int(v + half) + 1)
-    if u1 - u0 < 2 * _TRACK_MIN_HALF_PX or v1 - v0 < 2 * _TRACK_MIN_HALF_PX:
-        return None  # the previous hole is (nearly) out of the image
-    if (u1 - u0) * (v1 - v0) > _TRACK_MAX_SHARE * intrinsics.width * intrinsics.height:
-        return None
-    return (v0, v1), (u0, u1)
 
 
 def _detect(
@@ -653,21 +618,21 @@ class _Run:
         far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
         # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
         bore_max_m = _MAX_WALL_M * tan_view
-        circle, inl = _robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
+        circle, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
         if circle is None:
             return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
         cx, cy, radius, _ = circle
-        resid = _circle_residuals(q[inl], circle, far_dir)
+        resid = circle_residuals(q[inl], circle, far_dir)
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
-        bins = np.unique(((ang + np.pi) / (2 * np.pi) * _RIM_BINS).astype(int) % _RIM_BINS)
-        rim_fraction = bins.size / _RIM_BINS
+        bins = np.unique(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
+        rim_fraction = bins.size / RIM_BINS
         n_in = int(np.count_nonzero(inl))
         # An edge point with no depth on its hole side, outside the circle, is where a dropout
         # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
         # says; it does not contradict the circle.
-        hidden = ~inl & unseen & (_circle_residuals(q, circle, far_dir) > 0.0)
+        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir) > 0.0)
         share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
@@ -733,122 +698,6 @@ def _edge_points(
             us.append(u.astype(float))
             vs.append(v + 0.5)
     return np.concatenate(us), np.concatenate(vs), np.concatenate(unseen)
-
-
-def _robust_circle(
-    q: np.ndarray,
-    unseen: np.ndarray,
-    footprint: float,
-    far_dir: np.ndarray | None,
-    bore_max_m: float,
-    rng: np.random.Generator,
-) -> tuple[tuple[float, float, float, float] | None, np.ndarray]:
-    """Circle (cx, cy, r, bore s) through 2-D points with outliers: RANSAC of 3-point circles,
-    then Gauss-Newton with Huber weights on the inliers, re-selected once. Without a far
-    direction (a view along the axis) s stays 0."""
-    n = len(q)
-    none = np.zeros(n, dtype=bool)
-    if n < 6:
-        return None, none
-    thr = _RIM_INLIER_PX * footprint
-    tri = rng.integers(0, n, (64, 3))
-    pts = q[tri]  # (64, 3, 2)
-    a = np.concatenate((pts, np.ones((64, 3, 1))), axis=2)
-    rhs = -(pts**2).sum(axis=2)
-    good = np.abs(np.linalg.det(a)) > 1e-12
-    if not np.any(good):
-        return None, none
-    sol = np.linalg.solve(a[good], rhs[good][..., None])[..., 0]  # x² + y² + D x + E y + F = 0
-    cxs, cys = -sol[:, 0] / 2.0, -sol[:, 1] / 2.0
-    r2 = cxs**2 + cys**2 - sol[:, 2]
-    ok = r2 > 0.0
-    if not np.any(ok):
-        return None, none
-    cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
-    dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
-    counts = np.count_nonzero(dist < thr, axis=0)
-    # The hypothesis is chosen by its seen support first: an unseen edge (a dropout's outer
-    # edge) is a few pixels outside the rim, and a circle through it must not win on it.
-    seen_counts = np.count_nonzero((dist < thr) & ~unseen[:, None], axis=0)
-    best = int(np.argmax(seen_counts + _UNSEEN_WEIGHT * (counts - seen_counts)))
-    if counts[best] < _MIN_RANSAC_SHARE * n:
-        return None, none  # no circle carries most of these edge points: not a round hole
-    params = np.array([cxs[best], cys[best], rs[best], 0.0])
-    # An unseen edge point (no depth on its hole side) only bounds the rim from outside: where a
-    # dropout hides the rim it lies a few pixels out. Outside the circle it counts only when close.
-    outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)
-    res = _circle_residuals(q, (cxs[best], cys[best], rs[best], 0.0), None)
-    inl = (res > -thr) & (res < outer)
-    # Beside no depth, mixed pixels that look like wall fatten the wall into the hole (nothing
-    # votes against them), pulling the rim in there: where most of the rim is seen against a
-    # surface behind, the unseen part (the stereo shadow) weighs less.
-    # Only where the seen part alone spans most of the rim: an arc leaves the centre free to
-    # slide towards its open side.
-    ang = np.arctan2(q[:, 1] - cys[best], q[:, 0] - cxs[best])
-    seen_bins = np.unique(((ang[~unseen] + np.pi) / (2 * np.pi) * _RIM_BINS).astype(int))
-    prior = np.ones(n)
-    if seen_bins.size >= _SEEN_SPAN * _RIM_BINS:
-        prior[unseen] = _UNSEEN_WEIGHT
-    for _ in range(2):
-        if np.count_nonzero(inl) < 5:
-            return None, none
-        params = _irls_circle(q[inl], params, far_dir, footprint, prior[inl], bore_max_m)
-        res = _circle_residuals(q, params, far_dir)
-        inl = (res > -thr) & (res < outer)
-    if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
-        return None, none
-    return (float(params[0]), float(params[1]), float(params[2]), float(params[3])), inl
-
-
-def _circle_residuals(
-    q: np.ndarray, params: np.ndarray | tuple[float, ...], far_dir: np.ndarray | None
-) -> np.ndarray:
-    """Distance of each point from the rim model: |p − c| − r + s·max(0, cos(θ − θ_far))."""
-    dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
-    d = np.hypot(dx, dy)
-    res = d - params[2]
-    if far_dir is not None:
-        res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / np.maximum(d, 1e-12), 0)
-    return res
-
-
-def _irls_circle(
-    q: np.ndarray,
-    start: np.ndarray,
-    far_dir: np.ndarray | None,
-    scale: float,
-    prior: np.ndarray,
-    bore_max_m: float,
-) -> np.ndarray:
-    """Gauss-Newton on the rim model with Huber weights (iteratively reweighted): points more
-    than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
-    quadratically. Without a far direction the bore term s stays 0."""
-    params = np.array(start, dtype=float)
-    k = 4 if far_dir is not None else 3
-    for _ in range(_IRLS_ITERATIONS):
-        dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
-        d = np.maximum(np.hypot(dx, dy), 1e-12)
-        ux, uy = dx / d, dy / d
-        jac = np.empty((len(q), k))
-        jac[:, 0], jac[:, 1], jac[:, 2] = -ux, -uy, -1.0
-        if far_dir is not None:
-            cos_far = ux * far_dir[0] + uy * far_dir[1]
-            on = cos_far > 0.0
-            # d cos/dc = −(f − cos·u)/d
-            jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
-            jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
-            jac[:, 3] = np.maximum(cos_far, 0.0)
-        res = _circle_residuals(q, params, far_dir)
-        weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
-        jw = jac * weight[:, None]
-        step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
-        params[:k] += step
-        # The bore only pulls the rim in, and no more than the wall's thickness allows: left
-        # free, s trades against the centre when part of the rim is unseen.
-        params[3] = min(max(params[3], 0.0), bore_max_m)
-        if not np.all(np.isfinite(params)) or float(np.abs(step).max()) < 1e-4 * scale:
-            break
-    return params
 
 
 def _score(

@@ -14,9 +14,9 @@ from fvs_rsi.vision.detector import (
     SELECTIONS,
     DetectorParams,
     detect_hole,
-    tracking_roi,
 )
 from fvs_rsi.vision.intrinsics import D435_848X480
+from fvs_rsi.vision.tracking import tracking_roi
 from sim.d435 import IDEAL, DepthArtifacts, SyntheticD435
 from sim.scene import Hole, Sphere
 from tests.vision.scenes import CAMERA_DOWN, D435_ARTIFACTS, shot, wall_ahead
@@ -191,7 +191,8 @@ def test_tracking_searches_around_the_previous_pose_first():
     frames = [cam.render(scene, np.eye(4)) for _ in range(6)]
     first = detect(frames[0])
     assert first.found and first.selection == "only"
-    roi = tracking_roi(first.t_cam_hole, frames[0].intrinsics)
+    reach_m = 0.15  # the rim and the local plane's wall around it
+    roi = tracking_roi(first.t_cam_hole, frames[0].intrinsics, reach_m)
     assert roi is not None
     (v0, v1), (u0, u1) = roi
     u, v = frames[0].intrinsics.project(first.t_cam_hole[None, :3, 3])[0]
@@ -219,7 +220,7 @@ def test_tracking_searches_around_the_previous_pose_first():
     # Behind the camera or out of the image: no region.
     behind = first.t_cam_hole.copy()
     behind[2, 3] = -0.5
-    assert tracking_roi(behind, frames[0].intrinsics) is None
+    assert tracking_roi(behind, frames[0].intrinsics, reach_m) is None
 
 
 def test_clutter_in_front_of_the_wall_is_not_a_hole():

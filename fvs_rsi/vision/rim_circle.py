@@ -1,0 +1,138 @@
+"""The rim circle in the wall plane from edge points with outliers (pure, numpy).
+
+RANSAC of 3-point circles (hypotheses chosen by their *seen* support), then Gauss-Newton with
+Huber weights on the inliers, re-selected once. The rim model is a circle plus a bore term
+s·max(0, cos(θ − θ_far)): seen obliquely, a thick wall shows its bore on the far side of the
+rim, and its first pixels lie within the wall's noise, pulling the rim in there.
+
+An edge point is *unseen* when its hole-side pixel shows no depth edge (a dropout, the stereo
+shadow, nothing behind): there the edge only bounds the rim from outside.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+RIM_BINS = 24  # angular bins for the seen fraction of the rim
+RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim
+_MIN_RANSAC_SHARE = 0.5  # below this share on the best RANSAC circle a candidate is dropped early
+_IRLS_ITERATIONS = 12
+_UNSEEN_OUTER_PX = 0.75  # an unseen point outside the circle counts only within this many px
+_UNSEEN_WEIGHT = 0.2  # ... and weighs this much where the seen points span _SEEN_SPAN
+_SEEN_SPAN = 0.75
+
+
+def robust_circle(
+    q: np.ndarray,
+    unseen: np.ndarray,
+    footprint: float,
+    far_dir: np.ndarray | None,
+    bore_max_m: float,
+    rng: np.random.Generator,
+) -> tuple[tuple[float, float, float, float] | None, np.ndarray]:
+    """Circle (cx, cy, r, bore s) through 2-D points with outliers: RANSAC of 3-point circles,
+    then Gauss-Newton with Huber weights on the inliers, re-selected once. Without a far
+    direction (a view along the axis) s stays 0."""
+    n = len(q)
+    none = np.zeros(n, dtype=bool)
+    if n < 6:
+        return None, none
+    thr = RIM_INLIER_PX * footprint
+    tri = rng.integers(0, n, (64, 3))
+    pts = q[tri]  # (64, 3, 2)
+    a = np.concatenate((pts, np.ones((64, 3, 1))), axis=2)
+    rhs = -(pts**2).sum(axis=2)
+    good = np.abs(np.linalg.det(a)) > 1e-12
+    if not np.any(good):
+        return None, none
+    sol = np.linalg.solve(a[good], rhs[good][..., None])[..., 0]  # x² + y² + D x + E y + F = 0
+    cxs, cys = -sol[:, 0] / 2.0, -sol[:, 1] / 2.0
+    r2 = cxs**2 + cys**2 - sol[:, 2]
+    ok = r2 > 0.0
+    if not np.any(ok):
+        return None, none
+    cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
+    dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
+    counts = np.count_nonzero(dist < thr, axis=0)
+    # The hypothesis is chosen by its seen support first: an unseen edge (a dropout's outer
+    # edge) is a few pixels outside the rim, and a circle through it must not win on it.
+    seen_counts = np.count_nonzero((dist < thr) & ~unseen[:, None], axis=0)
+    best = int(np.argmax(seen_counts + _UNSEEN_WEIGHT * (counts - seen_counts)))
+    if counts[best] < _MIN_RANSAC_SHARE * n:
+        return None, none  # no circle carries most of these edge points: not a round hole
+    params = np.array([cxs[best], cys[best], rs[best], 0.0])
+    # An unseen edge point (no depth on its hole side) only bounds the rim from outside: where a
+    # dropout hides the rim it lies a few pixels out. Outside the circle it counts only when close.
+    outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)
+    res = circle_residuals(q, (cxs[best], cys[best], rs[best], 0.0), None)
+    inl = (res > -thr) & (res < outer)
+    # Beside no depth, mixed pixels that look like wall fatten the wall into the hole (nothing
+    # votes against them), pulling the rim in there: where most of the rim is seen against a
+    # surface behind, the unseen part (the stereo shadow) weighs less.
+    # Only where the seen part alone spans most of the rim: an arc leaves the centre free to
+    # slide towards its open side.
+    ang = np.arctan2(q[:, 1] - cys[best], q[:, 0] - cxs[best])
+    seen_bins = np.unique(((ang[~unseen] + np.pi) / (2 * np.pi) * RIM_BINS).astype(int))
+    prior = np.ones(n)
+    if seen_bins.size >= _SEEN_SPAN * RIM_BINS:
+        prior[unseen] = _UNSEEN_WEIGHT
+    for _ in range(2):
+        if np.count_nonzero(inl) < 5:
+            return None, none
+        params = irls_circle(q[inl], params, far_dir, footprint, prior[inl], bore_max_m)
+        res = circle_residuals(q, params, far_dir)
+        inl = (res > -thr) & (res < outer)
+    if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
+        return None, none
+    return (float(params[0]), float(params[1]), float(params[2]), float(params[3])), inl
+
+
+def circle_residuals(
+    q: np.ndarray, params: np.ndarray | tuple[float, ...], far_dir: np.ndarray | None
+) -> np.ndarray:
+    """Distance of each point from the rim model: |p − c| − r + s·max(0, cos(θ − θ_far))."""
+    dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
+    d = np.hypot(dx, dy)
+    res = d - params[2]
+    if far_dir is not None:
+        res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / np.maximum(d, 1e-12), 0)
+    return res
+
+
+def irls_circle(
+    q: np.ndarray,
+    start: np.ndarray,
+    far_dir: np.ndarray | None,
+    scale: float,
+    prior: np.ndarray,
+    bore_max_m: float,
+) -> np.ndarray:
+    """Gauss-Newton on the rim model with Huber weights (iteratively reweighted): points more
+    than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
+    quadratically. Without a far direction the bore term s stays 0."""
+    params = np.array(start, dtype=float)
+    k = 4 if far_dir is not None else 3
+    for _ in range(_IRLS_ITERATIONS):
+        dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
+        d = np.maximum(np.hypot(dx, dy), 1e-12)
+        ux, uy = dx / d, dy / d
+        jac = np.empty((len(q), k))
+        jac[:, 0], jac[:, 1], jac[:, 2] = -ux, -uy, -1.0
+        if far_dir is not None:
+            cos_far = ux * far_dir[0] + uy * far_dir[1]
+            on = cos_far > 0.0
+            # d cos/dc = −(f − cos·u)/d
+            jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
+            jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
+            jac[:, 3] = np.maximum(cos_far, 0.0)
+        res = circle_residuals(q, params, far_dir)
+        weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
+        jw = jac * weight[:, None]
+        step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
+        params[:k] += step
+        # The bore only pulls the rim in, and no more than the wall's thickness allows: left
+        # free, s trades against the centre when part of the rim is unseen.
+        params[3] = min(max(params[3], 0.0), bore_max_m)
+        if not np.all(np.isfinite(params)) or float(np.abs(step).max()) < 1e-4 * scale:
+            break
+    return params

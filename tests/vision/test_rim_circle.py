@@ -1,0 +1,44 @@
+import numpy as np
+
+from fvs_rsi.vision.rim_circle import robust_circle
+
+
+def rim(rng: np.random.Generator, n: int = 120) -> tuple[np.ndarray, np.ndarray]:
+    """A 20 mm rim at (1, -2) mm sampled with 0.3 px noise (1 px = 1 mm here), an arc of a
+    quarter of it pushed 3 px out (a dropout's outer edge, unseen) and ragged outliers."""
+    ang = np.linspace(-np.pi, np.pi, n, endpoint=False)
+    r = 0.02 + rng.normal(0.0, 0.0003, n)
+    unseen = np.abs(ang - np.pi / 2) < np.pi / 4
+    r[unseen] += 0.003
+    ragged = (np.arange(n) % 9 == 0) & ~unseen
+    r[ragged] -= 0.004  # wall-like mixed pixels inside the rim
+    q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
+    return q, unseen
+
+
+def test_dropout_edge_and_outliers_do_not_pull_the_circle():
+    q, unseen = rim(np.random.default_rng(1))
+    circle, inl = robust_circle(q, unseen, 0.001, None, 0.0, np.random.default_rng(0))
+    assert circle is not None
+    cx, cy, r, s = circle
+    assert np.hypot(cx - 0.001, cy + 0.002) < 0.0003 and abs(r - 0.02) < 0.0003
+    assert s == 0.0
+    assert not inl[unseen].any()  # the dropout's outer edge is no part of the rim
+    # Without knowing which points are unseen the dropout arc pulls the circle its way.
+    blind, _ = robust_circle(q, np.zeros_like(unseen), 0.001, None, 0.0, np.random.default_rng(0))
+    assert blind is not None
+    assert np.hypot(blind[0] - 0.001, blind[1] + 0.002) > np.hypot(cx - 0.001, cy + 0.002)
+
+
+def test_bore_term_stays_within_its_bounds():
+    q, unseen = rim(np.random.default_rng(2))
+    far = np.array([1.0, 0.0])
+    circle, _ = robust_circle(q, unseen, 0.001, far, 0.002, np.random.default_rng(0))
+    assert circle is not None and 0.0 <= circle[3] <= 0.002
+
+
+def test_too_few_or_no_circle():
+    rng = np.random.default_rng(3)
+    assert robust_circle(np.zeros((4, 2)), np.zeros(4, bool), 0.001, None, 0.0, rng)[0] is None
+    scatter = rng.uniform(-0.05, 0.05, (80, 2))
+    assert robust_circle(scatter, np.zeros(80, bool), 0.001, None, 0.0, rng)[0] is None
