@@ -87,6 +87,8 @@ _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not truste
 # minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
 # seconds a frame. A real hole is among the largest regions off its wall.
 _MAX_CANDIDATES = 8
+# A wall pixel's weight in the mixed-pixel vote, in half votes (vision/edge_band.py): double.
+_WALL_VOTES = 4
 
 
 @dataclass(frozen=True, slots=True)
@@ -438,7 +440,7 @@ class _Run:
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
         tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
-        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0)
+        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0, _WALL_VOTES)
         in_front = diff * diff >= tol2
         in_front &= diff > 0.0
         labels, count = ndimage.label(~wall)
@@ -532,7 +534,7 @@ class _Run:
         wall_f = near_wall & ((diff >= 0.0) | (diff * diff < self.deep_share2 * tol2))
         # The vote fixes mixed pixels, but must not undo the stricter limit for the bore: a
         # pixel a little deeper than the wall stays not-wall (that is the rim's first bore).
-        wall_f = vote_wall(wall_f, ~no_depth) & ~(near_wall & ~wall_f)
+        wall_f = vote_wall(wall_f, ~no_depth, _WALL_VOTES) & ~(near_wall & ~wall_f)
         lab_f, n_f = ndimage.label(~wall_f)
         if n_f == 0:
             return None

@@ -12,6 +12,11 @@ neighbourhood puts the wall/not-wall boundary back where the rim is, unbiased fo
 wall: enough that mixed pixels beside them are not made wall, too little to erode the wall at a
 speckle; and they become wall themselves only when surrounded by it (speckle), so a dropout arc
 stays "unknown" instead of pushing the rim outwards.
+
+The detector weighs a wall pixel double (``wall_votes=4``): mixed pixels are rarely wall-like on
+the hole side but nearly always not-wall on the wall side, and with a symmetric vote half of the
+band mixed (plus a few dropouts) moved the rim outwards by 1-1.5 px (radius 22.3 mm for 20 mm at
+0.6 m); weighted, the radius median is 20.0-20.4 mm on those frames.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def vote_wall(wall: np.ndarray, valid: np.ndarray) -> np.ndarray:
+def vote_wall(wall: np.ndarray, valid: np.ndarray, wall_votes: int = 2) -> np.ndarray:
     """Wall after the 3x3 vote. A pixel with depth is wall when its neighbourhood (itself
     included) votes so: +1 per wall pixel, −1 per not-wall pixel, −½ per pixel without depth
     (ties keep its own class). The half vote matters beside no depth (the stereo shadow inside a
@@ -27,9 +32,20 @@ def vote_wall(wall: np.ndarray, valid: np.ndarray) -> np.ndarray:
     that have depth, and would be made wall, fattening the wall into the hole. A pixel without
     depth becomes wall only when at least 6 of its 8 neighbours are wall (speckle inside the
     wall): beside a rim at most 3-5 are, and the rim stays.
-    ``wall`` and ``valid``: boolean images of the same shape (``wall`` implies ``valid``)."""
-    # In half votes: +2 wall, −2 not wall, −1 no depth.
-    d = 2 * wall.astype(np.int8) - 2 * (valid & ~wall).astype(np.int8) - (~valid).astype(np.int8)
+    ``wall`` and ``valid``: boolean images of the same shape (``wall`` implies ``valid``).
+
+    ``wall_votes``: what a wall pixel counts, in half votes (2: one vote, symmetric). Mixed
+    pixels are not symmetric: their depths spread over the span between the surfaces (and
+    beyond), so one on the hole side lands within the wall's noise band only now and then, while
+    one on the wall side is off the wall nearly always. A wall-like pixel is then the stronger
+    evidence; the detector counts it double (4), which takes the rim's outward bias at half of
+    the band mixed from about 1.5 px to under 0.5 px (see the module's docstring)."""
+    # In half votes: +wall_votes wall, −2 not wall, −1 no depth.
+    d = (
+        wall_votes * wall.astype(np.int8)
+        - 2 * (valid & ~wall).astype(np.int8)
+        - (~valid).astype(np.int8)
+    )
     votes = _box3(d)
     walls = _box3(wall.astype(np.int8))
     return np.where(valid, (votes > 0) | ((votes == 0) & wall), walls >= _SPECKLE_WALLS)
