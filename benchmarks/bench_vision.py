@@ -35,7 +35,7 @@ import numpy as np
 from fvs_rsi.config import VisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, invert
 from fvs_rsi.vision.detector import DetectorParams, detect_hole
-from sim.d435 import DepthArtifacts, SyntheticD435
+from sim.d435 import REALISTIC, DepthArtifacts, SyntheticD435
 from sim.scene import BASE_DOWN, Hole, Scene, Sphere, single_hole_scene
 
 MIN_QUALITY = VisionConfig().min_quality
@@ -52,7 +52,6 @@ class ArtifactSet:
     back_tilt_deg: float = 0.0
 
 
-REALISTIC = DepthArtifacts()
 SETS = {
     "realistic": ArtifactSet(REALISTIC),
     "nothing_behind": ArtifactSet(REALISTIC, None),
@@ -211,7 +210,7 @@ def blanks(count: int, seed: int) -> tuple[int, list[float], list[float]]:
     """Views without the expected hole: flat and tilted walls, spheres, flying pixels at their
     edges, and a hole of twice the expected radius. Returns the false finds and the times."""
     rng = np.random.default_rng(seed + 1)
-    cam = SyntheticD435(seed=seed + 1)
+    cam = SyntheticD435(artifacts=REALISTIC, seed=seed + 1)
     params = DetectorParams(expected_radius_m=0.02)
     false = 0
     times: list[float] = []
@@ -249,7 +248,7 @@ def tracked(frames: int, seed: int) -> tuple[list[float], list[float], int]:
     servo does at 30 fps): each frame detected in full and tracked (told the previous pose).
     Returns both times and the frames the tracked search found."""
     rng = np.random.default_rng(seed + 2)
-    cam = SyntheticD435(seed=seed + 2)
+    cam = SyntheticD435(artifacts=REALISTIC, seed=seed + 2)
     scene = single_hole_scene(T_WORLD_HOLE, 0.02)
     params = DetectorParams()
     full_ms: list[float] = []

@@ -87,8 +87,6 @@ _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not truste
 # minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
 # seconds a frame. A real hole is among the largest regions off its wall.
 _MAX_CANDIDATES = 8
-# A wall pixel's weight in the mixed-pixel vote, in half votes (vision/edge_band.py): double.
-_WALL_VOTES = 4
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,6 +113,12 @@ class DetectorParams:
     # bore, or mixed pixels straddling the rim). A blob of no depth in the wall (low texture, a
     # specular spot) has none and can be as round as a hole with nothing behind it.
     min_depth_edge_share: float = 0.04
+    # A wall pixel's weight in the mixed-pixel vote, in half votes (vision/edge_band.py): 2 is
+    # symmetric. 4 (double) takes the rim's outward bias under mixed pixels away (radius 22.3 ->
+    # 20.0 mm at 0.6 m with half the edge band mixed) but pulls the rim inwards where the bore of
+    # a thick wall is seen without mixed pixels (1.4 -> 2.1 mm centre error, 1.0 m, 15°/-13°):
+    # symmetric until the detector tells the two apart (issue #11).
+    wall_votes: int = 2
     max_planes: int = 3
     ransac_hypotheses: int = 96
     seed: int = 0
@@ -124,6 +128,8 @@ class DetectorParams:
             raise ValueError("expected_radius_m must be > 0")
         if not 0.0 < self.radius_tolerance < 1.0:
             raise ValueError("radius_tolerance must be in (0, 1)")
+        if not 1 <= self.wall_votes <= 8:
+            raise ValueError("wall_votes must be 1..8 (half votes)")
 
     @property
     def min_radius_m(self) -> float:
@@ -440,7 +446,7 @@ class _Run:
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
         tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
-        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0, _WALL_VOTES)
+        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
         in_front = diff * diff >= tol2
         in_front &= diff > 0.0
         labels, count = ndimage.label(~wall)
@@ -534,7 +540,7 @@ class _Run:
         wall_f = near_wall & ((diff >= 0.0) | (diff * diff < self.deep_share2 * tol2))
         # The vote fixes mixed pixels, but must not undo the stricter limit for the bore: a
         # pixel a little deeper than the wall stays not-wall (that is the rim's first bore).
-        wall_f = vote_wall(wall_f, ~no_depth, _WALL_VOTES) & ~(near_wall & ~wall_f)
+        wall_f = vote_wall(wall_f, ~no_depth, self.p.wall_votes) & ~(near_wall & ~wall_f)
         lab_f, n_f = ndimage.label(~wall_f)
         if n_f == 0:
             return None

@@ -13,10 +13,12 @@ wall: enough that mixed pixels beside them are not made wall, too little to erod
 speckle; and they become wall themselves only when surrounded by it (speckle), so a dropout arc
 stays "unknown" instead of pushing the rim outwards.
 
-The detector weighs a wall pixel double (``wall_votes=4``): mixed pixels are rarely wall-like on
-the hole side but nearly always not-wall on the wall side, and with a symmetric vote half of the
-band mixed (plus a few dropouts) moved the rim outwards by 1-1.5 px (radius 22.3 mm for 20 mm at
-0.6 m); weighted, the radius median is 20.0-20.4 mm on those frames.
+A wall pixel can weigh double (``wall_votes=4``, DetectorParams.wall_votes): mixed pixels are
+rarely wall-like on the hole side but nearly always not-wall on the wall side, and with the
+symmetric vote half of the band mixed (plus a few dropouts) moves the rim outwards by 1-1.5 px
+(radius 22.3 mm for 20 mm at 0.6 m); weighted, the radius median is 20.0-20.4 mm on those frames.
+Without mixed pixels, though, the weighted vote makes the first pixels of a thick wall's bore
+wall (seen obliquely), pulling the rim in: the detector's default stays symmetric (issue #11).
 """
 
 from __future__ import annotations
@@ -38,8 +40,8 @@ def vote_wall(wall: np.ndarray, valid: np.ndarray, wall_votes: int = 2) -> np.nd
     pixels are not symmetric: their depths spread over the span between the surfaces (and
     beyond), so one on the hole side lands within the wall's noise band only now and then, while
     one on the wall side is off the wall nearly always. A wall-like pixel is then the stronger
-    evidence; the detector counts it double (4), which takes the rim's outward bias at half of
-    the band mixed from about 1.5 px to under 0.5 px (see the module's docstring)."""
+    evidence; counted double (4) the rim's outward bias at half of the band mixed falls from
+    about 1.5 px to under 0.5 px (see the module's docstring for the cost)."""
     # In half votes: +wall_votes wall, −2 not wall, −1 no depth.
     d = (
         wall_votes * wall.astype(np.int8)

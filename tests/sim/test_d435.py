@@ -164,7 +164,9 @@ def test_tilted_back_wall_seen_through_the_hole():
 
 
 def test_artifacts_from_config():
-    syn = SyntheticVisionConfig(flying_band_px=3, rim_dropout_max=0.1)
+    syn = SyntheticVisionConfig(
+        flying_pixel_share=(0.1, 0.5), flying_band_px=3, rim_dropout_max=0.1
+    )
     arts = artifacts_from_config(syn)
     assert arts.flying_band_px == 3 and arts.rim_dropout_max == 0.1 and arts.flying
     assert artifacts_from_config(SyntheticVisionConfig(noise=False)) == IDEAL

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from fvs_rsi.pose import abc_to_matrix, make_transform
-from sim.d435 import DepthArtifacts, SyntheticD435, SyntheticFrame
+from sim.d435 import REALISTIC, DepthArtifacts, SyntheticD435, SyntheticFrame
 from sim.scene import Hole, Scene
 
 CAMERA_DOWN = (0.0, 1.0, 0.0)
-D435_ARTIFACTS = DepthArtifacts()
+D435_ARTIFACTS = REALISTIC  # set explicitly: the defaults leave flying pixels etc. off
 
 
 def wall_ahead(

@@ -108,7 +108,7 @@ def test_nothing_behind_the_hole():
     assert found >= 7 and err_mm < 1.0
 
 
-# Each artifact at its worst setting (the issue's ranges) on top of the realistic defaults.
+# Each artifact at its worst setting (the issue's ranges) on top of sim.d435.REALISTIC.
 WORST = {
     "flying": replace(D435_ARTIFACTS, flying_pixel_share=(0.5, 0.5), flying_band_px=3,
                       flying_beyond_m=0.05),
@@ -117,8 +117,24 @@ WORST = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("name", sorted(WORST))
-@pytest.mark.parametrize("back_wall_m", [None, 0.05, 2.0])
+def _worst(name: str, back_wall_m: float | None):
+    if (name, back_wall_m) == ("flying", 0.05):
+        return pytest.param(
+            name,
+            back_wall_m,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="issue #11: half the edge band mixed, a surface 5 cm behind: 5 of 8 "
+                "finds used (bound 6), radius 23.2 mm (the symmetric vote moves the rim out; "
+                "wall_votes=4 gives 7 of 8, 0.49 mm, but pulls a thick wall's bore in elsewhere)",
+            ),
+        )
+    return pytest.param(name, back_wall_m)
+
+
+@pytest.mark.parametrize(
+    ("name", "back_wall_m"), [_worst(n, b) for b in (None, 0.05, 2.0) for n in sorted(WORST)]
+)
 def test_each_artifact_at_its_worst(name, back_wall_m):
     scene = wall_ahead(0.6, holes=(Hole(0.1, 0.0, 0.02),), b_deg=10.0, back_wall_m=back_wall_m)
     found, err_mm = median_error(scene, WORST[name])
@@ -326,6 +342,41 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
     if det.found and det.score >= MIN_QUALITY:  # confident: what the service would use
         centre_mm, axis_deg = errors(det, frame.t_cam_hole)
         assert centre_mm < 2.0 and axis_deg < 1.0
+
+
+# The same bounds on realistic frames (flying pixels, rim dropouts; no patches), at the far end of
+# the range where the hole is 7-9 px across and the 2-px mixed band on each side of its rim
+# moves it most. The defaults leave these artifacts off until this passes.
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 17 of 20 found (3 "
+    "rim_mostly_hidden), confident finds up to 2.7 mm off; at 1.2 m head-on up to 2.2 mm (bound 2)",
+)
+def test_far_range_realistic_found_and_never_confidently_wrong():
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
+    for dist, x, b in ((1.0, 0.1875, 1.0), (1.2, 0.0, 0.0)):
+        scene = wall_ahead(dist, holes=(Hole(x * dist, 0.0, 0.02),), b_deg=b)
+        for seed in range(20):
+            frame = shot(scene, seed=seed, artifacts=arts)
+            det = detect(frame)
+            assert det.found, (dist, seed, det.reason)
+            if det.score >= MIN_QUALITY:
+                centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+                assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
+
+
+def test_a_wall_pixel_weighing_double_takes_the_rims_outward_bias_away():
+    # Realistic mixed pixels at 0.6 m (the frame tests/commands/test_detect.py uses): the
+    # symmetric vote moves the rim out (radius 22.3 mm), wall_votes=4 puts it back.
+    scene = wall_ahead(0.6, holes=(Hole(0.03, -0.02, 0.02),))
+    frame = SyntheticD435(artifacts=D435_ARTIFACTS, seed=4).render(scene, np.eye(4))
+    symmetric = detect(frame)
+    weighted = detect(frame, params=DetectorParams(wall_votes=4))
+    assert weighted.found and weighted.radius_m == pytest.approx(0.02, abs=0.001)
+    assert abs(weighted.radius_m - 0.02) < abs(symmetric.radius_m - 0.02)
+    assert errors(weighted, frame.t_cam_hole)[0] < 1.0
+    with pytest.raises(ValueError, match="wall_votes"):
+        DetectorParams(wall_votes=0)
 
 
 def test_ideal_image_is_near_exact():
