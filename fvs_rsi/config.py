@@ -204,6 +204,9 @@ class CameraConfig(_Model):
 WallSide = Annotated[float, _bounds("m", 0.05, 20.0)]
 
 
+ShareFloat = Annotated[float, Field(ge=0.0, le=1.0)]  # a share, 0..1
+
+
 class SyntheticVisionConfig(_Model):
     # The hole frame in robot BASE. Default: a wall 2.4 m in front of the robot (hole axis = base
     # +X, into the wall; its x axis = base -Z, the reference direction), 1.1 m up.
@@ -215,6 +218,23 @@ class SyntheticVisionConfig(_Model):
     # the hole, in m behind the wall's front surface (None: nothing behind, no depth there).
     wall_size_m: tuple[WallSide, WallSide] = (2.0, 2.0)
     back_wall_m: Annotated[float, Field(gt=0.02, le=10.0)] | None = 0.5
+    back_wall_tilt_deg: Annotated[float, _bounds("deg", -60.0, 60.0)] = 0.0
+    # D435 artifacts (with noise = true; sim/d435.py DepthArtifacts). Flying pixels, rim dropouts
+    # and close-range speckle are OFF by default (issue #11: the detector does not yet meet every
+    # bound on them; realistic values: flying_pixel_share (0.1, 0.5), rim_dropout_max 0.25,
+    # close_speckle_max 0.15 = sim.d435.REALISTIC; docs/vision.md has the measured gaps).
+    flying_pixel_share: tuple[ShareFloat, ShareFloat] = (0.0, 0.0)  # of the edge band, per frame
+    flying_band_px: Annotated[int, Field(ge=1, le=5)] = 2
+    flying_beyond_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    rim_dropout_max: ShareFloat = 0.0  # share of the rim without depth, up to, per frame
+    invalid_patches_per_frame: Annotated[float, Field(ge=0.0, le=50.0)] = 1.0
+    close_speckle_max: ShareFloat = 0.0  # share of pixels dropped at the minimum range
+
+    @model_validator(mode="after")
+    def _share_ordered(self) -> SyntheticVisionConfig:
+        if self.flying_pixel_share[0] > self.flying_pixel_share[1]:
+            raise ValueError("flying_pixel_share must be [low, high] with low <= high")
+        return self
     # The camera's TRUE pose in the TCP frame, the one the synthetic camera renders from; None:
     # where [camera.mount] (what the service believes) says. Different: a calibration error.
     mount: MountConfig | None = None
@@ -236,6 +256,10 @@ class VisionConfig(_Model):
     # librealsense post-processing before the detector (live camera); no hole filling, on purpose
     filters: tuple[Literal["decimation", "spatial", "temporal"], ...] = ()
     min_quality: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
+    # The hole looked for: rims of radius expected·(1 ± tolerance) are candidates, others (other
+    # holes, round things) are not.
+    expected_radius_m: Annotated[float, _bounds("m", 0.002, 0.5, above=True)] = 0.02
+    radius_tolerance: Annotated[float, _bounds("(relative)", 0.0, 0.99, above=True)] = 0.3
     max_jump_m: Annotated[float, _bounds("m", 1e-4, 0.5)] = 0.02
     max_jump_deg: Annotated[float, _bounds("deg", 0.01, 90.0)] = 3.0
     synthetic: SyntheticVisionConfig = SyntheticVisionConfig()

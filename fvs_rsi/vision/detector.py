@@ -13,17 +13,25 @@ Steps:
    second plane does not spoil them), least-squares refit on the inliers, which must form a
    coherent patch (not points that fit by chance); up to three planes, biggest first, each tried
    until one holds a hole.
-2. Candidates at half resolution: pixels off the plane (invalid, deeper, or in front of it)
-   form connected regions; a hole is one surrounded by wall (not touching the image border),
-   of plausible size at that depth, mostly not *in front* of the wall (that would be clutter).
+2. Candidates at half resolution: pixels off the plane (invalid, deeper, or in front of it),
+   after the mixed-pixel vote (vision/edge_band.py: a 3x3 majority of wall/not-wall that gives
+   pixels without depth no vote), form connected regions; a hole is one surrounded by wall (not
+   touching the image border), of the expected size at that depth ([vision] expected_radius_m
+   ± radius_tolerance), mostly not *in front* of the wall (that would be clutter).
 3. Per candidate at full resolution: a local plane from the wall around it (the hole axis is
-   its normal), the wall/not-wall edge between pixel pairs (midpoints: ±0.5 px), each edge point
-   carried along its ray onto the local plane (so depth noise does not enter the rim at all),
-   a circle fitted in the plane (RANSAC start, Levenberg–Marquardt on the inliers, re-selected
-   once), and checks: enough rim points, enough of the rim seen, a small residual, a plausible
-   radius.
+   its normal); wall/not-wall again with the vote, islands of wall-like mixed pixels inside the
+   hole filled; the edge between pixel pairs (midpoints: ±0.5 px), each edge point carried along
+   its ray onto the local plane (so depth noise does not enter the rim at all), and marked
+   *unseen* when its hole-side pixel has no depth (a dropout, the stereo shadow, nothing behind:
+   there the edge only bounds the rim from outside); a circle fitted in the plane (RANSAC
+   start, Gauss-Newton with Huber weights on the inliers, re-selected once); checks: enough rim
+   points, enough of the rim seen, a small residual, a plausible radius, and some depth edge
+   (a round blob of no depth in the wall is not a hole).
 4. Several holes: the one nearest the previous estimate when one is given, else the one nearest
    the image centre; the result says which rule chose it.
+
+Tracking: given the previous pose, the region around its image is searched first (a few ms);
+the full frame only when that finds nothing.
 
 A hole the image border cuts never becomes a candidate (its region touches the border), so it
 is "not found", never a confident wrong pose.
@@ -33,13 +41,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import ndimage, optimize
+from scipy import ndimage
 
+from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.intrinsics import Intrinsics
+from fvs_rsi.vision.rim_circle import RIM_BINS, circle_residuals, robust_circle
+from fvs_rsi.vision.tracking import tracking_roi
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
 REASONS: tuple[str, ...] = (
@@ -52,17 +63,26 @@ REASONS: tuple[str, ...] = (
     "rim_not_circular",
     "radius_out_of_range",
     "reference_parallel_to_axis",
+    "no_depth_edge",
+    "bad_frame",  # the frame itself is unusable (wrong size or type for its intrinsics)
 )
 
-SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous")
+# "tracked": found in the region around the previous pose's image (then the rule inside it).
+SELECTIONS: tuple[str, ...] = ("only", "image_centre", "previous", "tracked")
 
 _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
-_RIM_BINS = 24  # angular bins for the seen fraction of the rim
 _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered points
-_MIN_RANSAC_SHARE = 0.6  # below this share on the best RANSAC circle a candidate is dropped early
+_TRACK_MIN_SCORE = 0.5  # a doubtful find in the tracked region: the full frame is searched too
+_MAX_WALL_M = 0.02  # the thickest wall whose bore the rim model allows for
+_BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
+# The quality score's core: the rim centre's predicted standard error, pixels (see _score).
+_SIGMA_GOOD_PX = 0.1
+_SIGMA_BAD_PX = 0.4
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
+_LOCAL_PLANE_MAX_POINTS = 3000
+_MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
 # At most this many regions (the largest) get the full-resolution fit. A wall at the camera's
 # minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
 # seconds a frame. A real hole is among the largest regions off its wall.
@@ -78,16 +98,46 @@ class DetectorParams:
     flatness_m: float = 0.001  # wall unevenness allowed on top of the noise
     min_range_m: float = 0.15
     max_range_m: float = 4.0
-    min_radius_m: float = 0.004
-    max_radius_m: float = 0.15
+    # The hole looked for ([vision] expected_radius_m, radius_tolerance): radii within
+    # expected·(1 ± tolerance) are candidates, others (other holes, round things) are not.
+    expected_radius_m: float = 0.02
+    radius_tolerance: float = 0.3
     min_rim_points: int = 12
     # Rejection limits (each also the zero of its factor in the quality score):
     min_rim_fraction: float = 0.6  # share of the rim's angular bins holding rim points
-    min_rim_inlier_share: float = 0.85  # share of the edge points on the fitted circle
+    # Share of the (not hidden) edge points on the fitted circle: mixed pixels the vote leaves
+    # make the rim ragged, 10-30 % of the edge points lie over 1.5 px off it on real-like data.
+    min_rim_inlier_share: float = 0.65
     max_rim_rms_px: float = 0.9  # RMS distance of rim points from the circle, in pixels
+    # Share of the rim points with depth on their hole side (a depth edge: a surface behind, the
+    # bore, or mixed pixels straddling the rim). A blob of no depth in the wall (low texture, a
+    # specular spot) has none and can be as round as a hole with nothing behind it.
+    min_depth_edge_share: float = 0.04
+    # A wall pixel's weight in the mixed-pixel vote, in half votes (vision/edge_band.py): 2 is
+    # symmetric. 4 (double) takes the rim's outward bias under mixed pixels away (radius 22.3 ->
+    # 20.0 mm at 0.6 m with half the edge band mixed) but pulls the rim inwards where the bore of
+    # a thick wall is seen without mixed pixels (1.4 -> 2.1 mm centre error, 1.0 m, 15°/-13°):
+    # symmetric until the detector tells the two apart (issue #11).
+    wall_votes: int = 2
     max_planes: int = 3
     ransac_hypotheses: int = 96
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.expected_radius_m) and self.expected_radius_m > 0.0):
+            raise ValueError("expected_radius_m must be > 0")
+        if not 0.0 < self.radius_tolerance < 1.0:
+            raise ValueError("radius_tolerance must be in (0, 1)")
+        if not 1 <= self.wall_votes <= 8:
+            raise ValueError("wall_votes must be 1..8 (half votes)")
+
+    @property
+    def min_radius_m(self) -> float:
+        return self.expected_radius_m * (1.0 - self.radius_tolerance)
+
+    @property
+    def max_radius_m(self) -> float:
+        return self.expected_radius_m * (1.0 + self.radius_tolerance)
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,6 +169,8 @@ class HoleDetection:
 class _Plane:
     coef: np.ndarray  # (a, b, c): w = a·xn + b·yn + c
     support: int
+    # Measured noise over the model's (>= 1): close range, a poorly textured or lit wall.
+    noise_scale: float = 1.0
 
 
 @dataclass(slots=True)
@@ -151,9 +203,45 @@ def detect_hole(
             f"depth image is {'x'.join(map(str, depth.shape[::-1]))}, intrinsics say "
             f"{intrinsics.width}x{intrinsics.height}"
         )
+    if depth.dtype == np.bool_ or not (
+        np.issubdtype(depth.dtype, np.integer) or np.issubdtype(depth.dtype, np.floating)
+    ):
+        raise ValueError(f"depth image must be integer (Z16) or float metres, not {depth.dtype}")
+    if not (math.isfinite(depth_units_m) and depth_units_m > 0.0):
+        raise ValueError("depth units must be a finite number > 0")
     ref = np.asarray(reference_dir, dtype=float)
     if ref.shape != (3,) or not np.all(np.isfinite(ref)) or not np.any(ref):
         raise ValueError("reference direction must be a finite non-zero 3-vector")
+    prev = None
+    if previous is not None:
+        prev = np.asarray(previous, dtype=float)
+        if prev.shape != (4, 4) or not np.all(np.isfinite(prev)):
+            raise ValueError("previous must be a finite 4x4 pose")
+        roi = tracking_roi(prev, intrinsics, params.max_radius_m + _LOCAL_PLANE_M)
+        if roi is not None:
+            (v0, v1), (u0, u1) = roi
+            crop = Intrinsics(
+                u1 - u0, v1 - v0, intrinsics.fx, intrinsics.fy,
+                intrinsics.ppx - u0, intrinsics.ppy - v0,
+            )  # fmt: skip
+            tracked = _detect(depth[v0:v1, u0:u1], crop, ref, depth_units_m, prev, params)
+            if tracked.found and tracked.score >= _TRACK_MIN_SCORE:
+                return replace(tracked, selection="tracked")
+            full = _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+            if tracked.found and tracked.score > full.score:
+                return replace(tracked, selection="tracked")
+            return full
+    return _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+
+
+def _detect(
+    depth: np.ndarray,
+    intrinsics: Intrinsics,
+    ref: np.ndarray,
+    depth_units_m: float,
+    previous: np.ndarray | None,
+    params: DetectorParams,
+) -> HoleDetection:
     run = _Run(depth, intrinsics, depth_units_m, params)
     if run.valid_count == 0:
         return _not_found("no_valid_depth", None)
@@ -188,6 +276,10 @@ def detect_hole(
 
 def _not_found(reason: str, quality: HoleQuality | None) -> HoleDetection:
     return HoleDetection(False, reason, None, None, quality, None, 0)
+
+
+# What a caller reports for a frame detect_hole refused (ValueError: wrong size or type).
+BAD_FRAME = _not_found("bad_frame", None)
 
 
 def _select(
@@ -232,6 +324,7 @@ class _Run:
         self.tol_a = np.float32(k2 * sigma_w**2)
         self.tol_b = np.float32(k2 * (quant_m**2 / 12.0 + params.flatness_m**2))
         self.deep_share2 = np.float32((params.rim_deeper_sigmas / params.inlier_sigmas) ** 2)
+        self.beside_share2 = np.float32((_BESIDE_NONE_SIGMAS / params.inlier_sigmas) ** 2)
 
     # -- conversions ------------------------------------------------------------------------------
     def _inverse_depth(self, raw: np.ndarray) -> np.ndarray:
@@ -275,12 +368,25 @@ class _Run:
                 if np.count_nonzero(inl) < 3:
                     break
                 coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
+            if np.count_nonzero(inl) < 3 or not np.all(np.isfinite(coef)):
+                return
+            # The noise model (σ_d = 0.08 px) is what a D435 gives on a well-textured wall at
+            # working range; closer than about 0.45 m or on a poor surface the matching noise
+            # grows. Measure it (MAD of the residuals within 3 tolerances, in model σ) and widen
+            # every tolerance on this plane by it, else the wall itself breaks up into "holes".
+            resid = pts @ coef - wv
+            near = remaining & (resid**2 < 9.0 * tol2)
+            z = np.abs(resid[near]) / np.sqrt(tol2[near] / self.p.inlier_sigmas**2)
+            scale = float(np.clip(1.4826 * np.median(z), 1.0, _MAX_NOISE_SCALE))
+            inl = remaining & (resid**2 < tol2 * scale**2)
+            if np.count_nonzero(inl) >= 3:
+                coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
             support = int(np.count_nonzero(inl))
             if support < min_support or not np.all(np.isfinite(coef)):
                 return
             if _coherence(gy[inl], gx[inl], wg.shape) < _MIN_COHERENCE:
                 return  # points that agree with a plane only by chance: no surface
-            yield _Plane(coef, support)
+            yield _Plane(coef, support, scale)
             remaining &= ~inl
 
     def _ransac(
@@ -339,8 +445,8 @@ class _Run:
         s = _SEARCH_STRIDE
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
-        tol2 = self._tol2(wp)
-        wall = (diff * diff < tol2) & (wp > 0.0)
+        tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
+        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
         in_front = diff * diff >= tol2
         in_front &= diff > 0.0
         labels, count = ndimage.label(~wall)
@@ -375,10 +481,10 @@ class _Run:
                 continue
             if front_counts[i] > 0.3 * sizes[i]:
                 continue  # something in front of the wall, not a hole in it
-            regions.append(i)
+            regions.append(int(i))
         largest = set(sorted(regions, key=lambda j: -sizes[j])[:_MAX_CANDIDATES])
-        for i in (j for j in regions if j in largest):  # in label order, as the RANSAC draws
-            cand = self._fit_candidate(plane, labels, i, boxes[i - 1], wall)
+        for label in (j for j in regions if j in largest):  # in label order, as RANSAC draws
+            cand = self._fit_candidate(plane, labels, label, boxes[label - 1], wall)
             if cand is not None:
                 (accepted if cand.reason is None else rejected).append(cand)
         return accepted, rejected, cut
@@ -405,7 +511,8 @@ class _Run:
             slice(max(box[0].start - my, 0), min(box[0].stop + my, hs)),
             slice(max(box[1].start - mx, 0), min(box[1].stop + mx, ws_)),
         )
-        coef, inliers, rms_m = self._local_plane(plane.coef, win, wall[win])
+        scale2 = np.float32(plane.noise_scale**2)
+        coef, inliers, rms_m = self._local_plane(win, wall[win], scale2)
         if coef is None:
             return None
         # Full-resolution window around the candidate, one search pixel of margin and more.
@@ -420,8 +527,20 @@ class _Run:
         # inside the rim a thick wall shows its bore, a few mm deeper than the surface and
         # growing away from the rim; a loose limit would call its first pixels wall and pull
         # the rim inwards on that side.
-        tol2 = self._tol2(wp)
-        wall_f = (diff * diff < np.where(diff < 0.0, self.deep_share2 * tol2, tol2)) & (wp > 0.0)
+        tol2 = self._tol2(wp) * scale2
+        no_depth = w_roi == 0.0
+        # A depth edge seen: depth, and off the wall by more than its full tolerance.
+        off_wall = ~no_depth & (diff * diff >= tol2)
+        # Next to no depth (the stereo shadow inside a rim, nothing behind the hole) the mixed
+        # pixels that fatten the wall into the hole lie within a few cm of it and nothing there
+        # votes against them: a pixel there is wall only within a tighter band.
+        beside_none = _beside(no_depth) & ~no_depth
+        tol2 = np.where(beside_none, tol2 * np.float32(self.beside_share2), tol2)
+        near_wall = (diff * diff < tol2) & (wp > 0.0)
+        wall_f = near_wall & ((diff >= 0.0) | (diff * diff < self.deep_share2 * tol2))
+        # The vote fixes mixed pixels, but must not undo the stricter limit for the bore: a
+        # pixel a little deeper than the wall stays not-wall (that is the rim's first bore).
+        wall_f = vote_wall(wall_f, ~no_depth, self.p.wall_votes) & ~(near_wall & ~wall_f)
         lab_f, n_f = ndimage.label(~wall_f)
         if n_f == 0:
             return None
@@ -433,25 +552,35 @@ class _Run:
         hits = hits[hits > 0]
         if hits.size == 0:
             return None
-        region = lab_f == np.bincount(hits).argmax()
-        edge_u, edge_v = _edge_points(region)
-        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0)
+        # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
+        region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
+        edge_u, edge_v, unseen = _edge_points(region, ~off_wall)
+        if edge_u.size < self.p.min_rim_points:
+            return None  # a region of a few pixels: no rim to fit
+        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen)
 
     def _local_plane(
-        self, coef: np.ndarray, win: tuple[slice, slice], wall_win: np.ndarray
+        self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
     ) -> tuple[np.ndarray | None, int, float]:
-        vy, vx = np.nonzero(wall_win)
+        # Wall pixels with depth (the vote also calls speckle inside the wall "wall").
+        vy, vx = np.nonzero(wall_win & (self.ws[win] > 0.0))
         if vy.size < 20:
             return None, 0, 0.0
+        if vy.size > _LOCAL_PLANE_MAX_POINTS:
+            # An evenly spread subset: the normal's error falls with the window's extent far
+            # more than with the number of points in it (and each point costs time).
+            keep = slice(None, None, vy.size // _LOCAL_PLANE_MAX_POINTS + 1)
+            vy, vx = vy[keep], vx[keep]
         xn = self.xs[win[1]][vx].astype(np.float64)
         yn = self.ys[win[0]][vy].astype(np.float64)
         wv = self.ws[win][vy, vx].astype(np.float64)
         a = np.column_stack((xn, yn, np.ones_like(xn)))
         inl = np.ones(vy.size, dtype=bool)
         for _ in range(2):
-            coef = np.linalg.lstsq(a[inl], wv[inl], rcond=None)[0]
+            ai = a[inl]
+            coef = np.linalg.solve(ai.T @ ai, ai.T @ wv[inl])  # normal equations: 3x3
             resid = a @ coef - wv
-            inl = resid**2 < self._tol2(np.abs(a @ coef)).astype(np.float64)
+            inl = resid**2 < (self._tol2(np.abs(a @ coef)) * scale2).astype(np.float64)
             if np.count_nonzero(inl) < 20:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
@@ -466,6 +595,7 @@ class _Run:
         plane_rms_m: float,
         edge_u: np.ndarray,
         edge_v: np.ndarray,
+        unseen: np.ndarray,
     ) -> _Candidate:
         norm = float(np.linalg.norm(coef))
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
@@ -494,18 +624,24 @@ class _Run:
         far = np.array([lateral @ e1, lateral @ e2])
         tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
         far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
-        circle, inl = _robust_circle(q, footprint, far_dir, self.rng)
+        # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
+        bore_max_m = _MAX_WALL_M * tan_view
+        circle, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
         if circle is None:
             return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
         cx, cy, radius, _ = circle
-        resid = _circle_residuals(q[inl], circle, far_dir)
+        resid = circle_residuals(q[inl], circle, far_dir)
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
-        bins = np.unique(((ang + np.pi) / (2 * np.pi) * _RIM_BINS).astype(int) % _RIM_BINS)
-        rim_fraction = bins.size / _RIM_BINS
+        bins = np.unique(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
+        rim_fraction = bins.size / RIM_BINS
         n_in = int(np.count_nonzero(inl))
-        share = n_in / len(q)
+        # An edge point with no depth on its hole side, outside the circle, is where a dropout
+        # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
+        # says; it does not contradict the circle.
+        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir) > 0.0)
+        share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
         centre = foot + cx * e1 + cy * e2
@@ -518,7 +654,19 @@ class _Run:
             reason = "rim_mostly_hidden"
         elif rms_m >= self.p.max_rim_rms_px * footprint or share <= self.p.min_rim_inlier_share:
             reason = "rim_not_circular"
+        elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share:
+            reason = "no_depth_edge"
         return _Candidate(centre, normal, radius, quality, reason)
+
+
+def _beside(mask: np.ndarray) -> np.ndarray:
+    """Pixels with a 4-neighbour in ``mask`` (or in it)."""
+    out = mask.copy()
+    out[1:, :] |= mask[:-1, :]
+    out[:-1, :] |= mask[1:, :]
+    out[:, 1:] |= mask[:, :-1]
+    out[:, :-1] |= mask[:, 1:]
+    return out
 
 
 def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
@@ -534,108 +682,49 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
     return float(np.count_nonzero(m & (nbrs >= 2))) / max(1, gy.size)
 
 
-def _edge_points(region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it."""
-    us, vs = [], []
-    horiz = region[:, :-1] != region[:, 1:]
-    v, u = np.nonzero(horiz)
-    us.append(u + 0.5)
-    vs.append(v.astype(float))
-    vert = region[:-1, :] != region[1:, :]
-    v, u = np.nonzero(vert)
-    us.append(u.astype(float))
-    vs.append(v + 0.5)
-    return np.concatenate(us), np.concatenate(vs)
-
-
-def _robust_circle(
-    q: np.ndarray, footprint: float, far_dir: np.ndarray | None, rng: np.random.Generator
-) -> tuple[tuple[float, float, float, float] | None, np.ndarray]:
-    """Circle (cx, cy, r, bore s) through 2-D points with outliers: RANSAC of 3-point circles,
-    then Levenberg–Marquardt (SciPy's MINPACK) on the inliers, re-selected once. Without a far
-    direction (a view along the axis) s stays 0."""
-    n = len(q)
-    none = np.zeros(n, dtype=bool)
-    if n < 6:
-        return None, none
-    thr = 1.0 * footprint
-    tri = rng.integers(0, n, (64, 3))
-    pts = q[tri]  # (64, 3, 2)
-    a = np.concatenate((pts, np.ones((64, 3, 1))), axis=2)
-    rhs = -(pts**2).sum(axis=2)
-    good = np.abs(np.linalg.det(a)) > 1e-12
-    if not np.any(good):
-        return None, none
-    sol = np.linalg.solve(a[good], rhs[good][..., None])[..., 0]  # x² + y² + D x + E y + F = 0
-    cxs, cys = -sol[:, 0] / 2.0, -sol[:, 1] / 2.0
-    r2 = cxs**2 + cys**2 - sol[:, 2]
-    ok = r2 > 0.0
-    if not np.any(ok):
-        return None, none
-    cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
-    dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
-    counts = np.count_nonzero(dist < thr, axis=0)
-    best = int(np.argmax(counts))
-    if counts[best] < _MIN_RANSAC_SHARE * n:
-        return None, none  # no circle carries most of these edge points: not a round hole
-    params = np.array([cxs[best], cys[best], rs[best], 0.0])
-    inl = dist[:, best] < thr
-    for _ in range(2):
-        if np.count_nonzero(inl) < 5:
-            return None, none
-        params = _lm_circle(q[inl], params, far_dir)
-        inl = np.abs(_circle_residuals(q, params, far_dir)) < thr
-    if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
-        return None, none
-    return (float(params[0]), float(params[1]), float(params[2]), float(params[3])), inl
-
-
-def _circle_residuals(
-    q: np.ndarray, params: np.ndarray | tuple[float, ...], far_dir: np.ndarray | None
-) -> np.ndarray:
-    """Distance of each point from the rim model: |p − c| − r + s·max(0, cos(θ − θ_far))."""
-    dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
-    d = np.hypot(dx, dy)
-    res = d - params[2]
-    if far_dir is not None:
-        res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / np.maximum(d, 1e-12), 0)
-    return res
-
-
-def _lm_circle(q: np.ndarray, start: np.ndarray, far_dir: np.ndarray | None) -> np.ndarray:
-    def jac(p: np.ndarray) -> np.ndarray:
-        dx, dy = q[:, 0] - p[0], q[:, 1] - p[1]
-        d = np.maximum(np.hypot(dx, dy), 1e-12)
-        ux, uy = dx / d, dy / d
-        cols = [-ux, -uy, -np.ones_like(d)]
-        if far_dir is not None:
-            cos_far = ux * far_dir[0] + uy * far_dir[1]
-            on = cos_far > 0.0
-            # d cos/dc = −(f − cos·u)/d
-            cols[0] = cols[0] - p[3] * on * (far_dir[0] - cos_far * ux) / d
-            cols[1] = cols[1] - p[3] * on * (far_dir[1] - cos_far * uy) / d
-            cols.append(np.maximum(cos_far, 0.0))
-        return np.column_stack(cols)
-
-    x0 = start if far_dir is not None else start[:3]
-    fit = optimize.least_squares(
-        lambda p: _circle_residuals(q, p, far_dir), x0, jac=jac, method="lm"
-    ).x
-    return fit if far_dir is not None else np.append(fit, 0.0)
+def _edge_points(
+    region: np.ndarray, unseen_px: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it, and for
+    each whether the region's pixel there is ``unseen_px`` (no depth edge seen: the rim there
+    is only bounded)."""
+    us, vs, unseen = [], [], []
+    for axis in (1, 0):
+        a = [slice(None), slice(None)]
+        b = [slice(None), slice(None)]
+        a[axis], b[axis] = slice(None, -1), slice(1, None)
+        cross = region[tuple(a)] != region[tuple(b)]
+        v, u = np.nonzero(cross)
+        inside_first = region[tuple(a)][v, u]
+        # The region's pixel of each pair: the first one or the next along the axis.
+        rv, ru = (v, u + ~inside_first) if axis == 1 else (v + ~inside_first, u)
+        unseen.append(unseen_px[rv, ru])
+        if axis == 1:
+            us.append(u + 0.5)
+            vs.append(v.astype(float))
+        else:
+            us.append(u.astype(float))
+            vs.append(v + 0.5)
+    return np.concatenate(us), np.concatenate(vs), np.concatenate(unseen)
 
 
 def _score(
     rim_fraction: float, rms_px: float, rim_points: int, inlier_share: float, p: DetectorParams
 ) -> float:
-    """Overall quality in [0, 1]: 1 for a whole, clean, well-sampled rim; each figure that
-    approaches its rejection limit pulls it down linearly, and any at the limit makes it 0."""
+    """Overall quality in [0, 1]. Its core is the centre's predicted standard error in pixels,
+    rms·sqrt(2/n) for a whole rim, growing as 1/fraction² when only an arc is seen: 1 up to
+    0.1 px, 0 at 0.4 px. Each check's figure then pulls it down linearly over the last stretch
+    before its rejection limit (rim fraction, inlier share, rim points), so a find near any
+    limit says so; at a limit it is 0 (and rejected anyway)."""
 
     def ramp(x: float, bad: float, good: float) -> float:
         return min(max((x - bad) / (good - bad), 0.0), 1.0)
 
+    sigma_px = rms_px * math.sqrt(2.0 / max(rim_points, 1)) / max(rim_fraction, 1e-3) ** 2
     return (
-        ramp(rim_fraction, p.min_rim_fraction, 0.9)
-        * ramp(-rms_px, -p.max_rim_rms_px, -0.5)
-        * ramp(rim_points, p.min_rim_points, 3 * p.min_rim_points)
-        * ramp(inlier_share, p.min_rim_inlier_share, 0.95)
+        ramp(-sigma_px, -_SIGMA_BAD_PX, -_SIGMA_GOOD_PX)
+        * ramp(rim_fraction, p.min_rim_fraction, p.min_rim_fraction + 0.15)
+        * ramp(-rms_px, -p.max_rim_rms_px, -0.7)
+        * ramp(rim_points, p.min_rim_points, 2 * p.min_rim_points)
+        * ramp(inlier_share, p.min_rim_inlier_share, p.min_rim_inlier_share + 0.1)
     )
