@@ -40,7 +40,8 @@ def one_run(cycles: int, sleep_s: float) -> tuple[float, float]:
             core.on_observation(k * 0.004, True, invert(t @ mount) @ hole, 0.95)
         x, y, z, a, b, c = matrix_to_pose(t)
         rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
-        packet = build_rob(RobotFrame(ipoc=str(4 * k), rist=rist, delay=0))
+        # IPOCs from 4 on: 0 is refused (not a cycle number)
+        packet = build_rob(RobotFrame(ipoc=str(4 * (k + 1)), rist=rist, delay=0))
         if sleep_s:
             time.sleep(sleep_s)
         t0 = time.perf_counter_ns()
