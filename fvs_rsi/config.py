@@ -204,7 +204,7 @@ class CameraConfig(_Model):
 WallSide = Annotated[float, _bounds("m", 0.05, 20.0)]
 
 
-ShareFloat = Annotated[float, Field(ge=0.0, le=1.0)]  # a share, 0..1
+ShareFloat = Annotated[float, _bounds("(a share)", 0.0, 1.0)]
 
 
 class SyntheticVisionConfig(_Model):
@@ -224,10 +224,10 @@ class SyntheticVisionConfig(_Model):
     # bound on them; realistic values: flying_pixel_share (0.1, 0.5), rim_dropout_max 0.25,
     # close_speckle_max 0.15 = sim.d435.REALISTIC; docs/vision.md has the measured gaps).
     flying_pixel_share: tuple[ShareFloat, ShareFloat] = (0.0, 0.0)  # of the edge band, per frame
-    flying_band_px: Annotated[int, Field(ge=1, le=5)] = 2
-    flying_beyond_m: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    flying_band_px: Annotated[int, Field(ge=1, le=5, json_schema_extra={"unit": "px"})] = 2
+    flying_beyond_m: Annotated[float, _bounds("m", 0.0, 0.2)] = 0.03
     rim_dropout_max: ShareFloat = 0.0  # share of the rim without depth, up to, per frame
-    invalid_patches_per_frame: Annotated[float, Field(ge=0.0, le=50.0)] = 1.0
+    invalid_patches_per_frame: Annotated[float, _bounds("per frame", 0.0, 50.0)] = 1.0
     close_speckle_max: ShareFloat = 0.0  # share of pixels dropped at the minimum range
 
     @model_validator(mode="after")
@@ -235,6 +235,7 @@ class SyntheticVisionConfig(_Model):
         if self.flying_pixel_share[0] > self.flying_pixel_share[1]:
             raise ValueError("flying_pixel_share must be [low, high] with low <= high")
         return self
+
     # The camera's TRUE pose in the TCP frame, the one the synthetic camera renders from; None:
     # where [camera.mount] (what the service believes) says. Different: a calibration error.
     mount: MountConfig | None = None
@@ -279,11 +280,11 @@ class SafetyConfig(_Model):
     stop_cycles: Annotated[int, Field(ge=1, le=1000)] = 10
     # An RIst beyond these is implausible (a doubt: hold the last plausible pose, ramp down):
     # farther from the BASE origin than the robot reaches, or moved faster than it can.
-    reach_m: Annotated[float, Field(gt=0.1, le=20.0)] = 4.0
-    robot_speed: Annotated[float, Field(gt=0.0, le=10.0)] = 2.0  # m/s, fastest TCP motion
-    robot_turn_rate: Annotated[float, Field(gt=0.0, le=3600.0)] = 360.0  # deg/s
+    reach_m: Annotated[float, _bounds("m", 0.1, 20.0, above=True)] = 4.0
+    robot_speed: Annotated[float, _bounds("m/s", 0.0, 10.0, above=True)] = 2.0  # fastest TCP
+    robot_turn_rate: Annotated[float, _bounds("deg/s", 0.0, 3600.0, above=True)] = 360.0
     # A new hole (a confirmed jump of the estimate): this long at rest before approaching it.
-    settle_s: Annotated[float, Field(ge=0.0, le=5.0)] = 0.1
+    settle_s: Annotated[float, _bounds("s", 0.0, 5.0)] = 0.1
 
 
 # [min, max, step]: every value min, min + step, ... up to max (inclusive).
@@ -323,8 +324,9 @@ class TelemetryConfig(_Model):
     live: bool = False  # serve the Foxglove WebSocket view (fvs-rsi serve --live)
     live_host: str = "127.0.0.1"
     live_port: Annotated[int, Field(ge=0, le=65535)] = 8765  # 0 = any free port (tests)
-    pose_rate_hz: Annotated[float, Field(gt=0.0, le=250.0)] = 50.0  # /tf /hole /servo /rsi
-    image_rate_hz: Annotated[float, Field(gt=0.0, le=30.0)] = 10.0  # /depth /detection
+    # /tf /hole /servo /rsi, and /depth /detection, in messages a second
+    pose_rate_hz: Annotated[float, _bounds("Hz", 0.0, 250.0, above=True)] = 50.0
+    image_rate_hz: Annotated[float, _bounds("Hz", 0.0, 30.0, above=True)] = 10.0
 
     @field_validator("live_host")
     @classmethod
@@ -503,9 +505,16 @@ def _unit(loc: tuple[int | str, ...]) -> str | None:
         if not isinstance(part, str) or fields is None or part not in fields:
             continue
         info = fields[part]
-        model = info.annotation
+        model = _model_in(info.annotation)
         unit = _unit_in(info.annotation, info.json_schema_extra)
     return unit
+
+
+def _model_in(annotation: Any) -> Any:
+    """The table model a field holds: the model itself, or the model in ``Model | None``."""
+    if getattr(annotation, "model_fields", None) is not None:
+        return annotation
+    return next((a for a in typing.get_args(annotation) if hasattr(a, "model_fields")), None)
 
 
 def _unit_in(annotation: Any, extra: Any) -> str | None:

@@ -81,6 +81,40 @@ def config_error(path: Path | str | None) -> str:
         ("[scan]\nd_m = [0.3, 1e300, 0.3]\n", "scan.d_m.1", "360 m or deg"),
         ("[rsi]\ntool_number = 0\n", "rsi.tool_number", "greater than or equal to 1"),
         ("[rsi]\nbase_number = 33\n", "rsi.base_number", "less than or equal to 32"),
+        # the keys of issues 11, 13, 15 and 17: refused with their unit too
+        ("[vision]\nexpected_radius_m = 0.0\n", "vision.expected_radius_m", "than 0.002 m"),
+        ("[vision]\nradius_tolerance = 1.5\n", "vision.radius_tolerance", "0.99 (relative)"),
+        ("[vision.synthetic]\nrim_dropout_max = 2.0\n", "vision.synthetic.rim_dropout_max", "1 (a"),
+        (
+            "[vision.synthetic]\nflying_beyond_m = 1e300\n",
+            "vision.synthetic.flying_beyond_m",
+            "0.2 m",
+        ),
+        (
+            "[vision.synthetic]\nflying_pixel_share = [0.5, 0.1]\n",
+            "vision.synthetic",
+            "low <= high",
+        ),
+        (
+            "[vision.synthetic]\nback_wall_tilt_deg = 90.0\n",
+            "vision.synthetic.back_wall_tilt_deg",
+            "60 deg",
+        ),
+        (
+            "[vision.synthetic.mount]\nz = 5.0\n",
+            "vision.synthetic.mount.z",
+            "equal to 1 m (got 5.0)",
+        ),
+        ("[safety]\nreach_m = 1e300\n", "safety.reach_m", "less than or equal to 20 m"),
+        ("[safety]\nrobot_speed = 0.0\n", "safety.robot_speed", "greater than 0 m/s"),
+        ("[safety]\nrobot_turn_rate = 1e9\n", "safety.robot_turn_rate", "3600 deg/s"),
+        ("[safety]\nsettle_s = nan\n", "safety.settle_s", "finite number"),
+        ("[telemetry]\nlive_port = 70000\n", "telemetry.live_port", "less than or equal to 65535"),
+        ("[telemetry]\npose_rate_hz = 1e6\n", "telemetry.pose_rate_hz", "250 Hz"),
+        ("[telemetry]\nimage_rate_hz = 0.0\n", "telemetry.image_rate_hz", "greater than 0 Hz"),
+        ('[telemetry]\nlive_host = "localhost"\n', "telemetry.live_host", "IPv4 or IPv6"),
+        ('[rsi]\nallowed_robots = ["10.0.0.2:99999"]\n', "rsi.allowed_robots", "port 1-65535"),
+        ('[rsi]\nallowed_robots = ["*", "10.0.0.2"]\n', "rsi.allowed_robots", "the only entry"),
     ],
 )
 def test_bad_value_names_file_key_and_problem(
