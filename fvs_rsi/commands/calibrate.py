@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import math
 import time
 from pathlib import Path
 
@@ -30,6 +29,7 @@ from fvs_rsi.calibrate.report import summary_dict, write_outputs
 from fvs_rsi.calibrate.session import CalibrationRun, serve_calibration
 from fvs_rsi.calibrate.solve import CalibrationInputError, solve_mount
 from fvs_rsi.commands import CommandError
+from fvs_rsi.commands.robot_args import add_robot_arguments, check_robot_arguments
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.scan.grid import GridError, Viewpoint
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
@@ -43,17 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     parser.add_argument("--poses", type=int, default=15, help="poses to visit (default 15)")
     parser.add_argument("--frames", type=int, default=5, help="frames per pose (default 5)")
-    parser.add_argument(
-        "--robot-external",
-        action="store_true",
-        help="serve [rsi] host:port for a real robot instead of the bundled emulator",
-    )
-    parser.add_argument(
-        "--connect-timeout",
-        type=float,
-        default=60.0,
-        help="how long to wait for the robot's first packet, s",
-    )
+    add_robot_arguments(parser)
     parser.add_argument("--no-plots", action="store_true", help="skip the residual plot")
 
 
@@ -62,8 +52,7 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"--poses must be 3..{MAX_POSES} (got {args.poses})")
     if not 1 <= args.frames <= MAX_FRAMES:
         raise CommandError(f"--frames must be 1..{MAX_FRAMES} (got {args.frames})")
-    if not (math.isfinite(args.connect_timeout) and args.connect_timeout > 0.0):
-        raise CommandError("--connect-timeout must be > 0")
+    check_robot_arguments(args)
     viewpoints = calibration_viewpoints(args.poses)
     start = truth = None
     checks: list[TcpCheck] = []

@@ -29,6 +29,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from fvs_rsi.commands import CommandError
+from fvs_rsi.commands.robot_args import add_robot_arguments, check_robot_arguments
 from fvs_rsi.config import ScanConfig, Settings, load_settings
 from fvs_rsi.pose import angle_between_deg, matrix_to_pose
 from fvs_rsi.scan.attempts import ViewpointResult
@@ -72,17 +73,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--through-rsi", action="store_true", help="move a robot over RSI to each viewpoint"
     )
-    parser.add_argument(
-        "--robot-external",
-        action="store_true",
-        help="--through-rsi: serve [rsi] host:port for a real robot instead of the emulator",
-    )
-    parser.add_argument(
-        "--connect-timeout",
-        type=float,
-        default=60.0,
-        help="--through-rsi: how long to wait for the robot's first packet, s",
-    )
+    add_robot_arguments(parser, "--through-rsi: ")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
 
@@ -121,8 +112,7 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"--processes must be 1..{MAX_PROCESSES}")
     if args.robot_external and not args.through_rsi:
         raise CommandError("--robot-external goes with --through-rsi")
-    if not (math.isfinite(args.connect_timeout) and args.connect_timeout > 0.0):
-        raise CommandError("--connect-timeout must be > 0")
+    check_robot_arguments(args)
     bundled = args.through_rsi and not args.robot_external
     settings = demo_settings(args.config) if bundled else load_settings(args.config)
     scan = scan_config(settings.scan, args)

@@ -1,0 +1,32 @@
+"""The flags every command that moves a robot over RSI shares (scan --through-rsi, calibrate)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from fvs_rsi.commands import CommandError
+
+__all__ = ["add_robot_arguments", "check_robot_arguments"]
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser, applies_to: str = "") -> None:
+    """``--robot-external`` and ``--connect-timeout``; ``applies_to`` prefixes their help
+    (e.g. "--through-rsi: ") where they only count with another flag."""
+    parser.add_argument(
+        "--robot-external",
+        action="store_true",
+        help=f"{applies_to}serve [rsi] host:port for a real robot instead of the bundled emulator",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=60.0,
+        help=f"{applies_to}how long to wait for the robot's first packet, s",
+    )
+
+
+def check_robot_arguments(args: argparse.Namespace) -> None:
+    """CommandError for a wait that is not a positive, finite time (nan and inf parse as floats)."""
+    if not (math.isfinite(args.connect_timeout) and args.connect_timeout > 0.0):
+        raise CommandError("--connect-timeout must be > 0")
