@@ -64,7 +64,6 @@ class SessionCounters:
     """
 
     packets: int
-    answers: int
     duplicates: int
     stale: int
     parse_errors: int
@@ -85,7 +84,6 @@ class RsiSession:
             raise ValueError("window must be at least 1 IPOC unit")
         self.window = window
         self.packets = 0
-        self.answers = 0
         self.duplicates = 0
         self.stale = 0
         self.parse_errors = 0
@@ -143,14 +141,10 @@ class RsiSession:
             return False
         return 0 < int(ipoc) - self._last_number <= self._ahead_limit(self._last_s, now_s)
 
-    def on_answer(self) -> None:
-        self.answers += 1
-
     @property
     def counters(self) -> SessionCounters:
         return SessionCounters(
             packets=self.packets,
-            answers=self.answers,
             duplicates=self.duplicates,
             stale=self.stale,
             parse_errors=self.parse_errors,

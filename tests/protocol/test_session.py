@@ -86,16 +86,15 @@ def test_delay_tracking() -> None:
 def test_counters_snapshot_is_frozen_and_current() -> None:
     session = RsiSession()
     session.on_frame(RobotFrame(ipoc="7", delay=1))
-    session.on_answer()
     snapshot = session.counters
     assert snapshot == SessionCounters(
-        packets=1, answers=1, duplicates=0, stale=0, parse_errors=0, restarts=0,
+        packets=1, duplicates=0, stale=0, parse_errors=0, restarts=0,
         last_ipoc="7", last_delay=1, max_delay=1, delay_rises=0,
     )  # fmt: skip
-    session.on_answer()
-    assert snapshot.answers == 1 and session.counters.answers == 2
+    session.on_frame(RobotFrame(ipoc="8", delay=0))
+    assert snapshot.packets == 1 and session.counters.packets == 2
     with pytest.raises(AttributeError):
-        snapshot.answers = 5  # type: ignore[misc]
+        snapshot.packets = 5  # type: ignore[misc]
 
 
 def test_window_must_be_positive() -> None:
