@@ -335,6 +335,80 @@ class TelemetryConfig(_Model):
         return v
 
 
+class ToolConfig(PoseConfig):
+    """The tool tip frame in the camera frame (its z axis the insertion direction): a tool more
+    than 1 m from the camera is a typo (mm for m)."""
+
+    x: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
+    y: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.15
+    z: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
+
+
+# The D435 sees nothing nearer than about 0.3 m; the alignment phase needs the hole in view with
+# some depth to spare (the tool's lateral corrections move the camera a little along its axis).
+INSERTION_MIN_VIEW_M = 0.35
+
+
+class InsertionConfig(_Model):
+    """[insertion] (issue #16): after alignment, insert the tool along the hole axis to a depth,
+    hold, retract (fvs_rsi/control/insertion.py). Cross-checks with [control], [target] and
+    [vision] are in Settings (they need those sections)."""
+
+    enabled: bool = False
+    tool: ToolConfig = ToolConfig()
+    tool_radius_m: Annotated[float, _bounds("m", 0.0, 0.5, above=True)] = 0.008
+    standoff_m: Annotated[float, _bounds("m", 0.0, CAMERA_RANGE_M[1], above=True)] = 0.6
+    depth_m: Annotated[float, _bounds("m", 0.0, 1.0, above=True)] = 0.05
+    speed_m_s: Annotated[float, _bounds("m/s", 0.0, 2.0, above=True)] = 0.02
+    dwell_s: Annotated[float, _bounds("s", 0.0, 600.0)] = 1.0
+    aligned_mm: Annotated[float, _bounds("mm", 0.0, 50.0, above=True)] = 0.5
+    aligned_deg: Annotated[float, _bounds("deg", 0.0, 10.0, above=True)] = 0.2
+    aligned_s: Annotated[float, _bounds("s", 0.0, 60.0)] = 0.5
+    max_lateral_mm: Annotated[float, _bounds("mm", 0.0, 100.0, above=True)] = 2.0
+    max_axis_deg: Annotated[float, _bounds("deg", 0.0, 45.0, above=True)] = 0.5
+    # How far the tip may travel without a fresh camera pose (None: standoff + depth, all of it).
+    blind_max_m: Annotated[float, _bounds("m", 0.0, 5.0)] | None = None
+
+    @model_validator(mode="after")
+    def _thresholds_ordered(self) -> InsertionConfig:
+        if self.aligned_mm > self.max_lateral_mm:
+            raise ValueError(
+                f"aligned_mm ({self.aligned_mm:g} mm) must not exceed max_lateral_mm "
+                f"({self.max_lateral_mm:g} mm): the insertion would abort as it starts"
+            )
+        if self.aligned_deg > self.max_axis_deg:
+            raise ValueError(
+                f"aligned_deg ({self.aligned_deg:g} deg) must not exceed max_axis_deg "
+                f"({self.max_axis_deg:g} deg): the insertion would abort as it starts"
+            )
+        return self
+
+    @property
+    def blind_limit_m(self) -> float:
+        return self.standoff_m + self.depth_m if self.blind_max_m is None else self.blind_max_m
+
+    def tool_matrix(self) -> np.ndarray:
+        """T_cam_tool: the tool tip frame in the camera frame (metres)."""
+        return self.tool.matrix()
+
+    def target(self) -> TargetConfig:
+        """The [target] this task implies: the hole on the tool's axis, standoff_m ahead of the
+        tip (the default tool and standoff give the paper's 0, 0.15, 0.6 m). A round hole has no
+        angle about its axis, so a = 0 and b, c point D's axis along the tool's:
+        Ry(b)·Rx(c)·z = (sin b cos c, −sin c, cos b cos c)."""
+        t = self.tool_matrix()
+        x, y, z = t[:3, 3] + self.standoff_m * t[:3, 2]
+        zx, zy, zz = t[:3, 2]
+        b = float(np.degrees(np.arctan2(zx, zz)))
+        c = float(np.degrees(-np.arcsin(np.clip(zy, -1.0, 1.0)))) + 0.0  # no -0
+        return TargetConfig(x=float(x), y=float(y), z=float(z), b=b, c=c)
+
+
+def targets_agree(a: TargetConfig, b: TargetConfig) -> bool:
+    lengths = (a.x - b.x, a.y - b.y, a.z - b.z)
+    return max(map(abs, lengths)) <= 1e-6 and max(abs(a.b - b.b), abs(a.c - b.c)) <= 1e-4
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(
         env_prefix="FVS_",
@@ -351,6 +425,40 @@ class Settings(BaseSettings):
     safety: SafetyConfig = SafetyConfig()
     scan: ScanConfig = ScanConfig()
     telemetry: TelemetryConfig = TelemetryConfig()
+    insertion: InsertionConfig = InsertionConfig()
+
+    @model_validator(mode="after")
+    def _insertion_fits(self) -> Settings:
+        """[insertion] against the other sections (issue #16); with it enabled, [target] is the
+        one the tool and standoff imply (an explicit [target] must agree with it)."""
+        ins = self.insertion
+        if not ins.enabled:
+            return self
+        if ins.speed_m_s > self.control.v_max:
+            raise ValueError(
+                f"insertion.speed_m_s: {ins.speed_m_s:g} m/s is above [control] v_max "
+                f"{self.control.v_max:g} m/s"
+            )
+        if ins.tool_radius_m >= self.vision.expected_radius_m:
+            raise ValueError(
+                f"insertion.tool_radius_m: {ins.tool_radius_m:g} m does not fit the hole "
+                f"([vision] expected_radius_m {self.vision.expected_radius_m:g} m)"
+            )
+        target = ins.target()
+        if target.z < INSERTION_MIN_VIEW_M:
+            raise ValueError(
+                f"insertion.standoff_m: {ins.standoff_m:g} m puts the hole {target.z:.3f} m from "
+                f"the camera when aligned, below its minimum range plus margin "
+                f"({INSERTION_MIN_VIEW_M:g} m)"
+            )
+        if "target" in self.model_fields_set and not targets_agree(self.target, target):
+            raise ValueError(
+                "target: an explicit [target] disagrees with the one [insertion] tool and "
+                f"standoff_m imply (x {target.x:g}, y {target.y:g}, z {target.z:g} m, "
+                f"b {target.b:g}, c {target.c:g} deg): leave [target] out"
+            )
+        self.__dict__["target"] = target  # frozen: the derived target replaces the default
+        return self
 
     @classmethod
     def settings_customise_sources(
@@ -477,6 +585,9 @@ _ADAPTERS: dict[str, TypeAdapter[Any]] = {}
 def _first_problem(exc: ValidationError) -> str:
     problems = []
     for err in exc.errors(include_url=False):
+        if not err["loc"] and err["type"] == "value_error":  # a cross-section check
+            problems.append(str(err["ctx"]["error"]))  # it names its key itself
+            continue
         key = ".".join(str(part) for part in err["loc"]) or "(top level)"
         env_var = _env_source(err["loc"])
         if env_var is not None:  # the value came from the environment, not from the file

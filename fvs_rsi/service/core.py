@@ -30,6 +30,7 @@ import numpy as np
 from fvs_rsi.config import (
     CameraConfig,
     ControlConfig,
+    InsertionConfig,
     RsiConfig,
     SafetyConfig,
     Settings,
@@ -51,6 +52,7 @@ from fvs_rsi.protocol.rob import parse_rob
 from fvs_rsi.protocol.sen import build_sen
 from fvs_rsi.protocol.session import CycleKind, RsiSession, SessionCounters
 from fvs_rsi.service.events import CycleEvent, CycleRecord, EventKind, RecordSink, Reply
+from fvs_rsi.service.insertion_hook import InsertionHook
 
 __all__ = ["SESSION_GAP_S", "CoreCounters", "CycleEvent", "CycleRecord", "Reply", "ServiceCore"]
 
@@ -111,6 +113,7 @@ class ServiceCore:
         vision: VisionConfig | None = None,
         safety: SafetyConfig | None = None,
         records: RecordSink | None = None,
+        insertion: InsertionConfig | None = None,
     ) -> None:
         rsi = rsi or (settings.rsi if settings else RsiConfig())
         ctl = self._control = control or (settings.control if settings else ControlConfig())
@@ -136,6 +139,11 @@ class ServiceCore:
         )
         self.servo = FeatureServo(ctl, target)
         self.supervisor = Supervisor(ctl.cycle_s, s.decel, s.alpha_decel, s.stop_cycles)
+        ins = insertion or (settings.insertion if settings else InsertionConfig())
+        # Issue 16: the insertion task rides on the servo cycle (None: alignment only).
+        self.insertion = (
+            InsertionHook(ins, ctl, s, v, target, self.supervisor) if ins.enabled else None
+        )
         self.smoother = StepSmoother(ctl.cycle_s, s.decel, s.alpha_decel)
         self.rist_gate = RistGate(s.reach_m, s.robot_speed, s.robot_turn_rate, ctl.cycle_s)
         self.new_hole = NewHoleGate(
@@ -272,6 +280,8 @@ class ServiceCore:
         fused = self.fusion.current(now_s, t_base_tcp)
         if self._held_hole is not None:
             fused = FusedPose(invert(t_base_tcp @ self._t_tcp_cam) @ self._held_hole, None, None)
+        if self.insertion is not None:  # issue 16: blind travel, the task's faults
+            fused = self.insertion.see(now_s, fused, t_base_tcp @ self._t_tcp_cam)
         self.last_vision_age_s = fused.age_s
         error: tuple[float, ...] = ()
         error_norm = None
@@ -283,7 +293,17 @@ class ServiceCore:
                 t_base_tcp @ self._t_tcp_cam @ fused.t_cam_hole, self.smoother.at_rest
             )
             self.counters.new_holes += self.new_hole.new_holes - seen
-            step = self.servo.step(fused.t_cam_hole)
+            if self.insertion is None:
+                step = self.servo.step(fused.t_cam_hole)
+            else:  # issue 16: the goal moves along the hole axis
+                step, hole_doubt = self.insertion.step(
+                    self.servo,
+                    now_s,
+                    fused.t_cam_hole,
+                    doubt,
+                    hole_doubt,
+                    lambda dp: self.path_inside_envelope(dp, t_base_tcp),
+                )
             error = step.error
             if step.problem is None:
                 error_norm = self.last_error_norm = math.sqrt(sum(e * e for e in error))
@@ -319,7 +339,9 @@ class ServiceCore:
         answer = SensorAnswer(
             ipoc=ipoc,
             rkorr=korr,
-            estr=decision.message,
+            estr=decision.message
+            if self.insertion is None
+            else self.insertion.estr(decision.message),
             stop=decision.stop,
             extra=self._extra,
             sen_type=self._sentype,
@@ -484,6 +506,15 @@ class ServiceCore:
             (korr.a_deg, korr.b_deg, korr.c_deg),
             self._frame,
         )
+
+    def path_inside_envelope(self, dp_cam_m: np.ndarray, t_base_tcp: np.ndarray) -> bool:
+        """Whether a straight camera move by ``dp_cam_m`` (current camera frame, metres, no
+        turn) from the correction summed so far ends inside the POSCORR envelope (a box: a
+        straight path inside it iff its ends are; issue 16 plans the insertion with it)."""
+        dxyz_mm, dabc_deg = camera_step_to_rkorr(
+            dp_cam_m, _ZERO3, t_base_tcp, self._t_tcp_cam, self._frame
+        )
+        return self._inside_envelope(self._applied(self._acc_t, CartesianPose(*dxyz_mm, *dabc_deg)))
 
     def _inside_envelope(self, acc: np.ndarray) -> bool:
         for i in range(3):

@@ -47,6 +47,8 @@ class Loop:
     packets: Callable[[int, int, np.ndarray], list[bytes]] | None = None
     hole: Callable[[int], np.ndarray] | None = None
     before: Callable[[int, ServiceCore], None] | None = None
+    # Whether the camera sees the hole at this pose in its frame (None: always).
+    visible: Callable[[int, np.ndarray], bool] | None = None
     core: ServiceCore = field(init=False)
     steps: list[np.ndarray] = field(default_factory=list)  # camera step (m, rad) per cycle
     applied: list[bool] = field(default_factory=list)  # the robot applied an answer
@@ -66,7 +68,8 @@ class Loop:
             if k % 8 == 0 and k >= 2:
                 hole = HOLE if self.hole is None else self.hole(k)
                 seen = invert(history[k - 2] @ MOUNT) @ hole
-                self.core.on_observation((k - 2) * CYCLE_S, True, seen, 0.95)
+                if self.visible is None or self.visible(k, seen):
+                    self.core.on_observation((k - 2) * CYCLE_S, True, seen, 0.95)
             if self.before is not None:
                 self.before(k, self.core)
             ipoc = 1000 + 4 * k

@@ -1,0 +1,160 @@
+"""The insertion task's phases (issue #16), as a pure state machine: measurements in, phase out.
+
+    approach → aligned → insert → dwell → retract → done
+                  ↘ (abort, any time from aligned on) → retract → done (Stop, with the reason)
+
+- approach: the paper's visual servo brings the tool's axis onto the hole's axis at the standoff.
+- aligned: within ``aligned_mm`` / ``aligned_deg``, for ``aligned_s`` in a row (leaving the band
+  goes back to approach). Then, once, the planned path (standoff → depth and back, plus braking)
+  is checked against the POSCORR envelope: insert if it fits, else abort before moving in.
+- insert: the tip advances along the hole axis (the caller's path, insertion_path.py) to the
+  depth; dwell: holds there ``dwell_s``; retract: back to the standoff; done: Stop = 1.
+- abort (lateral or axis error over its threshold, a hole estimate that jumped, blind travel
+  past ``blind_max_m``, a path that would leave the envelope): always through retract, since the
+  tool may be in the hole; the first reason is kept. Only a hard fault (the service stopping for
+  its own reasons: a veto, the envelope, shutdown) ends the task at once, without retracting —
+  the robot is being stopped anyway.
+
+No clock: the time is an argument of every update. Phases only move forward in the order above.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+from fvs_rsi.config import InsertionConfig
+
+
+class Phase(enum.Enum):
+    APPROACH = "approach"
+    ALIGNED = "aligned"
+    INSERT = "insert"
+    DWELL = "dwell"
+    RETRACT = "retract"
+    DONE = "done"
+
+
+# The order phases are entered in; an abort skips forward to RETRACT, a hard fault to DONE.
+ORDER = (Phase.APPROACH, Phase.ALIGNED, Phase.INSERT, Phase.DWELL, Phase.RETRACT, Phase.DONE)
+_MOVING = (Phase.INSERT, Phase.DWELL, Phase.RETRACT)
+
+
+@dataclass(frozen=True, slots=True)
+class Measure:
+    """One cycle's view of the task. ``trusted``: the pose is fresh (or blind within the
+    allowance, in the moving phases); lateral/axis are the tip's distance from the hole axis
+    (mm) and the angle between tool and hole axes (deg); ``at_goal``: the path reached the
+    phase's end and is at rest there."""
+
+    trusted: bool
+    lateral_mm: float
+    axis_deg: float
+    at_goal: bool = False
+    hole_jumped: bool = False
+    blind_m: float = 0.0
+    path_fits: bool = True  # the planned path stays inside the POSCORR envelope
+
+
+@dataclass(slots=True)
+class InsertionMachine:
+    cfg: InsertionConfig
+    phase: Phase = Phase.APPROACH
+    reason: str | None = None  # why it aborted (None: not aborted)
+    hard_fault: str | None = None  # why it ended without retracting
+    entered_s: dict[Phase, float] = field(default_factory=dict)
+    _since_s: float | None = None  # start of the current stretch within the aligned band
+
+    @property
+    def aborted(self) -> bool:
+        return self.reason is not None or self.hard_fault is not None
+
+    @property
+    def started(self) -> bool:
+        """Whether the tool has begun to move in (insert entered)."""
+        return Phase.INSERT in self.entered_s
+
+    def time_s(self, now_s: float) -> dict[str, float]:
+        """Seconds spent in each phase entered so far (the current one up to ``now_s``)."""
+        entered = sorted(self.entered_s.items(), key=lambda kv: kv[1])
+        out = {}
+        for i, (phase, t0) in enumerate(entered):
+            t1 = entered[i + 1][1] if i + 1 < len(entered) else now_s
+            out[phase.value] = round(t1 - t0, 3)
+        return out
+
+    def fault(self, now_s: float, why: str) -> None:
+        """The service stops for its own reason (hard fault, envelope, shutdown): done now."""
+        if self.phase is not Phase.DONE:
+            self.hard_fault = why
+            self._enter(Phase.DONE, now_s)
+
+    def update(self, now_s: float, m: Measure) -> Phase:
+        """One cycle; returns the phase to act in this cycle."""
+        if not self.entered_s:
+            self.entered_s[Phase.APPROACH] = now_s
+        p = self.phase
+        if p is Phase.APPROACH or p is Phase.ALIGNED:
+            self._align(now_s, m)
+        elif p in (Phase.INSERT, Phase.DWELL):
+            why = self._abort_reason(m)
+            if why is not None:
+                self._abort(now_s, why)
+            elif p is Phase.INSERT and m.at_goal:
+                self._enter(Phase.DWELL, now_s)
+            elif p is Phase.DWELL and now_s - self.entered_s[Phase.DWELL] >= self.cfg.dwell_s:
+                self._enter(Phase.RETRACT, now_s)
+        elif p is Phase.RETRACT:
+            why = self._abort_reason(m)
+            if why is not None and self.reason is None:
+                self.reason = why  # already on the way out: keep going, remember why
+            if m.at_goal:
+                self._enter(Phase.DONE, now_s)
+        return self.phase
+
+    def _align(self, now_s: float, m: Measure) -> None:
+        c = self.cfg
+        inside = m.trusted and m.lateral_mm <= c.aligned_mm and m.axis_deg <= c.aligned_deg
+        if not inside:
+            self._since_s = None
+            if self.phase is Phase.ALIGNED:
+                self.phase = Phase.APPROACH  # back into the servo (entered_s keeps the first)
+            return
+        if self._since_s is None:
+            self._since_s = now_s
+            if Phase.ALIGNED not in self.entered_s:
+                self.entered_s[Phase.ALIGNED] = now_s
+            self.phase = Phase.ALIGNED
+        if now_s - self._since_s >= c.aligned_s:
+            if m.path_fits:
+                self._enter(Phase.INSERT, now_s)
+            else:
+                self._abort(now_s, "planned insertion path leaves the POSCORR envelope")
+
+    def _abort_reason(self, m: Measure) -> str | None:
+        c = self.cfg
+        if m.hole_jumped:
+            return "hole estimate jumped"
+        if m.blind_m > c.blind_limit_m:
+            return f"vision lost for {m.blind_m:.3f} m of travel (blind_max_m {c.blind_limit_m:g})"
+        if not m.trusted:
+            return None  # a doubtful cycle says nothing about the errors; the ramps hold
+        if not math.isfinite(m.lateral_mm) or m.lateral_mm > c.max_lateral_mm:
+            return f"lateral error {m.lateral_mm:.2f} mm over max_lateral_mm {c.max_lateral_mm:g}"
+        if not math.isfinite(m.axis_deg) or m.axis_deg > c.max_axis_deg:
+            return f"axis error {m.axis_deg:.2f} deg over max_axis_deg {c.max_axis_deg:g}"
+        return None
+
+    def _abort(self, now_s: float, why: str) -> None:
+        self.reason = why
+        self._enter(Phase.RETRACT, now_s)
+
+    def _enter(self, phase: Phase, now_s: float) -> None:
+        self.phase = phase
+        self.entered_s.setdefault(phase, now_s)
+
+
+def is_moving(phase: Phase) -> bool:
+    """Phases in which the tool travels along the hole axis (blind travel allowed)."""
+    return phase in _MOVING
