@@ -1,0 +1,110 @@
+"""The insertion task in the pure core (issue #16), closed over the robot's kinematics: the
+robot applies every answer, the camera sees the truth every 8th cycle unless it is nearer than
+0.3 m (the D435's minimum range) or out. What is judged is the truth (the robot's poses, the
+true hole), not the service's belief."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fvs_rsi.config import PoscorrLimits, Settings
+from fvs_rsi.control.insertion import Phase
+from fvs_rsi.control.insertion_geometry import tip_in_hole
+from fvs_rsi.pose import invert, make_transform
+from tests.helpers import paper_settings
+from tests.service.motion_loop import CYCLE_S, HOLE, MOUNT, Loop
+
+WIDE = PoscorrLimits(lower_m=(-1.2, -1.2, -1.2), upper_m=(1.2, 1.2, 1.2))
+MIN_RANGE_M = 0.3
+
+
+def _settings(**insertion: object) -> Settings:
+    return paper_settings(
+        control={"beta_p": 0.01, "beta_r": 0.01},
+        insertion={"enabled": True, "speed_m_s": 0.045, **insertion},
+        rsi={"poscorr": WIDE},
+    )
+
+
+def _in_range(k: int, seen: np.ndarray) -> bool:
+    return bool(seen[2, 3] > MIN_RANGE_M)
+
+
+def _truth(loop: Loop, hole: np.ndarray = HOLE) -> np.ndarray:
+    """(lateral_mm, axis_deg, depth_m) of the true tip in the true hole frame, per cycle."""
+    tool = loop.settings.insertion.tool_matrix()
+    rows = [tip_in_hole(invert(t @ MOUNT) @ hole, tool) for t in loop.poses]
+    return np.array([(lat * 1e3, ax, d) for lat, ax, d in rows])
+
+
+def _entry_lateral_mm(truth: np.ndarray) -> float:
+    k = int(np.argmax(truth[:, 2] >= 0.0))
+    assert truth[k, 2] >= 0.0 > truth[k - 1, 2]
+    return float(truth[k, 0])
+
+
+def test_the_whole_task_inserts_on_the_axis_and_stops_after_retract() -> None:
+    loop = Loop(_settings(), visible=_in_range)
+    loop.run(round(45.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and hook.machine.reason is None
+    truth = _truth(loop)
+    assert _entry_lateral_mm(truth) <= 1.0
+    inside = truth[:, 2] > -0.01
+    assert truth[inside, 0].max() <= 1.0 and truth[inside, 1].max() <= 0.3
+    assert truth[:, 2].max() >= 0.05 - 0.001  # the depth, past the wall surface
+    assert hook.max_blind_m > 0.3  # the last 0.35 m in and out were blind
+    loop.assert_smooth()  # every step within v_max·τ, every change within decel·τ²
+    texts = [a.estr for a in loop.answers]
+    for phase in ("approach", "aligned", "insert", "dwell", "retract"):
+        assert f"insertion {phase}" in texts
+    stops = [k for k, a in enumerate(loop.answers) if a.stop]
+    assert stops and loop.answers[stops[0]].estr == "insertion done"
+    assert truth[stops[0], 2] < -0.59  # back at the standoff before Stop = 1
+    summary = hook.summary(45.0)
+    assert summary["result"] == "inserted" and summary["reason"] is None
+
+
+def test_a_path_outside_the_envelope_never_starts() -> None:
+    s = _settings().model_copy(update={"rsi": paper_settings().rsi})  # POSCORR ±0.5 m
+    loop = Loop(s, visible=_in_range)
+    loop.run(round(14.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and not hook.machine.started
+    assert hook.machine.reason == "planned insertion path leaves the POSCORR envelope"
+    assert _truth(loop)[:, 2].max() < -0.59
+    assert loop.answers[-1].stop and loop.answers[-1].estr.startswith("insertion aborted")
+    assert hook.summary(14.0)["result"] == "aborted"
+
+
+def test_a_lateral_error_during_insertion_aborts_and_retracts() -> None:
+    moved = HOLE @ make_transform(np.eye(3), (0.003, 0.0, 0.0))  # 3 mm sideways at 14 s
+    loop = Loop(_settings(), visible=_in_range, hole=lambda k: HOLE if k < 3500 else moved)
+    loop.run(round(40.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE
+    assert hook.machine.reason is not None and hook.machine.reason.startswith("lateral error")
+    truth = _truth(loop, moved)
+    assert truth[:, 2].max() < 0.0  # it never reached the wall
+    assert truth[-1, 2] < -0.59 and loop.answers[-1].stop
+    loop.assert_smooth()
+
+
+def test_blind_travel_past_blind_max_m_aborts() -> None:
+    loop = Loop(_settings(blind_max_m=0.1), visible=_in_range)
+    loop.run(round(40.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE
+    assert hook.machine.reason is not None and hook.machine.reason.startswith("vision lost")
+    assert _truth(loop)[:, 2].max() < -0.15  # 0.3 m seen + 0.1 m blind + braking
+    loop.assert_smooth()
+
+
+def test_a_two_second_vision_outage_while_inserting_is_ridden_out_blind() -> None:
+    outage = range(round(13.0 / CYCLE_S), round(15.0 / CYCLE_S))
+    loop = Loop(_settings(), visible=lambda k, seen: k not in outage and _in_range(k, seen))
+    loop.run(round(45.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and hook.machine.reason is None
+    assert _entry_lateral_mm(_truth(loop)) <= 1.0
+    loop.assert_smooth()
