@@ -527,7 +527,7 @@ def load_settings(path: str | os.PathLike[str] | None = None, **overrides: Any) 
     try:
         return Settings(**overrides)
     except ValidationError as exc:
-        raise ConfigError(f"config error: {where}: {_first_problem(exc)}") from None
+        raise ConfigError(f"config error: {where}: {first_problem(exc)}") from None
     except ValueError as exc:  # e.g. an env var whose JSON cannot be decoded
         raise ConfigError(f"config error: {where}: {exc}") from None
     finally:
@@ -582,7 +582,8 @@ def _adapter(table: str) -> TypeAdapter[Any]:
 _ADAPTERS: dict[str, TypeAdapter[Any]] = {}
 
 
-def _first_problem(exc: ValidationError) -> str:
+def first_problem(exc: ValidationError) -> str:
+    """The first problem of a validation error, as 'key: message (got value)'."""
     problems = []
     for err in exc.errors(include_url=False):
         if not err["loc"] and err["type"] == "value_error":  # a cross-section check

@@ -87,6 +87,24 @@ def _convergence(path: Path, trajectory: Trajectory, title: str) -> Path:
     return _save(fig, ax, path)
 
 
+def line_plot(
+    path: Path,
+    title: str,
+    t_s: np.ndarray,
+    lines: dict[str, np.ndarray],
+    ylabel: str,
+    log: bool = False,
+) -> Path:
+    """One PNG of a few time series (the insertion demo's lateral error and depth)."""
+    fig, ax = _figure(title)
+    for (name, values), colour in zip(lines.items(), _COLOURS, strict=False):
+        ax.plot(t_s, values, color=colour, label=name)
+    if log:
+        ax.set_yscale("log")
+    ax.set_ylabel(ylabel)
+    return _save(fig, ax, path)
+
+
 def _figure(title: str) -> tuple[Figure, Axes]:
     fig = Figure(figsize=(8.0, 4.5), dpi=110, layout="constrained")
     FigureCanvasAgg(fig)

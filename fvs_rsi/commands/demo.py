@@ -21,13 +21,26 @@ from fvs_rsi.analysis.trajectory_io import write_trajectory_csv
 from fvs_rsi.commands import CommandError
 from fvs_rsi.commands.plot import plot_recording
 from fvs_rsi.service.bundled import demo_settings, judge, run_demo
+from fvs_rsi.service.bundled_insertion import (
+    emulator_args,
+    insert_settings,
+    judge_insertion,
+    plot_insertion,
+)
 from fvs_rsi.service.runner import Service
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config ([control], [target], ... apply)")
     parser.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
-    parser.add_argument("--duration", type=float, default=40.0, help="robot time to run, s")
+    parser.add_argument(
+        "--duration", type=float, help="robot time to run, s (default 40, with --insert 90)"
+    )
+    parser.add_argument(
+        "--insert",
+        action="store_true",
+        help="the insertion task: align, insert along the hole axis, retract ([insertion])",
+    )
     parser.add_argument(
         "--fusion", choices=("base", "camera"), help="override [vision] fusion for this run"
     )
@@ -61,11 +74,15 @@ def _progress(console: Console, duration_s: float) -> Callable[[Service, float],
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.duration is None:
+        args.duration = 90.0 if args.insert else 40.0
     if not 0.0 < args.duration <= 3600.0:
         raise CommandError("--duration must be > 0 and <= 3600 s")
     if not 0 <= args.realtime_priority <= 89:
         raise CommandError("--realtime-priority must be 0..89")
     settings = demo_settings(args.config, args.fusion, args.fps, args.realtime_priority)
+    if args.insert:
+        settings = insert_settings(settings)
     if args.live:
         live = settings.telemetry.model_copy(update={"live": True})
         settings = settings.model_copy(update={"telemetry": live})
@@ -85,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
                 args.log_format,
                 _progress(console, args.duration),
                 record=record,
+                emulator_args=emulator_args(settings) if args.insert else (),
             )
         )
     if demo.emulator_exit_code != 0 or not demo.emulator_summary:
@@ -93,12 +111,20 @@ def run(args: argparse.Namespace) -> int:
             f"{args.out / 'emulator.log'}[/red]"
         )
     summary, traj = judge(settings, demo)
+    ok = summary["converged"]
+    series = None
+    if args.insert:
+        summary["insertion"], series = judge_insertion(settings, demo)
+        ok = summary["insertion"]["result"] == "inserted" and not summary["insertion"]["collided"]
     try:
         (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         write_trajectory_csv(args.out / "trajectory.csv", traj)
     except OSError as exc:
         raise CommandError(f"cannot write to {args.out}: {exc.strerror}") from None
     if not args.no_plots:  # drawn from the recording, as `fvs-rsi plot run.mcap` draws them
-        plot_recording(record, args.out, args.config, "demo: KR 120 emulator + synthetic D435")
+        title = "demo: KR 120 emulator + synthetic D435"
+        plot_recording(record, args.out, args.config, title)
+        if series is not None:
+            plot_insertion(args.out, series, title)
     console.print_json(json.dumps(summary))
-    return 0 if summary["converged"] and demo.emulator_exit_code == 0 else 1
+    return 0 if ok and demo.emulator_exit_code == 0 else 1
