@@ -22,6 +22,7 @@ from fvs_rsi.commands import CommandError
 from fvs_rsi.commands.plot import plot_recording
 from fvs_rsi.service.bundled import demo_settings, judge, run_demo
 from fvs_rsi.service.bundled_insertion import (
+    VisionOutage,
     emulator_args,
     insert_settings,
     judge_insertion,
@@ -40,6 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--insert",
         action="store_true",
         help="the insertion task: align, insert along the hole axis, retract ([insertion])",
+    )
+    parser.add_argument(
+        "--vision-outage",
+        type=float,
+        metavar="S",
+        help="with --insert: the camera loses the hole for S seconds while the tool moves in",
     )
     parser.add_argument(
         "--fusion", choices=("base", "camera"), help="override [vision] fusion for this run"
@@ -78,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
         args.duration = 90.0 if args.insert else 40.0
     if not 0.0 < args.duration <= 3600.0:
         raise CommandError("--duration must be > 0 and <= 3600 s")
+    if args.vision_outage is not None and not (args.insert and 0.0 < args.vision_outage <= 60.0):
+        raise CommandError("--vision-outage needs --insert and must be > 0 and <= 60 s")
     if not 0 <= args.realtime_priority <= 89:
         raise CommandError("--realtime-priority must be 0..89")
     settings = demo_settings(args.config, args.fusion, args.fps, args.realtime_priority)
@@ -91,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CommandError(f"cannot create {args.out}: {exc.strerror}") from None
+    outage = VisionOutage(args.vision_outage) if args.vision_outage else None
     console = Console(stderr=True)
     console.print(f"fvs-rsi demo: the paper's experiment for {args.duration:g} s of robot time")
     with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
@@ -103,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
                 _progress(console, args.duration),
                 record=record,
                 emulator_args=emulator_args(settings) if args.insert else (),
+                prepare=outage.install if outage else None,
             )
         )
     if demo.emulator_exit_code != 0 or not demo.emulator_summary:
@@ -116,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
     if args.insert:
         summary["insertion"], series = judge_insertion(settings, demo)
         ok = summary["insertion"]["result"] == "inserted" and not summary["insertion"]["collided"]
+        if outage is not None:
+            summary["vision_outage"] = outage.summary(demo.records[0].t_s if demo.records else 0.0)
     try:
         (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         write_trajectory_csv(args.out / "trajectory.csv", traj)

@@ -134,13 +134,17 @@ async def run_demo(
     on_progress: Callable[[Service, float], None] | None = None,
     emulator_args: Sequence[str] = (),
     record: Path | None = None,
+    prepare: Callable[[Service], None] | None = None,
 ) -> DemoRun:
     """Serve the bundled emulator (a subprocess) for ``duration_s`` of robot time, in this
     process's running event loop, with the synthetic camera in its worker process; ``record``:
-    also record the run there (*.mcap or *.csv, as ``serve --record``)."""
+    also record the run there (*.mcap or *.csv, as ``serve --record``); ``prepare``: called with
+    the service before it serves (e.g. to inject a camera outage)."""
     keep = int(duration_s / settings.control.cycle_s) + 2000
     records: collections.deque[CycleRecord] = collections.deque(maxlen=keep)
     service = make_service(settings, record, True, log_format, records)
+    if prepare is not None:
+        prepare(service)
     serve_task = await serve_in_background(service)
     true_mount = (settings.vision.synthetic.mount or settings.camera.mount).matrix()
     start = paper_scenario.flange_start_mm_deg(true_mount)

@@ -28,6 +28,7 @@ from fvs_rsi.control.insertion import Phase
 from fvs_rsi.control.insertion_geometry import tip_in_hole
 from fvs_rsi.pose import invert, pose_to_matrix
 from fvs_rsi.service.bundled import DemoRun
+from fvs_rsi.service.runner import Service
 from sim.scene import scene_from_config
 from sim.tool import Peg
 
@@ -112,6 +113,43 @@ def judge_insertion(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], 
         "time_s": believed["time_s"],
         "believed": {k: v for k, v in believed.items() if k.startswith("believed_")},
     }, series
+
+
+class VisionOutage:
+    """A camera outage while inserting, for the demo (``--vision-outage S``): from the first
+    frame taken after the tip has moved ``after_m`` in, every frame for ``length_s`` (capture
+    time) reaches the service as "nothing found", as a camera that lost the hole would report.
+    The service rides it out blind on the BASE-fused estimate, or aborts past blind_max_m."""
+
+    def __init__(self, length_s: float, after_m: float = 0.1) -> None:
+        self.length_s = length_s
+        self.after_m = after_m
+        self.start_s: float | None = None
+        self.frames = 0  # frames turned into "nothing found"
+
+    def install(self, service: Service) -> None:
+        core = service.core
+        see = core.on_observation
+
+        def on_observation(
+            capture_time_s: float, found: bool, t_cam_hole: np.ndarray | None, quality: float
+        ) -> str:
+            hook = core.insertion
+            moved_in = (
+                hook is not None and hook.phase is Phase.INSERT and hook.path.s >= self.after_m
+            )
+            if self.start_s is None and moved_in:
+                self.start_s = capture_time_s
+            if self.start_s is not None and capture_time_s < self.start_s + self.length_s:
+                self.frames += 1
+                return see(capture_time_s, False, None, quality)
+            return see(capture_time_s, found, t_cam_hole, quality)
+
+        core.on_observation = on_observation  # type: ignore[method-assign]
+
+    def summary(self, t0_s: float) -> dict[str, Any]:
+        start = None if self.start_s is None else round(self.start_s - t0_s, 3)
+        return {"start_s": start, "length_s": self.length_s, "frames_lost": self.frames}
 
 
 def _entry_lateral_mm(series: InsertionSeries) -> float | None:
