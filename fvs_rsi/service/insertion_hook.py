@@ -71,7 +71,8 @@ class InsertionHook:
         self._full_m = cfg.standoff_m + cfg.depth_m
         self._stop_sent = False
         self._held: np.ndarray | None = None  # T_base_hole frozen by an abort for a jump
-        self._last_base_hole: np.ndarray | None = None
+        self._last_base_hole: np.ndarray | None = None  # T_base_hole driven on last cycle
+        self._base_hole: np.ndarray | None = None  # this cycle's
         self._anchor: np.ndarray | None = None  # the tip in BASE at the last fresh pose
         self.blind_m = 0.0
         self.max_blind_m = 0.0
@@ -99,7 +100,7 @@ class InsertionHook:
             return FusedPose(invert(t_base_cam) @ self._held, None, fused.age_s)
         if fused.t_cam_hole is None:
             return fused
-        self._last_base_hole = t_base_cam @ fused.t_cam_hole
+        self._base_hole = t_base_cam @ fused.t_cam_hole
         if is_moving(self.machine.phase) and not fresh:
             self.max_blind_m = max(self.max_blind_m, self.blind_m)
             return FusedPose(fused.t_cam_hole, None, fused.age_s)  # blind on the BASE estimate
@@ -134,8 +135,10 @@ class InsertionHook:
             path_fits=not aligned or fits((self._full_m + self.path.braking_m) * t_cam_hole[:3, 2]),
         )
         phase = self.machine.update(now_s, measure)
-        if jumped and self._last_base_hole is not None:
+        if jumped:
             self._held = self._last_base_hole  # retract along the hole we went into
+        else:
+            self._last_base_hole = self._base_hole
         if is_moving(phase) and doubt is None:
             self.max_lateral_mm = max(self.max_lateral_mm, lateral_mm)
             self.max_axis_deg = max(self.max_axis_deg, axis_deg)

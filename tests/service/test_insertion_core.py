@@ -108,3 +108,16 @@ def test_a_two_second_vision_outage_while_inserting_is_ridden_out_blind() -> Non
     assert hook is not None and hook.phase is Phase.DONE and hook.machine.reason is None
     assert _entry_lateral_mm(_truth(loop)) <= 1.0
     loop.assert_smooth()
+
+
+def test_a_hole_estimate_that_jumps_while_inserting_aborts_and_retracts_along_the_old_one() -> None:
+    jumped = HOLE @ make_transform(np.eye(3), (0.03, 0.0, 0.0))  # 30 mm > max_jump_m, at 16 s
+    loop = Loop(_settings(), visible=_in_range, hole=lambda k: HOLE if k < 4000 else jumped)
+    loop.run(round(45.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE
+    assert hook.machine.reason == "hole estimate jumped"
+    truth = _truth(loop)  # against the hole it went towards: it never left its axis
+    assert truth[:, 0][truth[:, 2] > -0.5].max() <= 1.0
+    assert truth[-1, 2] < -0.59 and loop.answers[-1].stop
+    loop.assert_smooth()
