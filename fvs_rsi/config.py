@@ -527,11 +527,20 @@ def load_settings(path: str | os.PathLike[str] | None = None, **overrides: Any) 
     try:
         return Settings(**overrides)
     except ValidationError as exc:
-        raise ConfigError(f"config error: {where}: {first_problem(exc)}") from None
+        raise ConfigError(f"config error: {where}: {_first_problem(exc)}") from None
     except ValueError as exc:  # e.g. an env var whose JSON cannot be decoded
         raise ConfigError(f"config error: {where}: {exc}") from None
     finally:
         _toml_path_for_load = None
+
+
+def revalidated(data: dict[str, Any], where: str) -> Settings:
+    """Settings from ``data`` (a dump of loaded settings, changed), every check run again, the
+    environment not read; ConfigError (one line) on a problem."""
+    try:
+        return Settings.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(f"config error: {where}: {_first_problem(exc)}") from None
 
 
 # The image sets FVS_CONTAINER=1 and FVS_CONFIG=/etc/fvs-rsi/config.toml and bakes no config in:
@@ -582,8 +591,7 @@ def _adapter(table: str) -> TypeAdapter[Any]:
 _ADAPTERS: dict[str, TypeAdapter[Any]] = {}
 
 
-def first_problem(exc: ValidationError) -> str:
-    """The first problem of a validation error, as 'key: message (got value)'."""
+def _first_problem(exc: ValidationError) -> str:
     problems = []
     for err in exc.errors(include_url=False):
         if not err["loc"] and err["type"] == "value_error":  # a cross-section check

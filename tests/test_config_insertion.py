@@ -82,13 +82,21 @@ def test_bad_values_name_the_key(tmp_path: Path, lines: str, key: str, unit: str
     assert "\n" not in message and f"{key}" in message and unit in message
 
 
-def test_a_bad_insertion_key_exits_2_with_one_line(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("[insertion]\nenabled = true\ndepth_m = 0.0\n", "insertion.depth_m"),
+        # Loads with the task off; --insert turns it on and the cross-checks run then.
+        ("[insertion]\nspeed_m_s = 0.06\n", "insertion.speed_m_s"),
+    ],
+)
+def test_a_bad_insertion_key_exits_2_with_one_line(tmp_path: Path, text: str, key: str) -> None:
     path = tmp_path / "cell.toml"
-    path.write_text("[insertion]\nenabled = true\ndepth_m = 0.0\n")
+    path.write_text(text)
     r = subprocess.run(
         [sys.executable, "-m", "fvs_rsi", "demo", "--insert", "--config", str(path)],
         capture_output=True, text=True, timeout=60, cwd=tmp_path,
     )  # fmt: skip
     assert r.returncode == 2
-    assert "insertion.depth_m" in r.stderr and "Traceback" not in r.stderr
+    assert key in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1

@@ -20,10 +20,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import ValidationError
 
 from fvs_rsi.analysis.plots import line_plot
-from fvs_rsi.config import ConfigError, PoscorrLimits, Settings, first_problem
+from fvs_rsi.config import PoscorrLimits, Settings, revalidated
 from fvs_rsi.control.insertion import Phase
 from fvs_rsi.control.insertion_geometry import tip_in_hole
 from fvs_rsi.pose import invert, pose_to_matrix
@@ -42,10 +41,7 @@ def insert_settings(settings: Settings) -> Settings:
     data["insertion"] = {**settings.insertion.model_dump(exclude_unset=True), "enabled": True}
     if "poscorr" not in settings.rsi.model_fields_set:
         data["rsi"] = {**data.get("rsi", {}), "poscorr": DEMO_POSCORR.model_dump()}
-    try:
-        return Settings.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(f"config error: {first_problem(exc)}") from None
+    return revalidated(data, "demo --insert")
 
 
 def emulator_args(settings: Settings) -> list[str]:

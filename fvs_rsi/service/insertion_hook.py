@@ -163,10 +163,9 @@ class InsertionHook:
     def summary(self, now_s: float) -> dict[str, Any]:
         """What the service believes of the task (the demo adds the ground truth)."""
         m = self.machine
-        if m.phase is not Phase.DONE:
-            reason = m.reason or f"run ended in phase {m.phase.value}"
-        else:
-            reason = m.reason or m.hard_fault
+        reason = m.reason or m.hard_fault
+        if m.phase is not Phase.DONE and reason is None:
+            reason = f"run ended in phase {m.phase.value}"
         if reason is None:
             result = "inserted"
         else:

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 FIELDS = {
     "result", "reason", "depth_reached_m", "entry_lateral_error_mm", "max_lateral_error_mm",
     "max_axis_error_deg", "blind_travel_m", "collided", "time_s", "believed",
@@ -42,3 +44,20 @@ def test_demo_insert_inserts_without_collision_and_stops_after_retract(tmp_path:
     assert summary["emulator_max_flange_step_mm"] <= limit_mm + 1e-3
     for png in ("insertion_lateral.png", "insertion_depth.png"):
         assert (out / png).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--vision-outage", "2"],
+        ["--insert", "--vision-outage", "0"],
+        ["--insert", "--duration", "0"],
+    ],
+)
+def test_bad_demo_flags_exit_2_with_one_line(tmp_path: Path, args: list[str]) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "fvs_rsi", "demo", "--out", str(tmp_path / "o"), *args],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
