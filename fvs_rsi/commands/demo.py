@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config ([control], [target], ... apply)")
     parser.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
     parser.add_argument(
-        "--duration", type=float, help="robot time to run, s (default 40, with --insert 90)"
+        "--duration", type=float, help="robot time to run, s (default 40, with --insert 120)"
     )
     parser.add_argument(
         "--insert",
@@ -82,7 +82,9 @@ def _progress(console: Console, duration_s: float) -> Callable[[Service, float],
 
 def run(args: argparse.Namespace) -> int:
     if args.duration is None:
-        args.duration = 90.0 if args.insert else 40.0
+        # The paper profile's whole task takes about 100 s (approach ~30 s, 2 x 32.5 s along the
+        # axis at 20 mm/s); the run ends at Stop = 1 anyway.
+        args.duration = 120.0 if args.insert else 40.0
     if not 0.0 < args.duration <= 3600.0:
         raise CommandError("--duration must be > 0 and <= 3600 s")
     if args.vision_outage is not None and not (args.insert and 0.0 < args.vision_outage <= 60.0):
