@@ -84,6 +84,16 @@ class InsertionMachine:
             out[phase.value] = round(t1 - t0, 3)
         return out
 
+    def insert_due(self, now_s: float) -> bool:
+        """Aligned for aligned_s: the next trusted cycle in the band starts the insertion (if the
+        path fits: ask then, not every cycle)."""
+        since = self._since_s
+        return (
+            self.phase is Phase.ALIGNED
+            and since is not None
+            and now_s - since >= self.cfg.aligned_s
+        )
+
     def fault(self, now_s: float, why: str) -> None:
         """The service stops for its own reason (hard fault, envelope, shutdown): done now."""
         if self.phase is not Phase.DONE:

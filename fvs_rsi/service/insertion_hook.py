@@ -10,7 +10,7 @@ the fit into v_max·τ / w_max·τ, the smoother, the POSCORR envelope, the last
   fresh frame — and the hole frozen after an abort for a jump (retract along the old one);
 - ``step`` instead of ``servo.step``: the phase machine (control/insertion.py) advances, the
   tip's path along the hole axis (control/insertion_path.py) gives the feedforward, and the
-  servo is stepped on the measured pose untwisted and shifted by the path
+  servo is stepped on the measured pose untwisted and shifted by the path (servo_goal)
   (control/insertion_geometry.py), so its β-limited corrections keep the tool's axis on the
   hole's while the tip moves. Done: a soft stop through the supervisor (ramp, then Stop = 1).
 
@@ -20,7 +20,6 @@ the POSCORR envelope by the core's own mirror (``fits``); the way back ends wher
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -38,7 +37,7 @@ from fvs_rsi.config import (
 from fvs_rsi.control.features import desired_transform
 from fvs_rsi.control.fusion import FusedPose
 from fvs_rsi.control.insertion import InsertionMachine, Measure, Phase, is_moving
-from fvs_rsi.control.insertion_geometry import shifted, tip_in_hole, untwisted
+from fvs_rsi.control.insertion_geometry import servo_goal, tip_in_hole
 from fvs_rsi.control.insertion_path import AxisPath
 from fvs_rsi.control.servo import FeatureServo, ServoStep
 from fvs_rsi.control.supervisor import State, Supervisor
@@ -71,8 +70,10 @@ class InsertionHook:
         self._full_m = cfg.standoff_m + cfg.depth_m
         self._stop_sent = False
         self._held: np.ndarray | None = None  # T_base_hole frozen by an abort for a jump
-        self._last_base_hole: np.ndarray | None = None  # T_base_hole driven on last cycle
-        self._base_hole: np.ndarray | None = None  # this cycle's
+        # (T_base_cam, T_cam_hole) driven on last cycle and this one: their product, T_base_hole,
+        # is only needed when the estimate jumps.
+        self._last_driven: tuple[np.ndarray, np.ndarray] | None = None
+        self._driven: tuple[np.ndarray, np.ndarray] | None = None
         self._anchor: np.ndarray | None = None  # the tip in BASE at the last fresh pose
         self.blind_m = 0.0
         self.max_blind_m = 0.0
@@ -100,7 +101,7 @@ class InsertionHook:
             return FusedPose(invert(t_base_cam) @ self._held, None, fused.age_s)
         if fused.t_cam_hole is None:
             return fused
-        self._base_hole = t_base_cam @ fused.t_cam_hole
+        self._driven = (t_base_cam, fused.t_cam_hole)
         if is_moving(self.machine.phase) and not fresh:
             self.max_blind_m = max(self.max_blind_m, self.blind_m)
             return FusedPose(fused.t_cam_hole, None, fused.age_s)  # blind on the BASE estimate
@@ -123,7 +124,7 @@ class InsertionHook:
         lateral_m, axis_deg, depth_m = tip_in_hole(t_cam_hole, self._t_cam_tool)
         lateral_mm = lateral_m * 1e3
         self.depth_m, self.last_lateral_mm = depth_m, lateral_mm
-        aligned = self.machine.phase is Phase.ALIGNED
+        due = self.machine.insert_due(now_s)
         measure = Measure(
             trusted=doubt is None,
             lateral_mm=lateral_mm,
@@ -132,13 +133,14 @@ class InsertionHook:
             hole_jumped=jumped,
             blind_m=self.blind_m,
             # Straight in to the depth plus a full-speed braking distance, from here.
-            path_fits=not aligned or fits((self._full_m + self.path.braking_m) * t_cam_hole[:3, 2]),
+            path_fits=not due or fits((self._full_m + self.path.braking_m) * t_cam_hole[:3, 2]),
         )
         phase = self.machine.update(now_s, measure)
-        if jumped:
-            self._held = self._last_base_hole  # retract along the hole we went into
-        else:
-            self._last_base_hole = self._base_hole
+        if jumped and self._last_driven is not None:
+            t_base_cam, t_cam_hole_before = self._last_driven
+            self._held = t_base_cam @ t_cam_hole_before  # retract along the hole we went into
+        elif not jumped:
+            self._last_driven = self._driven
         if is_moving(phase) and doubt is None:
             self.max_lateral_mm = max(self.max_lateral_mm, lateral_mm)
             self.max_axis_deg = max(self.max_axis_deg, axis_deg)
@@ -147,10 +149,11 @@ class InsertionHook:
             self._supervisor.request_stop(self._done_message())
             self._stop_sent = True
         ds_m = self.path.advance(self._goal_m(phase), go=doubt is None and is_moving(phase))
-        step = servo.step(shifted(untwisted(t_cam_hole, self._r_des), self.path.s))
-        if step.dp_m is not None:
+        step = servo.step(servo_goal(t_cam_hole, self._r_des, self.path.s))
+        if step.dp_m is not None and ds_m != 0.0:
             # Feedforward: the camera moves with the tip along the hole axis (its z in camera).
-            step = dataclasses.replace(step, dp_m=step.dp_m + ds_m * t_cam_hole[:3, 2])
+            dp_m = step.dp_m + ds_m * t_cam_hole[:3, 2]
+            step = ServoStep(step.error, dp_m, step.drot_rad, step.newton, step.problem)
         return step, hole_doubt
 
     def estr(self, message: str | None) -> str:

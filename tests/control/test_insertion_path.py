@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fvs_rsi.config import ControlConfig, TargetConfig
-from fvs_rsi.control.insertion_geometry import shifted, tip_in_hole, untwisted
+from fvs_rsi.control.insertion_geometry import servo_goal, tip_in_hole
 from fvs_rsi.control.insertion_path import AxisPath
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.pose import pose_to_matrix, rot_z_deg
@@ -53,15 +53,16 @@ def test_tip_in_hole_measures_lateral_axis_and_depth() -> None:
     assert tip_in_hole(tilted, tool)[1] == pytest.approx(0.4)
 
 
-def test_untwisted_removes_only_the_twist_and_shifted_moves_along_the_axis() -> None:
+def test_the_servo_goal_removes_only_the_twist_and_shifts_along_the_axis() -> None:
     hole = pose_to_matrix(0.01, 0.15, 0.6, 0.0, 5.0, -3.0) @ np.block(
         [[rot_z_deg(25.0), np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]
     )
-    out = untwisted(hole, np.eye(3))
+    out = servo_goal(hole, np.eye(3), 0.0)
     assert np.allclose(out[:3, 3], hole[:3, 3]) and np.allclose(out[:3, 2], hole[:3, 2])
     m = out[:3, :3]
     assert math.atan2(m[1, 0] - m[0, 1], m[0, 0] + m[1, 1]) == pytest.approx(0.0, abs=1e-12)
-    assert np.allclose(shifted(hole, 0.1)[:3, 3], hole[:3, 3] + 0.1 * hole[:3, 2])
+    assert np.allclose(servo_goal(hole, np.eye(3), 0.1)[:3, 3], hole[:3, 3] + 0.1 * hole[:3, 2])
+    assert np.allclose(servo_goal(hole, np.eye(3), 0.1)[:3, :3], out[:3, :3])
 
 
 def test_untwisted_the_servo_puts_the_hole_on_the_tools_axis() -> None:
@@ -72,6 +73,6 @@ def test_untwisted_the_servo_puts_the_hole_on_the_tools_axis() -> None:
     target = pose_to_matrix(0.0, 0.15, 0.6, 0.0, 0.0, 0.0)
     turned = pose_to_matrix(0.0, 0.0, 0.0, 2.0, 0.0, 0.0) @ target
     assert max(map(abs, servo.step(turned).error)) < 1e-12
-    assert max(map(abs, servo.step(untwisted(turned, np.eye(3))).error)) > 1e-3
+    assert max(map(abs, servo.step(servo_goal(turned, np.eye(3), 0.0)).error)) > 1e-3
     on_axis = pose_to_matrix(0.0, 0.15, 0.6, 30.0, 0.0, 0.0)
-    assert max(map(abs, servo.step(untwisted(on_axis, np.eye(3))).error)) < 1e-12
+    assert max(map(abs, servo.step(servo_goal(on_axis, np.eye(3), 0.0)).error)) < 1e-12
