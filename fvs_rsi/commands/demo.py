@@ -128,6 +128,9 @@ def run(args: argparse.Namespace) -> int:
     series = None
     if args.insert:
         summary["insertion"], series = judge_insertion(settings, demo)
+        hook = demo.service.core.insertion
+        if hook is not None:  # the service's own view of the task, next to the truth
+            summary["insertion_believed"] = hook.summary(demo.records[-1].t_s)
         ok = summary["insertion"]["result"] == "inserted" and not summary["insertion"]["collided"]
         if outage is not None:
             summary["vision_outage"] = outage.summary(demo.records[0].t_s if demo.records else 0.0)

@@ -67,7 +67,8 @@ class InsertionSeries:
 
 
 def judge_insertion(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], InsertionSeries]:
-    """summary.json's "insertion" object, and the truth series it was computed from."""
+    """summary.json's "insertion" object (the issue's fields, from the truth where it can
+    be), and the truth series it was computed from."""
     hook = demo.service.core.insertion
     if hook is None:
         raise ValueError("the run had no insertion task")
@@ -107,7 +108,6 @@ def judge_insertion(settings: Settings, demo: DemoRun) -> tuple[dict[str, Any], 
         "blind_travel_m": believed["blind_travel_m"],
         "collided": collided,
         "time_s": believed["time_s"],
-        "believed": {k: v for k, v in believed.items() if k.startswith("believed_")},
     }, series
 
 

@@ -13,7 +13,7 @@ import pytest
 
 FIELDS = {
     "result", "reason", "depth_reached_m", "entry_lateral_error_mm", "max_lateral_error_mm",
-    "max_axis_error_deg", "blind_travel_m", "collided", "time_s", "believed",
+    "max_axis_error_deg", "blind_travel_m", "collided", "time_s",
 }  # fmt: skip
 
 
@@ -37,6 +37,7 @@ def test_demo_insert_inserts_without_collision_and_stops_after_retract(tmp_path:
     assert ins["depth_reached_m"] >= 0.049
     assert ins["blind_travel_m"] > 0.3  # nearer than 0.3 m the camera saw nothing
     assert list(ins["time_s"]) == ["approach", "aligned", "insert", "dwell", "retract", "done"]
+    assert summary["insertion_believed"]["result"] == "inserted"
     assert summary["vision_outage"]["frames_lost"] >= 40  # 2 s at 30 fps, as delivered
     assert summary["emulator_stop_reason"].endswith("insertion done")
     assert summary["service"]["vetoed"] == 0 and summary["service"]["hard_stops"] == 0
