@@ -128,12 +128,14 @@ def run(args: argparse.Namespace) -> int:
     series = None
     if args.insert:
         summary["insertion"], series = judge_insertion(settings, demo)
-        hook = demo.service.core.insertion
-        if hook is not None:  # the service's own view of the task, next to the truth
-            summary["insertion_believed"] = hook.summary(demo.records[-1].t_s)
         ok = summary["insertion"]["result"] == "inserted" and not summary["insertion"]["collided"]
-        if outage is not None:
-            summary["vision_outage"] = outage.summary(demo.records[0].t_s if demo.records else 0.0)
+        hook = demo.service.core.insertion
+        end_s = demo.records[-1].t_s if demo.records else 0.0
+        if hook is not None:  # the service's own view of the task, next to the truth
+            summary["insertion_believed"] = hook.summary(end_s)
+            if outage is not None:  # its start in seconds from the task's, as time_s counts
+                task_start_s = min(hook.machine.entered_s.values(), default=end_s)
+                summary["vision_outage"] = outage.summary(task_start_s)
     try:
         (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         write_trajectory_csv(args.out / "trajectory.csv", traj)
