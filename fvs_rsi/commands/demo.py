@@ -21,13 +21,33 @@ from fvs_rsi.analysis.trajectory_io import write_trajectory_csv
 from fvs_rsi.commands import CommandError
 from fvs_rsi.commands.plot import plot_recording
 from fvs_rsi.service.bundled import demo_settings, judge, run_demo
+from fvs_rsi.service.bundled_insertion import (
+    VisionOutage,
+    emulator_args,
+    insert_settings,
+    judge_insertion,
+    plot_insertion,
+)
 from fvs_rsi.service.runner import Service
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config ([control], [target], ... apply)")
     parser.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
-    parser.add_argument("--duration", type=float, default=40.0, help="robot time to run, s")
+    parser.add_argument(
+        "--duration", type=float, help="robot time to run, s (default 40, with --insert 120)"
+    )
+    parser.add_argument(
+        "--insert",
+        action="store_true",
+        help="the insertion task: align, insert along the hole axis, retract ([insertion])",
+    )
+    parser.add_argument(
+        "--vision-outage",
+        type=float,
+        metavar="S",
+        help="with --insert: the camera loses the hole for S seconds while the tool moves in",
+    )
     parser.add_argument(
         "--fusion", choices=("base", "camera"), help="override [vision] fusion for this run"
     )
@@ -61,11 +81,19 @@ def _progress(console: Console, duration_s: float) -> Callable[[Service, float],
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.duration is None:
+        # The paper profile's whole task takes about 100 s (approach ~30 s, 2 x 32.5 s along the
+        # axis at 20 mm/s); the run ends at Stop = 1 anyway.
+        args.duration = 120.0 if args.insert else 40.0
     if not 0.0 < args.duration <= 3600.0:
         raise CommandError("--duration must be > 0 and <= 3600 s")
+    if args.vision_outage is not None and not (args.insert and 0.0 < args.vision_outage <= 60.0):
+        raise CommandError("--vision-outage needs --insert and must be > 0 and <= 60 s")
     if not 0 <= args.realtime_priority <= 89:
         raise CommandError("--realtime-priority must be 0..89")
     settings = demo_settings(args.config, args.fusion, args.fps, args.realtime_priority)
+    if args.insert:
+        settings = insert_settings(settings)
     if args.live:
         live = settings.telemetry.model_copy(update={"live": True})
         settings = settings.model_copy(update={"telemetry": live})
@@ -74,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CommandError(f"cannot create {args.out}: {exc.strerror}") from None
+    outage = VisionOutage(args.vision_outage) if args.vision_outage else None
     console = Console(stderr=True)
     console.print(f"fvs-rsi demo: the paper's experiment for {args.duration:g} s of robot time")
     with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
@@ -85,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
                 args.log_format,
                 _progress(console, args.duration),
                 record=record,
+                emulator_args=emulator_args(settings) if args.insert else (),
+                prepare=outage.install if outage else None,
             )
         )
     if demo.emulator_exit_code != 0 or not demo.emulator_summary:
@@ -93,12 +124,27 @@ def run(args: argparse.Namespace) -> int:
             f"{args.out / 'emulator.log'}[/red]"
         )
     summary, traj = judge(settings, demo)
+    ok = summary["converged"]
+    series = None
+    if args.insert:
+        summary["insertion"], series = judge_insertion(settings, demo)
+        ok = summary["insertion"]["result"] == "inserted" and not summary["insertion"]["collided"]
+        hook = demo.service.core.insertion
+        end_s = demo.records[-1].t_s if demo.records else 0.0
+        if hook is not None:  # the service's own view of the task, next to the truth
+            summary["insertion_believed"] = hook.summary(end_s)
+            if outage is not None:  # its start in seconds from the task's, as time_s counts
+                task_start_s = min(hook.machine.entered_s.values(), default=end_s)
+                summary["vision_outage"] = outage.summary(task_start_s)
     try:
         (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         write_trajectory_csv(args.out / "trajectory.csv", traj)
     except OSError as exc:
         raise CommandError(f"cannot write to {args.out}: {exc.strerror}") from None
     if not args.no_plots:  # drawn from the recording, as `fvs-rsi plot run.mcap` draws them
-        plot_recording(record, args.out, args.config, "demo: KR 120 emulator + synthetic D435")
+        title = "demo: KR 120 emulator + synthetic D435"
+        plot_recording(record, args.out, args.config, title)
+        if series is not None:
+            plot_insertion(args.out, series, title)
     console.print_json(json.dumps(summary))
-    return 0 if summary["converged"] and demo.emulator_exit_code == 0 else 1
+    return 0 if ok and demo.emulator_exit_code == 0 else 1
