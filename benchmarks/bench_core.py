@@ -3,7 +3,9 @@ the last check, build — ServiceCore.on_datagram on the paper's move, the robot
 answer exactly and the camera seeing the truth every 8th cycle.
 
 Printed: p50/p99 hot (back to back) and "cold" (after a 4 ms sleep, as in the service, where
-this VM's caches have gone cold), 3 runs and their medians.
+this VM's caches have gone cold), 3 runs and their medians; wall clock (perf_counter) and the
+thread's CPU time (thread_time: what another process on the same core does not add to it, so
+the figure to compare on a loaded machine).
 
     python benchmarks/bench_core.py [--cycles 3000] [--runs 3]
 """
@@ -25,7 +27,8 @@ from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
 
 
-def one_run(cycles: int, sleep_s: float) -> tuple[float, float]:
+def one_run(cycles: int, sleep_s: float) -> tuple[float, float, float, float]:
+    """p50, p99 wall and p50, p99 CPU (µs) of one packet through the core."""
     s = Settings()
     s = s.model_copy(
         update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})}
@@ -35,6 +38,7 @@ def one_run(cycles: int, sleep_s: float) -> tuple[float, float]:
     hole = paper_scenario.hole_in_base()
     t = paper_scenario.flange_start_matrix()
     times_ns = []
+    cpu_ns = []
     for k in range(cycles):
         if k % 8 == 0:
             core.on_observation(k * 0.004, True, invert(t @ mount) @ hole, 0.95)
@@ -44,15 +48,23 @@ def one_run(cycles: int, sleep_s: float) -> tuple[float, float]:
         packet = build_rob(RobotFrame(ipoc=str(4 * (k + 1)), rist=rist, delay=0))
         if sleep_s:
             time.sleep(sleep_s)
+        c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
         reply = core.on_datagram(packet, k * 0.004)
         times_ns.append(time.perf_counter_ns() - t0)
+        cpu_ns.append(time.thread_time_ns() - c0)
         korr = parse_sen(reply.payload).rkorr
         t = apply_relative_correction(
             t, np.array(korr.as_tuple()[:3]) * 1e-3, korr.as_tuple()[3:], "base"
         )
     us = np.array(times_ns[100:]) / 1e3
-    return float(np.percentile(us, 50)), float(np.percentile(us, 99))
+    cpu_us = np.array(cpu_ns[100:]) / 1e3
+    return (
+        float(np.percentile(us, 50)),
+        float(np.percentile(us, 99)),
+        float(np.percentile(cpu_us, 50)),
+        float(np.percentile(cpu_us, 99)),
+    )
 
 
 def main() -> None:
@@ -64,11 +76,15 @@ def main() -> None:
     gc.freeze()
     for name, sleep_s in (("hot", 0.0), ("cold", 0.004)):
         runs = [one_run(args.cycles, sleep_s) for _ in range(args.runs)]
-        for p50, p99 in runs:
-            print(f"{name:<5} p50 {p50:7.1f} us  p99 {p99:7.1f} us")
+        for p50, p99, cpu50, cpu99 in runs:
+            print(
+                f"{name:<5} p50 {p50:7.1f} us  p99 {p99:7.1f} us"
+                f"   cpu p50 {cpu50:7.1f} us  p99 {cpu99:7.1f} us"
+            )
+        med = [statistics.median(r[i] for r in runs) for i in range(4)]
         print(
-            f"{name:<5} median of {args.runs}: p50 {statistics.median(r[0] for r in runs):.1f} us"
-            f"  p99 {statistics.median(r[1] for r in runs):.1f} us"
+            f"{name:<5} median of {args.runs}: p50 {med[0]:.1f} us  p99 {med[1]:.1f} us"
+            f"   cpu p50 {med[2]:.1f} us  p99 {med[3]:.1f} us"
         )
 
 

@@ -16,13 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-# Below this |cos B| the Z-Y-X decomposition is at gimbal lock (B = ±90°): A and C are no longer
-# separable, so A takes the whole rotation about the common axis and C is (about) 0. That reading
-# moves the matrix by about |cos B|, so the threshold sits at rounding level (cos 90° in floats is
-# 6e-17); above it C is computed from the matrix with A's rotation taken out, which keeps the
-# round trip of the *matrix* exact however close B is to ±90°. The angles are one of infinitely
-# many valid readings there.
-_GIMBAL_EPS = 1e-15
+from fvs_rsi import rot3
 
 
 def rot_x_deg(angle_deg: float) -> np.ndarray:
@@ -41,36 +35,18 @@ def rot_z_deg(angle_deg: float) -> np.ndarray:
 
 
 def abc_to_matrix(a_deg: float, b_deg: float, c_deg: float) -> np.ndarray:
-    """R = Rz(A)·Ry(B)·Rx(C), written out (one allocation, no matrix products)."""
-    ca, sa = math.cos(math.radians(a_deg)), math.sin(math.radians(a_deg))
-    cb, sb = math.cos(math.radians(b_deg)), math.sin(math.radians(b_deg))
-    cc, sc = math.cos(math.radians(c_deg)), math.sin(math.radians(c_deg))
-    return np.array(
-        [
-            [ca * cb, ca * sb * sc - sa * cc, ca * sb * cc + sa * sc],
-            [sa * cb, sa * sb * sc + ca * cc, sa * sb * cc - ca * sc],
-            [-sb, cb * sc, cb * cc],
-        ]
-    )
+    """R = Rz(A)·Ry(B)·Rx(C) (written out in rot3; one allocation, no matrix products)."""
+    return np.array(rot3.from_abc_deg(a_deg, b_deg, c_deg)).reshape(3, 3)
 
 
-def matrix_to_abc(rot: np.ndarray) -> tuple[float, float, float]:
-    """KUKA A, B, C in degrees (A, C in [-180, 180], B in [-90, 90]) of a rotation matrix."""
+def matrix_to_abc(rot: np.ndarray | Sequence[Sequence[float]]) -> tuple[float, float, float]:
+    """KUKA A, B, C in degrees (A, C in [-180, 180], B in [-90, 90]) of a rotation matrix.
+
+    At gimbal lock (B = ±90°) A takes the whole rotation about the common axis; the angles are
+    one of infinitely many valid readings there, and the matrix round trip stays exact (rot3)."""
     # Nested lists index several times faster than numpy's per-element access.
-    r = rot.tolist() if isinstance(rot, np.ndarray) else rot
-    # cos B from the first column's XY part keeps full precision near B = ±90°, where asin(-r20)
-    # would lose half the digits.
-    cb = math.hypot(r[0][0], r[1][0])
-    b = math.atan2(-r[2][0], cb)
-    # At gimbal lock (sin B = ±1) R = Rz(A ∓ C)·Ry(±90°) only through A ∓ C: A takes it all.
-    a = math.atan2(r[1][0], r[0][0]) if cb > _GIMBAL_EPS else math.atan2(-r[0][1], r[1][1])
-    # C from Rz(A)ᵀ·R = Ry(B)·Rx(C), whose row 1 is (0, cos C, −sin C). Near gimbal lock A rests on
-    # the tiny, rounding-dominated first column; taking C from the de-rotated matrix makes C
-    # compensate whatever A came out as, so Rz(A)·Ry(B)·Rx(C) reproduces R to rounding. (Reading C
-    # off r21, r22 = cos B·(sin C, cos C) instead loses all digits there: 1e-8 errors at B ≈ 90°.)
-    sa, ca = math.sin(a), math.cos(a)
-    c = math.atan2(sa * r[0][2] - ca * r[1][2], ca * r[1][1] - sa * r[0][1])
-    return math.degrees(a), math.degrees(b), math.degrees(c)
+    rows = rot.tolist() if isinstance(rot, np.ndarray) else rot
+    return rot3.to_abc_deg(rot3.of_rows([list(r[:3]) for r in rows[:3]])[0])
 
 
 def make_transform(rot: np.ndarray, trans: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -84,7 +60,7 @@ def pose_to_matrix(
     x: float, y: float, z: float, a_deg: float, b_deg: float, c_deg: float
 ) -> np.ndarray:
     """Homogeneous transform of a KUKA frame (X Y Z, A B C)."""
-    return make_transform(abc_to_matrix(a_deg, b_deg, c_deg), (x, y, z))
+    return np.array(rot3.transform_rows(rot3.from_abc_deg(a_deg, b_deg, c_deg), (x, y, z)))
 
 
 def matrix_to_pose(t: np.ndarray) -> tuple[float, float, float, float, float, float]:
@@ -102,24 +78,10 @@ def invert(t: np.ndarray) -> np.ndarray:
 
 
 def rotvec_to_matrix(rotvec: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Rodrigues: rotation by |w| radians about w/|w| (exact for any size, identity at 0).
-
-    R = cos θ·I + sin θ·[k]× + (1 − cos θ)·k·kᵀ, written out in floats (one allocation: this runs
-    in the 4 ms cycle), with 1 − cos θ as 2·sin²(θ/2) so small angles keep their digits."""
-    wx, wy, wz = float(rotvec[0]), float(rotvec[1]), float(rotvec[2])
-    theta = math.hypot(wx, wy, wz)
-    if theta == 0.0:
-        return np.eye(3)
-    kx, ky, kz = wx / theta, wy / theta, wz / theta
-    s, c = math.sin(theta), math.cos(theta)
-    v = 2.0 * math.sin(0.5 * theta) ** 2
-    return np.array(
-        [
-            [c + v * kx * kx, v * kx * ky - s * kz, v * kx * kz + s * ky],
-            [v * kx * ky + s * kz, c + v * ky * ky, v * ky * kz - s * kx],
-            [v * kx * kz - s * ky, v * ky * kz + s * kx, c + v * kz * kz],
-        ]
-    )
+    """Rodrigues: rotation by |w| radians about w/|w| (exact for any size, identity at 0;
+    written out in rot3)."""
+    w = rot3.from_rotvec(float(rotvec[0]), float(rotvec[1]), float(rotvec[2]))
+    return np.array(w).reshape(3, 3)
 
 
 def matrix_to_rotvec(rot: np.ndarray) -> np.ndarray:
@@ -149,7 +111,7 @@ def matrix_to_rotvec(rot: np.ndarray) -> np.ndarray:
 
 def rotation_angle_deg(rot: np.ndarray) -> float:
     """Angle of a rotation (0..180°), robust for tiny angles (uses the skew part, not acos)."""
-    return math.degrees(float(np.linalg.norm(matrix_to_rotvec(rot))))
+    return rot3.angle_deg(rot3.of_rows(rot.tolist())[0])
 
 
 def angle_between_deg(u: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> float:

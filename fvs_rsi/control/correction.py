@@ -25,9 +25,34 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvs_rsi import rot3
 from fvs_rsi.control.features import Vec3
 from fvs_rsi.control.rkorr import CorrectionFrame
-from fvs_rsi.pose import matrix_to_abc, rotvec_to_matrix
+from fvs_rsi.rot3 import Rot
+
+
+def correction_frame(
+    r_base_tcp: Rot, r_tcp_cam: Rot, t_tcp_cam: Vec3, frame: CorrectionFrame
+) -> tuple[Rot, Vec3]:
+    """F and ℓ of the formula above for this cycle's TCP orientation (floats): the rotation
+    from the camera frame to the correction frame, and the TCP-to-camera lever in it (metres).
+    Computed once per cycle; every conversion of the cycle reuses them."""
+    if frame == "base":
+        return rot3.mul(r_base_tcp, r_tcp_cam), rot3.rotate(r_base_tcp, t_tcp_cam)
+    if frame == "tool":
+        return r_tcp_cam, t_tcp_cam
+    raise ValueError(f"unknown correction frame {frame!r}")
+
+
+def step_to_rkorr(dp_m: Vec3, drot_rad: Vec3, to_frame: Rot, lever: Vec3) -> tuple[Vec3, Vec3]:
+    """The RKorr increment ((X, Y, Z) mm, (A, B, C) deg) of the camera step, with F and ℓ from
+    ``correction_frame``: R_Δ = Rot(F·ω), Δp = F·t + ℓ − R_Δ·ℓ. Plain floats (the 4 ms path)."""
+    r_delta = rot3.from_rotvec(*rot3.rotate(to_frame, drot_rad))
+    tx, ty, tz = rot3.rotate(to_frame, dp_m)
+    sx, sy, sz = rot3.rotate(r_delta, lever)
+    lx, ly, lz = lever
+    dxyz = ((tx + lx - sx) * 1e3, (ty + ly - sy) * 1e3, (tz + lz - sz) * 1e3)
+    return dxyz, rot3.to_abc_deg(r_delta)
 
 
 def camera_step_to_rkorr(
@@ -39,16 +64,9 @@ def camera_step_to_rkorr(
 ) -> tuple[Vec3, Vec3]:
     """The RKorr increment ((X, Y, Z) mm, (A, B, C) deg) that moves the camera by the step
     T_cam_cam' = [rotvec_to_matrix(drot_rad), dp_m] (metres, radians, current camera frame)."""
-    r_tcp_cam = t_tcp_cam[:3, :3]
-    if frame == "base":
-        r_base_tcp = t_base_tcp[:3, :3]
-        to_frame = r_base_tcp @ r_tcp_cam
-        lever = r_base_tcp @ t_tcp_cam[:3, 3]
-    elif frame == "tool":
-        to_frame = r_tcp_cam
-        lever = t_tcp_cam[:3, 3]
-    else:
-        raise ValueError(f"unknown correction frame {frame!r}")
-    r_delta = rotvec_to_matrix(to_frame @ drot_rad)
-    dx, dy, dz = ((to_frame @ dp_m + lever - r_delta @ lever) * 1e3).tolist()
-    return (dx, dy, dz), matrix_to_abc(r_delta)
+    r_tcp_cam, lever_tcp = rot3.of_rows(np.asarray(t_tcp_cam, dtype=float).tolist())
+    r_base_tcp = rot3.of_rows(np.asarray(t_base_tcp, dtype=float).tolist())[0]
+    to_frame, lever = correction_frame(r_base_tcp, r_tcp_cam, lever_tcp, frame)
+    dp = np.asarray(dp_m, dtype=float).tolist()
+    drot = np.asarray(drot_rad, dtype=float).tolist()
+    return step_to_rkorr((dp[0], dp[1], dp[2]), (drot[0], drot[1], drot[2]), to_frame, lever)

@@ -16,9 +16,23 @@ from typing import Literal
 
 import numpy as np
 
-from fvs_rsi.pose import abc_to_matrix, make_transform
+from fvs_rsi import rot3
+from fvs_rsi.rot3 import Rot, Vec3
 
 CorrectionFrame = Literal["base", "tool"]
+
+
+def apply_correction(
+    rot: Rot, p_m: Vec3, dp_m: Vec3, dabc_deg: Vec3, frame: CorrectionFrame
+) -> tuple[Rot, Vec3]:
+    """The pose (rotation, position in metres) after one #RELATIVE increment, on floats."""
+    d_rot = rot3.from_abc_deg(*dabc_deg)
+    if frame == "base":
+        return rot3.mul(d_rot, rot), (p_m[0] + dp_m[0], p_m[1] + dp_m[1], p_m[2] + dp_m[2])
+    if frame == "tool":
+        qx, qy, qz = rot3.rotate(rot, dp_m)
+        return rot3.mul(rot, d_rot), (p_m[0] + qx, p_m[1] + qy, p_m[2] + qz)
+    raise ValueError(f"unknown correction frame {frame!r}")
 
 
 def apply_relative_correction(
@@ -28,9 +42,8 @@ def apply_relative_correction(
     frame: CorrectionFrame,
 ) -> np.ndarray:
     """The TCP pose after one #RELATIVE increment (Δp in metres, ΔA ΔB ΔC in degrees)."""
-    d_rot = abc_to_matrix(float(dabc_deg[0]), float(dabc_deg[1]), float(dabc_deg[2]))
-    if frame == "base":
-        return make_transform(d_rot @ t_base_tcp[:3, :3], t_base_tcp[:3, 3] + np.asarray(dp_m))
-    if frame == "tool":
-        return t_base_tcp @ make_transform(d_rot, dp_m)
-    raise ValueError(f"unknown correction frame {frame!r}")
+    rot, p = rot3.of_rows(np.asarray(t_base_tcp, dtype=float).tolist())
+    d = [float(v) for v in dp_m]
+    abc = [float(v) for v in dabc_deg]
+    rot, p = apply_correction(rot, p, (d[0], d[1], d[2]), (abc[0], abc[1], abc[2]), frame)
+    return np.array(rot3.transform_rows(rot, p))

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fvs_rsi import rot3
 from fvs_rsi.config import (
     CameraConfig,
     ControlConfig,
@@ -36,20 +37,21 @@ from fvs_rsi.config import (
     TargetConfig,
     VisionConfig,
 )
-from fvs_rsi.control.correction import camera_step_to_rkorr
+from fvs_rsi.control.correction import correction_frame, step_to_rkorr
 from fvs_rsi.control.fusion import FusedPose, Fusion
 from fvs_rsi.control.new_hole import NewHoleGate
 from fvs_rsi.control.rist_gate import RistGate
-from fvs_rsi.control.rkorr import apply_relative_correction
+from fvs_rsi.control.rkorr import apply_correction
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.control.smoothing import StepSmoother
 from fvs_rsi.control.supervisor import State, Supervisor
-from fvs_rsi.pose import abc_to_matrix, invert, matrix_to_pose, pose_to_matrix, rotation_angle_deg
+from fvs_rsi.pose import invert, matrix_to_pose, pose_to_matrix
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob
 from fvs_rsi.protocol.sen import build_sen
 from fvs_rsi.protocol.session import CycleKind, RsiSession, SessionCounters
+from fvs_rsi.rot3 import Rot, Vec3
 from fvs_rsi.service.events import CycleEvent, CycleRecord, EventKind, RecordSink, Reply
 
 __all__ = ["SESSION_GAP_S", "CoreCounters", "CycleEvent", "CycleRecord", "Reply", "ServiceCore"]
@@ -67,6 +69,9 @@ _WIRE_DECIMALS = 4
 
 _ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _ZERO3 = np.zeros(3)
+
+_Pose = tuple[Rot, Vec3]  # rotation and translation (m) as floats
+_REST: _Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
 
 # The proposal is fitted this far inside v_max·τ / w_max·τ before smoothing, so the wire's
 # rounding (< 0.1 µm per component) never pushes the sent step over the limit: the last check
@@ -124,8 +129,10 @@ class ServiceCore:
         self._frame = rsi.correction_frame
         m = camera.mount
         self._t_tcp_cam = m.matrix()
-        self._lever_tcp = self._t_tcp_cam[:3, 3].copy()  # camera origin in the TCP frame, m
-        self._max_step_m = ctl.v_max * ctl.cycle_s
+        # The mount as floats for the per-cycle arithmetic (rot3): R_tcp_cam, and the camera
+        # origin in the TCP frame, m.
+        self._r_tcp_cam, self._lever_tcp = rot3.of_rows(self._t_tcp_cam.tolist())
+        self._max_step_mm = ctl.v_max * ctl.cycle_s * 1e3
         self._max_step_deg = ctl.w_max * ctl.cycle_s
         lim = rsi.poscorr
         self._lower_m = lim.lower_m
@@ -145,9 +152,14 @@ class ServiceCore:
         self.session = RsiSession()
         self.counters = CoreCounters()
         # The correction summed since the session started, as the robot's POSCORR sums it: only
-        # what the robot applied (see _discount_late_answer).
-        self._acc_t = np.eye(4)
-        self._acc_before: np.ndarray | None = None  # _acc_t before the last non-zero answer
+        # what the robot applied (see _discount_late_answer). Rotation and translation (m), floats.
+        self._acc: _Pose = _REST
+        self._acc_before: _Pose | None = None  # _acc before the last non-zero answer
+        # This cycle's F and ℓ (correction.correction_frame), and the last conversion _fit made
+        # (the step's floats and its RKorr), which _to_wire reuses when the smoother passes the
+        # fitted step through unchanged.
+        self._korr_frame: tuple[Rot, Vec3] = (rot3.IDENTITY, self._lever_tcp)
+        self._fitted: tuple[np.ndarray, np.ndarray, tuple[float, ...]] | None = None
         self._wire_rest = [0.0] * 6  # what the wire's grid left out of the last RKorr, mm/deg
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
@@ -232,7 +244,7 @@ class ServiceCore:
         if d_before is None or d_now is None or self._acc_before is None:
             return
         if d_now > gap and d_now - d_before > gap:
-            self._acc_t = self._acc_before
+            self._acc = self._acc_before
             self.counters.discounted += 1
         self._acc_before = None
 
@@ -292,7 +304,7 @@ class ServiceCore:
         decision = self.supervisor.decide(dp, drot, doubt)
         korr = self._smooth_to_wire(decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp)
         if korr is not _ZERO_KORR:
-            acc_t = self._applied(self._acc_t, korr)
+            acc_t = self._applied(self._acc, korr)
             if not self._inside_envelope(self._braked_to_rest(acc_t, korr)):
                 # Brake now: the braking distance from this step no longer fits; the one from
                 # the last step was reserved a cycle ago.
@@ -305,9 +317,9 @@ class ServiceCore:
                 korr = self._smooth_to_wire(
                     decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp
                 )
-                acc_t = self._applied(self._acc_t, korr)
+                acc_t = self._applied(self._acc, korr)
             if self._inside_envelope(acc_t):
-                self._acc_before, self._acc_t = self._acc_t, acc_t
+                self._acc_before, self._acc = self._acc, acc_t
             else:  # the reserve did not hold (the step turned): refuse the step outright
                 korr = self._hard_fault("POSCORR envelope exceeded while braking")
                 decision = self.supervisor.decide(None, None, None)
@@ -377,10 +389,14 @@ class ServiceCore:
             self.smoother.robot_stood_still()
             self._wire_rest = [0.0] * 6
             return _ZERO_KORR
-        fitted = self._fit(dp_m, drot_rad, t_base_tcp)
+        r_base_tcp = rot3.of_rows(t_base_tcp.tolist())[0]
+        self._korr_frame = correction_frame(
+            r_base_tcp, self._r_tcp_cam, self._lever_tcp, self._frame
+        )
+        fitted = self._fit(dp_m, drot_rad)
         if fitted is None:
             return self._hard_fault("the step could not be fitted into the limits")
-        korr = self._to_wire(*self.smoother.step(*fitted), t_base_tcp)
+        korr = self._to_wire(*self.smoother.step(*fitted))
         if korr is None:
             return self._hard_fault("the last check refused the step")
         return korr
@@ -391,35 +407,47 @@ class ServiceCore:
         self.request_stop(f"internal fault: {why}", hard=True)
         return _ZERO_KORR
 
-    def _fit(
-        self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray] | None:
+    def _rkorr(self, dp: list[float], drot: list[float], scale: float) -> tuple[float, ...]:
+        """The camera step (floats) times ``scale`` as RKorr X Y Z mm, A B C deg, unrounded."""
+        to_frame, lever = self._korr_frame
+        dxyz, dabc = step_to_rkorr(
+            (dp[0] * scale, dp[1] * scale, dp[2] * scale),
+            (drot[0] * scale, drot[1] * scale, drot[2] * scale),
+            to_frame,
+            lever,
+        )
+        return (*dxyz, *dabc)
+
+    def _fit(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The step scaled (direction kept) until camera and TCP fit within _FIT of v_max·τ
         and w_max·τ, unrounded; None if it cannot be (non-finite)."""
-        if not (dp_m.any() or drot_rad.any()):
+        self._fitted = None
+        dp, drot = dp_m.tolist(), drot_rad.tolist()
+        if not (any(dp) or any(drot)):
             return _ZERO3, _ZERO3
         scale = 1.0
         for _ in range(4):
-            dxyz_mm, dabc_deg = camera_step_to_rkorr(
-                dp_m * scale, drot_rad * scale, t_base_tcp, self._t_tcp_cam, self._frame
-            )
-            worst = self._worst(CartesianPose(*dxyz_mm, *dabc_deg), t_base_tcp)[0]
+            values = self._rkorr(dp, drot, scale)
+            worst = self._worst(values)[0]
             if worst <= _FIT:
-                return dp_m * scale, drot_rad * scale
+                if scale != 1.0:
+                    dp_m, drot_rad = dp_m * scale, drot_rad * scale
+                self._fitted = (dp_m, drot_rad, values)
+                return dp_m, drot_rad
             if not math.isfinite(worst):
                 return None
             scale *= _FIT * 0.999 / worst
         return None
 
-    def _worst(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> tuple[float, float, float]:
-        """The largest of camera, TCP and rotation motion of ``korr`` over its limit; and the
-        larger translation (mm) and the rotation (deg) themselves."""
-        camera_mm, step_deg = self._camera_motion(korr, t_base_tcp)
-        moved_mm = max(camera_mm, math.hypot(korr.x_mm, korr.y_mm, korr.z_mm))
-        worst = max(moved_mm / (self._max_step_m * 1e3), step_deg / self._max_step_deg)
+    def _worst(self, korr: tuple[float, ...]) -> tuple[float, float, float]:
+        """The largest of camera, TCP and rotation motion of ``korr`` (X Y Z mm, A B C deg) over
+        its limit; and the larger translation (mm) and the rotation (deg) themselves."""
+        camera_mm, step_deg = self._camera_motion(korr)
+        moved_mm = max(camera_mm, math.hypot(korr[0], korr[1], korr[2]))
+        worst = max(moved_mm / self._max_step_mm, step_deg / self._max_step_deg)
         return worst, moved_mm, step_deg
 
-    def _braked_to_rest(self, acc_t: np.ndarray, korr: CartesianPose) -> np.ndarray:
+    def _braked_to_rest(self, acc_t: _Pose, korr: CartesianPose) -> _Pose:
         """Where the accumulated correction ends if the ramps brake from this step on: the
         step shrinks by decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel
         about (n + 1)/2 steps more (small rotations add up linearly)."""
@@ -427,9 +455,7 @@ class ServiceCore:
         more = CartesianPose(*(v * k for v in korr.as_tuple()))
         return self._applied(acc_t, more)
 
-    def _to_wire(
-        self, dp_m: np.ndarray, drot_rad: np.ndarray, t_base_tcp: np.ndarray
-    ) -> CartesianPose | None:
+    def _to_wire(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> CartesianPose | None:
         """The supervised camera step as the RKorr that is sent, or zero if it fails the check.
 
         Both the camera (the frame the servo and its limiter work in) and the TCP that RIst
@@ -438,30 +464,34 @@ class ServiceCore:
         further than the other; then the whole step is scaled down (direction kept) until both
         fit, as sent on the wire. None when it cannot be (non-finite): a hard fault.
         """
-        if not (dp_m.any() or drot_rad.any()):
+        fitted, self._fitted = self._fitted, None
+        dp, drot = dp_m.tolist(), drot_rad.tolist()
+        if not (any(dp) or any(drot)):
             self._wire_rest = [0.0] * 6  # holding still: nothing left over is owed
             return _ZERO_KORR
         scale = 1.0
         for _ in range(3):
-            dxyz_mm, dabc_deg = camera_step_to_rkorr(
-                dp_m * scale, drot_rad * scale, t_base_tcp, self._t_tcp_cam, self._frame
-            )
-            wanted = [v + r for v, r in zip((*dxyz_mm, *dabc_deg), self._wire_rest, strict=True)]
-            korr = CartesianPose(*(round(v, _WIRE_DECIMALS) for v in wanted))
-            worst, moved_mm, step_deg = self._worst(korr, t_base_tcp)
+            if scale == 1.0 and fitted is not None and fitted[0] is dp_m and fitted[1] is drot_rad:
+                values = fitted[2]  # the smoother let the fitted step through: same conversion
+            else:
+                values = self._rkorr(dp, drot, scale)
+            wanted = [v + r for v, r in zip(values, self._wire_rest, strict=True)]
+            rounded = tuple(round(v, _WIRE_DECIMALS) for v in wanted)
+            worst, moved_mm, step_deg = self._worst(rounded)
             if worst <= 1.0:
                 c = self.counters
                 c.max_step_mm = max(c.max_step_mm, moved_mm)
                 c.max_step_deg = max(c.max_step_deg, step_deg)
-                self._wire_rest = [w - k for w, k in zip(wanted, korr.as_tuple(), strict=True)]
-                return korr
+                self._wire_rest = [w - k for w, k in zip(wanted, rounded, strict=True)]
+                return CartesianPose(*rounded)
             if not math.isfinite(worst):
                 break
             scale *= 0.999 / worst  # 0.1 % under the limit leaves room for the wire's rounding
         return None
 
-    def _camera_motion(self, korr: CartesianPose, t_base_tcp: np.ndarray) -> tuple[float, float]:
-        """How far (mm) and how much (deg) the camera moves if the robot applies ``korr``.
+    def _camera_motion(self, korr: tuple[float, ...]) -> tuple[float, float]:
+        """How far (mm) and how much (deg) the camera moves if the robot applies ``korr``
+        (X Y Z mm, A B C deg).
 
         Straight from the robot's correction semantics (rkorr.py), not from the conversion that
         produced ``korr``: the camera sits at lever ℓ from the TCP (ℓ = R_tcp·t_M in BASE, t_M in
@@ -469,27 +499,38 @@ class ServiceCore:
         so the camera moves by Δp + (R_Δ − I)·ℓ and turns by the angle of R_Δ (a rotation's
         angle is the same seen from any frame).
         """
-        values = (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg)
-        if not all(math.isfinite(v) for v in values):
+        x_mm, y_mm, z_mm, a_deg, b_deg, c_deg = korr
+        if not math.isfinite(x_mm + y_mm + z_mm + a_deg + b_deg + c_deg) and not all(
+            math.isfinite(v) for v in korr
+        ):
             return math.inf, math.inf
-        r_delta = abc_to_matrix(korr.a_deg, korr.b_deg, korr.c_deg)
-        lever = t_base_tcp[:3, :3] @ self._lever_tcp if self._frame == "base" else self._lever_tcp
-        moved = np.array((korr.x_mm, korr.y_mm, korr.z_mm)) * 1e-3 + r_delta @ lever - lever
-        return math.sqrt(float(moved @ moved)) * 1e3, rotation_angle_deg(r_delta)
+        r_delta = rot3.from_abc_deg(a_deg, b_deg, c_deg)
+        lever = self._korr_frame[1]
+        sx, sy, sz = rot3.rotate(r_delta, lever)
+        lx, ly, lz = lever
+        moved = (x_mm * 1e-3 + sx - lx, y_mm * 1e-3 + sy - ly, z_mm * 1e-3 + sz - lz)
+        return math.hypot(*moved) * 1e3, rot3.angle_deg(r_delta)
 
-    def _applied(self, t: np.ndarray, korr: CartesianPose) -> np.ndarray:
-        return apply_relative_correction(
-            t,
+    def _applied(self, acc: _Pose, korr: CartesianPose) -> _Pose:
+        return apply_correction(
+            acc[0],
+            acc[1],
             (korr.x_mm * 1e-3, korr.y_mm * 1e-3, korr.z_mm * 1e-3),
             (korr.a_deg, korr.b_deg, korr.c_deg),
             self._frame,
         )
 
-    def _inside_envelope(self, acc: np.ndarray) -> bool:
+    def _inside_envelope(self, acc: _Pose) -> bool:
+        p = acc[1]
         for i in range(3):
-            if not self._lower_m[i] <= acc[i, 3] <= self._upper_m[i]:
+            if not self._lower_m[i] <= p[i] <= self._upper_m[i]:
                 return False
-        return rotation_angle_deg(acc[:3, :3]) <= self._max_rot_deg
+        return rot3.angle_deg(acc[0]) <= self._max_rot_deg
+
+    @property
+    def _acc_t(self) -> np.ndarray:
+        """The accumulated correction as a 4x4 (metres), for inspection."""
+        return np.array(rot3.transform_rows(*self._acc))
 
     def _zero_reply(self, ipoc: str, started: bool, missed: bool) -> Reply:
         self.counters.zero_answers += 1
@@ -509,7 +550,7 @@ class ServiceCore:
         self.counters.sessions += 1
         self.supervisor.reset()
         self.servo.reset()
-        self._acc_t = np.eye(4)
+        self._acc = _REST
         self._acc_before = None
         self._wire_rest = [0.0] * 6
         self.session.new_sequence()
