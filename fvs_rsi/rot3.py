@@ -19,6 +19,11 @@ import math
 Vec3 = tuple[float, float, float]
 Rot = tuple[float, float, float, float, float, float, float, float, float]
 
+# math.radians and math.degrees multiply by exactly these (CPython's mathmodule.c): the same
+# floats without two calls per angle.
+_RAD_PER_DEG = math.pi / 180.0
+_DEG_PER_RAD = 180.0 / math.pi
+
 IDENTITY: Rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 # Below this |cos B| the Z-Y-X decomposition is at gimbal lock (B = ±90°): A and C are no longer
@@ -31,9 +36,10 @@ _GIMBAL_EPS = 1e-15
 
 def from_abc_deg(a_deg: float, b_deg: float, c_deg: float) -> Rot:
     """R = Rz(A)·Ry(B)·Rx(C), written out."""
-    ca, sa = math.cos(math.radians(a_deg)), math.sin(math.radians(a_deg))
-    cb, sb = math.cos(math.radians(b_deg)), math.sin(math.radians(b_deg))
-    cc, sc = math.cos(math.radians(c_deg)), math.sin(math.radians(c_deg))
+    a, b, c = a_deg * _RAD_PER_DEG, b_deg * _RAD_PER_DEG, c_deg * _RAD_PER_DEG
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    cc, sc = math.cos(c), math.sin(c)
     return (
         ca * cb,
         ca * sb * sc - sa * cc,
@@ -62,7 +68,7 @@ def to_abc_deg(r: Rot) -> Vec3:
     # C off r21, r22 = cos B·(sin C, cos C) instead loses all digits there: 1e-8 errors at 90°.)
     sa, ca = math.sin(a), math.cos(a)
     c = math.atan2(sa * r02 - ca * r12, ca * r11 - sa * r01)
-    return math.degrees(a), math.degrees(b), math.degrees(c)
+    return a * _DEG_PER_RAD, b * _DEG_PER_RAD, c * _DEG_PER_RAD
 
 
 def from_rotvec(wx: float, wy: float, wz: float) -> Rot:
@@ -99,7 +105,7 @@ def angle_deg(r: Rot) -> float:
     cos_theta = 0.5 * (r00 + r11 + r22 - 1.0)
     if not math.isfinite(sin_theta + cos_theta):
         return math.nan
-    return math.degrees(math.atan2(sin_theta, cos_theta))
+    return math.atan2(sin_theta, cos_theta) * _DEG_PER_RAD
 
 
 def mul(a: Rot, b: Rot) -> Rot:
@@ -139,7 +145,7 @@ def rotate(r: Rot, v: Vec3) -> Vec3:
     )
 
 
-def of_rows(rows: list[list[float]]) -> tuple[Rot, Vec3]:
+def of_rows(rows: list[list[float]]) -> Pose:
     """The rotation and translation of a rigid transform given as rows (``T.tolist()`` of a
     4x4 or 3x4); the rotation alone of a 3x3 (translation zero then)."""
     r0, r1, r2 = rows[0], rows[1], rows[2]
@@ -157,3 +163,22 @@ def transform_rows(rot: Rot, p: Vec3) -> list[list[float]]:
         [rot[6], rot[7], rot[8], p[2]],
         [0.0, 0.0, 0.0, 1.0],
     ]
+
+
+Pose = tuple[Rot, Vec3]  # a rigid transform [rot, p] as floats
+
+
+def compose(a: Pose, b: Pose) -> Pose:
+    """a·b of two rigid transforms."""
+    ra, pa = a
+    rb, pb = b
+    qx, qy, qz = rotate(ra, pb)
+    return mul(ra, rb), (qx + pa[0], qy + pa[1], qz + pa[2])
+
+
+def relative(a: Pose, b: Pose) -> Pose:
+    """a⁻¹·b of two rigid transforms (transpose, no general inverse)."""
+    ra, pa = a
+    rb, pb = b
+    ra_t = transpose(ra)
+    return mul(ra_t, rb), rotate(ra_t, (pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]))

@@ -30,7 +30,8 @@ from typing import Literal
 
 import numpy as np
 
-from fvs_rsi.pose import interpolate, invert, rotation_angle_deg
+from fvs_rsi import rot3
+from fvs_rsi.pose import interpolate
 
 FusionMode = Literal["base", "camera"]
 
@@ -91,6 +92,7 @@ class Fusion:
     ) -> None:
         self.mode = mode
         self._t_tcp_cam = t_tcp_cam
+        self._mount = rot3.of_rows(np.asarray(t_tcp_cam, dtype=float).tolist())
         self._max_age_s = max_age_s
         self._min_quality = min_quality
         self._max_jump_m = max_jump_m
@@ -100,6 +102,7 @@ class Fusion:
         self.history = PoseHistory()
         # The accepted estimate: T_base_hole ("base") or T_cam_hole ("camera").
         self._estimate: np.ndarray | None = None
+        self._estimate_f: rot3.Pose | None = None  # the same as floats (rot3), for every cycle
         self._estimate_time_s: float | None = None
         self._pending: list[np.ndarray] = []
         self._last_rejection: str | None = None
@@ -114,6 +117,7 @@ class Fusion:
     def reset(self) -> None:
         self.history.clear()
         self._estimate = None
+        self._estimate_f = None
         self._estimate_time_s = None
         self._pending = []
         self._last_rejection = None
@@ -142,6 +146,7 @@ class Fusion:
                 return self._reject("outlier")
         self._pending = []
         self._estimate = candidate
+        self._estimate_f = rot3.of_rows(candidate.tolist())
         self._estimate_time_s = capture_time_s
         self._last_rejection = None
         self.counts["accepted"] += 1
@@ -149,13 +154,15 @@ class Fusion:
 
     def current(self, now_s: float, t_base_tcp_now: np.ndarray | None) -> FusedPose:
         """T_cam_hole for the cycle being answered, and whether to trust it."""
-        if self._estimate is None or self._estimate_time_s is None:
+        if self._estimate is None or self._estimate_f is None or self._estimate_time_s is None:
             return FusedPose(None, "no hole pose yet", None)
         age_s = now_s - self._estimate_time_s
         if self.mode == "base":
             if t_base_tcp_now is None:
                 return FusedPose(None, "no TCP pose in this packet", age_s)
-            t_cam_hole = invert(t_base_tcp_now @ self._t_tcp_cam) @ self._estimate
+            # (T·M)⁻¹·T_base_hole on floats: this runs every 4 ms.
+            t_base_cam = rot3.compose(rot3.of_rows(t_base_tcp_now.tolist()), self._mount)
+            t_cam_hole = np.array(rot3.transform_rows(*rot3.relative(t_base_cam, self._estimate_f)))
         else:
             t_cam_hole = self._estimate
         doubt = None
@@ -171,7 +178,7 @@ class Fusion:
         return kind
 
     def _jumps(self, a: np.ndarray, b: np.ndarray) -> bool:
-        d_m = math.dist(a[:3, 3], b[:3, 3])
-        if d_m > self._max_jump_m:
+        (ra, pa), (rb, pb) = rot3.of_rows(a.tolist()), rot3.of_rows(b.tolist())
+        if math.dist(pa, pb) > self._max_jump_m:
             return True
-        return rotation_angle_deg(a[:3, :3].T @ b[:3, :3]) > self._max_jump_deg
+        return rot3.relative_angle_deg(ra, rb) > self._max_jump_deg

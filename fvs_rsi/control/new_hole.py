@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from fvs_rsi.pose import rotation_angle_deg
+from fvs_rsi import rot3
 
 
 class NewHoleGate:
@@ -28,7 +26,7 @@ class NewHoleGate:
         self._jump_m = max_jump_m
         self._jump_deg = max_jump_deg
         self._settle = settle_cycles
-        self._reference: np.ndarray | None = None  # the hole being approached, T_base_hole
+        self._reference: rot3.Pose | None = None  # the hole being approached, T_base_hole
         self._settled: int | None = None  # cycles at rest since the jump (None: no jump)
         self.new_holes = 0
 
@@ -36,15 +34,19 @@ class NewHoleGate:
         self._reference = None
         self._settled = None
 
-    def check(self, t_base_hole: np.ndarray, at_rest: bool) -> str | None:
-        """Once per cycle with the hole the servo is about to drive on, and whether the last
-        sent step was zero. None: drive on it; otherwise why not yet."""
+    def check(self, t_base_hole: rot3.Pose, at_rest: bool) -> str | None:
+        """Once per cycle with the hole the servo is about to drive on (floats, metres), and
+        whether the last sent step was zero. None: drive on it; otherwise why not yet."""
         ref = self._reference
-        if ref is None or not np.all(np.isfinite(t_base_hole)):
+        rot, p = t_base_hole
+        values = (*rot, *p)
+        # One sum is finite iff every term is, unless finite terms overflow it: then ask each.
+        finite = math.isfinite(sum(values)) or all(map(math.isfinite, values))
+        if ref is None or not finite:
             self._reference = t_base_hole
             return None
-        moved_m = math.dist(ref[:3, 3], t_base_hole[:3, 3])
-        turned_deg = rotation_angle_deg(ref[:3, :3].T @ t_base_hole[:3, :3])
+        moved_m = math.dist(ref[1], p)
+        turned_deg = rot3.relative_angle_deg(ref[0], rot)
         if moved_m > self._jump_m or turned_deg > self._jump_deg:
             self.new_holes += 1
             self._settled = 0

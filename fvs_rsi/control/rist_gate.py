@@ -22,9 +22,12 @@ import math
 
 import numpy as np
 
-from fvs_rsi.pose import rotation_angle_deg
+from fvs_rsi import rot3
+from fvs_rsi.rot3 import Rot, Vec3
 
 _TOO_FAR = "RIst moved farther than the robot can"
+
+_Pose = tuple[Rot, Vec3]  # a TCP pose as floats (rot3), metres
 
 
 class RistGate:
@@ -33,6 +36,7 @@ class RistGate:
         "_candidate_s",
         "_confirm",
         "_cycle_s",
+        "_last",
         "_max_deg_s",
         "_max_m_s",
         "_reach_m",
@@ -57,16 +61,18 @@ class RistGate:
         self._cycle_s = cycle_s
         self._confirm = confirm_cycles
         self.last_t: np.ndarray | None = None  # the last plausible T_base_tcp, metres
+        self._last: _Pose | None = None  # the same as floats
         self.last_s: float | None = None
         self.refused = 0
         self.reanchored = 0  # jumps taken as real after confirm_cycles consistent packets
-        self._candidate: np.ndarray | None = None
+        self._candidate: _Pose | None = None
         self._candidate_s = 0.0
         self._run = 0
 
     def reset(self) -> None:
         """A new session: the robot may be anywhere within reach."""
         self.last_t = None
+        self._last = None
         self.last_s = None
         self._candidate = None
         self._run = 0
@@ -75,38 +81,41 @@ class RistGate:
         """None if usable (it becomes the last plausible pose), else why not (counted). A
         re-anchoring returns None and counts in ``reanchored``: the caller's pose history is
         from before the jump then."""
-        why = self._why(now_s, t_base_tcp)
+        pose = rot3.of_rows(t_base_tcp.tolist())
+        why = self._why(now_s, pose)
         if why is not None:
-            if why != _TOO_FAR or not self._confirms(now_s, t_base_tcp):
+            if why != _TOO_FAR or not self._confirms(now_s, pose):
                 self.refused += 1
                 return why
             self.reanchored += 1
-        self.last_t, self.last_s = t_base_tcp, now_s
+        self.last_t, self._last, self.last_s = t_base_tcp, pose, now_s
         self._candidate, self._run = None, 0
         return None
 
-    def _why(self, now_s: float, t: np.ndarray) -> str | None:
-        if not np.all(np.isfinite(t)):
+    def _why(self, now_s: float, pose: _Pose) -> str | None:
+        rot, (x, y, z) = pose
+        # One sum is finite iff every term is, unless finite terms overflow it: then ask each.
+        if not math.isfinite(sum(rot) + x + y + z) and not all(map(math.isfinite, (*rot, x, y, z))):
             return "RIst not finite"
-        if math.hypot(*t[:3, 3]) > self._reach_m:
+        if math.hypot(x, y, z) > self._reach_m:
             return "RIst out of reach"
-        if self.last_t is None or self.last_s is None:
+        if self._last is None or self.last_s is None:
             return None
-        if self._moved_too_far(self.last_t, self.last_s, t, now_s):
+        if self._moved_too_far(self._last, self.last_s, pose, now_s):
             return _TOO_FAR
         return None
 
-    def _moved_too_far(self, t0: np.ndarray, s0: float, t1: np.ndarray, s1: float) -> bool:
+    def _moved_too_far(self, pose0: _Pose, s0: float, pose1: _Pose, s1: float) -> bool:
         dt_s = max(0.0, s1 - s0) + self._cycle_s
-        d_m = math.dist(t0[:3, 3], t1[:3, 3])
-        d_deg = rotation_angle_deg(t0[:3, :3].T @ t1[:3, :3])
+        d_m = math.dist(pose0[1], pose1[1])
+        d_deg = rot3.relative_angle_deg(pose0[0], pose1[0])
         return d_m > self._max_m_s * dt_s or d_deg > self._max_deg_s * dt_s
 
-    def _confirms(self, now_s: float, t: np.ndarray) -> bool:
+    def _confirms(self, now_s: float, pose: _Pose) -> bool:
         c = self._candidate
-        if c is not None and not self._moved_too_far(c, self._candidate_s, t, now_s):
+        if c is not None and not self._moved_too_far(c, self._candidate_s, pose, now_s):
             self._run += 1
         else:
             self._run = 1
-        self._candidate, self._candidate_s = t, now_s
+        self._candidate, self._candidate_s = pose, now_s
         return self._run >= self._confirm

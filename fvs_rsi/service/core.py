@@ -131,7 +131,8 @@ class ServiceCore:
         self._t_tcp_cam = m.matrix()
         # The mount as floats for the per-cycle arithmetic (rot3): R_tcp_cam, and the camera
         # origin in the TCP frame, m.
-        self._r_tcp_cam, self._lever_tcp = rot3.of_rows(self._t_tcp_cam.tolist())
+        self._mount = rot3.of_rows(self._t_tcp_cam.tolist())
+        self._r_tcp_cam, self._lever_tcp = self._mount
         self._max_step_mm = ctl.v_max * ctl.cycle_s * 1e3
         self._max_step_deg = ctl.w_max * ctl.cycle_s
         lim = rsi.poscorr
@@ -291,9 +292,9 @@ class ServiceCore:
         doubt = rist_doubt or fused.doubt
         if fused.t_cam_hole is not None:
             seen = self.new_hole.new_holes
-            hole_doubt = self.new_hole.check(
-                t_base_tcp @ self._t_tcp_cam @ fused.t_cam_hole, self.smoother.at_rest
-            )
+            t_base_cam = rot3.compose(rot3.of_rows(t_base_tcp.tolist()), self._mount)
+            t_base_hole = rot3.compose(t_base_cam, rot3.of_rows(fused.t_cam_hole.tolist()))
+            hole_doubt = self.new_hole.check(t_base_hole, self.smoother.at_rest)
             self.counters.new_holes += self.new_hole.new_holes - seen
             step = self.servo.step(fused.t_cam_hole)
             error = step.error

@@ -1,11 +1,20 @@
-"""The camera step -> RKorr conversion inverts apply_relative_correction exactly."""
+"""The camera step -> RKorr conversion inverts apply_relative_correction exactly; the float
+correction is the numpy reference."""
 
 import numpy as np
 import pytest
 
+from fvs_rsi import rot3
 from fvs_rsi.control.correction import camera_step_to_rkorr
-from fvs_rsi.control.rkorr import apply_relative_correction
-from fvs_rsi.pose import make_transform, pose_to_matrix, rotvec_to_matrix
+from fvs_rsi.control.rkorr import apply_correction, apply_relative_correction
+from fvs_rsi.pose import (
+    make_transform,
+    pose_to_matrix,
+    rot_x_deg,
+    rot_y_deg,
+    rot_z_deg,
+    rotvec_to_matrix,
+)
 
 
 def random_pose(rng: np.random.Generator, b_deg: float) -> np.ndarray:
@@ -59,3 +68,23 @@ def test_a_turn_of_the_camera_swings_the_tcp_on_the_lever_arm() -> None:
 def test_unknown_frame_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown correction frame"):
         camera_step_to_rkorr(np.zeros(3), np.zeros(3), np.eye(4), np.eye(4), "world")  # type: ignore[arg-type]
+
+
+def _reference_applied(t: np.ndarray, dp_m: np.ndarray, dabc_deg, frame: str) -> np.ndarray:
+    """KUKA #RELATIVE in numpy, from the elementary rotations (the float code's reference)."""
+    d_rot = rot_z_deg(dabc_deg[0]) @ rot_y_deg(dabc_deg[1]) @ rot_x_deg(dabc_deg[2])
+    if frame == "base":
+        return make_transform(d_rot @ t[:3, :3], t[:3, 3] + dp_m)
+    return t @ make_transform(d_rot, dp_m)
+
+
+@pytest.mark.parametrize("frame", ["base", "tool"])
+def test_the_float_correction_is_the_numpy_reference(frame: str) -> None:
+    rng = np.random.default_rng(3 + (frame == "tool"))
+    for _ in range(300):
+        t = random_pose(rng, rng.uniform(-90, 90))
+        dp = rng.normal(size=3) * 1e-3
+        dabc = rng.uniform(-5.0, 5.0, 3)
+        rot, p = apply_correction(*rot3.of_rows(t.tolist()), tuple(dp), tuple(dabc), frame)
+        got = np.array(rot3.transform_rows(rot, p))
+        assert np.abs(got - _reference_applied(t, dp, dabc, frame)).max() < 1e-12
