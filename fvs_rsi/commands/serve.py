@@ -34,6 +34,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-vision", action="store_true", help="run without a camera (answers zero corrections)"
     )
+    parser.add_argument(
+        "--timing-dump",
+        type=Path,
+        help="on exit write FILE.csv: each packet's receive/poll/core/send/done times and, for "
+        "one taken late, what held it (gc, summary, flush, loop)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,8 +51,15 @@ def run(args: argparse.Namespace) -> int:
         check_serve_start(settings, with_vision=not args.no_vision)
     except UnsafeStart as exc:
         raise CommandError(str(exc)) from None
+    if args.timing_dump is not None and not args.timing_dump.parent.is_dir():
+        raise CommandError(f"--timing-dump {args.timing_dump}: no such directory")
     service = make_service(
-        settings, args.record, not args.no_vision, args.log_format, status_path=args.status_file
+        settings,
+        args.record,
+        not args.no_vision,
+        args.log_format,
+        status_path=args.status_file,
+        timing_dump=args.timing_dump,
     )
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:

@@ -51,6 +51,7 @@ def make_vision(
         source_factory=factory,
         log_format=log_format,
         image_rate_hz=image_rate_hz,
+        service_cpus=settings.rsi.cpu_affinity,
     )
 
 
@@ -74,6 +75,7 @@ def make_service(
     log_format: LogFormat = "json",
     records: RecordSink | None = None,
     status_path: Path | None = None,
+    timing_dump: Path | None = None,
 ) -> Service:
     """The Service with its camera worker (``with_vision``) and telemetry: ``record`` *.csv
     (per-cycle rows) or *.mcap (the Foxglove channels, publisher.py), and the live view if
@@ -100,6 +102,7 @@ def make_service(
             records=records,
             status=status,
             publisher=publisher,
+            timing_dump=timing_dump,
         )
     except (OSError, ValueError) as exc:
         if publisher is not None:

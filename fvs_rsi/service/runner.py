@@ -32,12 +32,18 @@ from fvs_rsi.control.supervisor import State
 from fvs_rsi.logs import get_logger
 from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
+from fvs_rsi.service.cycle_timing import CycleTiming
 from fvs_rsi.service.events import RecordSink
 from fvs_rsi.service.publisher import TelemetryPublisher
 from fvs_rsi.service.safety_checks import simulated_with_real_robot
 from fvs_rsi.service.status_file import StatusFile
 from fvs_rsi.service.telemetry import TelemetryWriter
-from fvs_rsi.service.udp import ReplyListener, RsiDatagramProtocol
+from fvs_rsi.service.udp import (
+    RSI_RCVBUF_BYTES,
+    ReplyListener,
+    RsiDatagramProtocol,
+    enlarge_receive_buffer,
+)
 from fvs_rsi.stats import summary_us
 
 log = get_logger("fvs_rsi.service")
@@ -57,14 +63,18 @@ class GcWatch:
 
     collections: int = 0
     max_pause_us: float = 0.0
-    _t0: float = 0.0
+    _t0_ns: int = 0
+    timing: CycleTiming | None = None  # also noted there as spans (serve --timing-dump)
 
     def __call__(self, phase: str, info: dict[str, Any]) -> None:
         if phase == "start":
-            self._t0 = time.perf_counter()
+            self._t0_ns = time.perf_counter_ns()
         else:
+            end_ns = time.perf_counter_ns()
             self.collections += 1
-            self.max_pause_us = max(self.max_pause_us, (time.perf_counter() - self._t0) * 1e6)
+            self.max_pause_us = max(self.max_pause_us, (end_ns - self._t0_ns) / 1e3)
+            if self.timing is not None:
+                self.timing.span("gc", self._t0_ns, end_ns)
 
 
 class Service:
@@ -74,6 +84,8 @@ class Service:
     sink instead (e.g. a bounded deque, for a program judging the run); ``publisher``: the
     MCAP recording and live view (publisher.py; it passes the records on to ``records``).
     ``subscribe`` adds a callback ``(now_s, reply)`` run after each answer is sent.
+    ``timing_dump``: keep each packet's timestamps and what else ran (cycle_timing.py), written
+    there as CSV when the service ends.
     """
 
     def __init__(
@@ -84,8 +96,11 @@ class Service:
         records: RecordSink | None = None,
         status: StatusFile | None = None,
         publisher: TelemetryPublisher | None = None,
+        timing_dump: Path | None = None,
     ) -> None:
         self.settings = settings
+        self.timing_dump = timing_dump
+        self.timing = CycleTiming(cycle_s=settings.control.cycle_s) if timing_dump else None
         self.telemetry = TelemetryWriter(record_path) if record_path is not None else None
         if self.telemetry is not None:
             records = self.telemetry.buffer
@@ -103,7 +118,7 @@ class Service:
             self.listeners.append(publisher.on_reply)
         self.ready = asyncio.Event()
         self._stop = asyncio.Event()
-        self.gc_watch = GcWatch()
+        self.gc_watch = GcWatch(timing=self.timing)
         self.answer_times_ns: deque[int] = deque(maxlen=1_000_000)
         self.worker_restarts = 0
         # Said in every summary line: a simulated camera may be steering a real robot.
@@ -132,9 +147,11 @@ class Service:
                 self.vision,
                 [robot for robot in rsi.allowed_robots if robot != ANY_ROBOT],
                 self.listeners,
+                self.timing,
             ),
             local_addr=(rsi.host, rsi.port),
         )
+        rcvbuf = enlarge_receive_buffer(transport, RSI_RCVBUF_BYTES)
         self.protocol = protocol
         self.local_addr = transport.get_extra_info("sockname")[:2]
         pump = None
@@ -166,6 +183,7 @@ class Service:
                 if rsi.realtime_priority and not fifo_problem
                 else 0,
                 realtime_problems=[p for p in (affinity_problem, fifo_problem) if p] or None,
+                rcvbuf_bytes=rcvbuf,
             )
             return await self._serve(loop, transport, pump)
 
@@ -198,7 +216,21 @@ class Service:
             if self.telemetry is not None:
                 self.telemetry.close()
         log.info("stopped", **self.totals())
+        self._dump_timing()
         return 0
+
+    def _timed(self, kind: str) -> contextlib.AbstractContextManager[None]:
+        return self.timing.timed(kind) if self.timing is not None else contextlib.nullcontext()
+
+    def _dump_timing(self) -> None:
+        if self.timing is None or self.timing_dump is None:
+            return
+        try:
+            late = self.timing.dump(self.timing_dump)
+        except OSError as exc:
+            log.error("timing dump not written", file=str(self.timing_dump), error=str(exc))
+            return
+        log.info("timing dump", file=str(self.timing_dump), packets=self.timing.packets, late=late)
 
     async def _supervise_until_stopped(self) -> None:
         last_restart_s = -WORKER_RESTART_BACKOFF_S
@@ -217,9 +249,11 @@ class Service:
                 self.vision.restart()
                 self.worker_restarts += 1
                 last_restart_s = now_s
-            if self.telemetry is not None:
-                self.telemetry.flush()
-            self._log_summary()
+            with self._timed("flush"):
+                if self.telemetry is not None:
+                    self.telemetry.flush()
+            with self._timed("summary"):
+                self._log_summary()
 
     async def _stop_robot(self) -> None:
         """Answer Stop = 1 for the configured cycles, if a robot is talking at all."""

@@ -10,6 +10,8 @@ session's robot (service.binding) are dropped before any of that.
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import socket
 import time
 from collections.abc import Callable, Iterable, Sequence
 from typing import Protocol
@@ -20,6 +22,7 @@ from fvs_rsi.logs import get_logger
 from fvs_rsi.robot_address import format_robot
 from fvs_rsi.service.binding import RobotBinding
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
+from fvs_rsi.service.cycle_timing import CycleTiming
 from fvs_rsi.service.events import Reply
 from fvs_rsi.vision.observation import HoleObservation
 
@@ -27,6 +30,22 @@ log = get_logger("fvs_rsi.service")
 
 # Told of every answer sent: (receive time, s; the reply with its CycleEvent).
 ReplyListener = Callable[[float, Reply], None]
+
+# Asked for the RSI socket's receive buffer: a stalled loop (a long GC, a swapped-in page)
+# finds every packet of the stall still queued, not dropped, and answers the newest. The
+# kernel caps it at net.core.rmem_max (and doubles what it grants, for its bookkeeping).
+RSI_RCVBUF_BYTES = 1 << 20
+
+
+def enlarge_receive_buffer(transport: asyncio.BaseTransport, size: int) -> int | None:
+    """Ask for SO_RCVBUF ``size`` on the transport's socket; the size the kernel granted
+    (None: no socket to ask, e.g. a test transport)."""
+    sock = transport.get_extra_info("socket")
+    if sock is None:
+        return None
+    with contextlib.suppress(OSError):
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, size)
+    return int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
 
 
 class ObservationSource(Protocol):
@@ -44,8 +63,10 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         vision: ObservationSource | None,
         allowed_robots: Iterable[str],
         listeners: Sequence[ReplyListener] = (),
+        timing: CycleTiming | None = None,
     ) -> None:
         self.core = core
+        self._timing = timing
         self._listeners = listeners  # the Service's list: subscribed later still count
         self.vision = vision
         self.binding = RobotBinding(allowed_robots, SESSION_GAP_S)
@@ -84,6 +105,7 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
                 )
             return
         vision = self.vision
+        timing = self._timing
         if vision is not None:
             obs = vision.poll()
             if obs is not None:
@@ -91,12 +113,14 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
                 self.core.on_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)
         core = self.core
         hard_stops = core.counters.hard_stops
+        t_polled_ns = time.perf_counter_ns() if timing is not None else 0
         try:
             reply = core.on_datagram(data, now_s)
         except Exception as exc:  # an internal error: the one stop that does not ramp
             core.request_stop(f"internal error: {type(exc).__name__}", hard=True)
             reply = None
             log.error("internal error: hard stop", error=repr(exc)[:200])
+        t_computed_ns = time.perf_counter_ns() if timing is not None else 0
         if core.last_packet_s == now_s:  # well-formed: this source is the session's robot
             binding.claim(addr[:2], now_s)
         if core.counters.hard_stops != hard_stops:
@@ -105,13 +129,16 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
             return
         assert self.transport is not None
         self.transport.sendto(reply.payload, addr)
-        self.answer_times_ns.append(time.perf_counter_ns() - t0_ns)
+        t_sent_ns = time.perf_counter_ns()
+        self.answer_times_ns.append(t_sent_ns - t0_ns)
         self.robot_addr = addr
         self.last_packet_s = now_s
         if vision is not None and reply.t_base_tcp is not None:
             vision.publish_tcp_pose(now_s, reply.t_base_tcp)
         for listener in self._listeners:
             listener(now_s, reply)
+        if timing is not None:
+            timing.note(t0_ns, t_polled_ns, t_computed_ns, t_sent_ns, time.perf_counter_ns())
 
     def error_received(self, exc: Exception) -> None:
         # uvloop >= 0.21 reports a failed send here instead of closing the transport.

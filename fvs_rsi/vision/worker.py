@@ -29,7 +29,9 @@ rendering for no one or holds the camera a restarted service needs.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
+import os
 import time
 import traceback
 from collections.abc import Callable
@@ -40,6 +42,7 @@ import numpy as np
 from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.logs import LogFormat, configure_logging, get_logger
 from fvs_rsi.pose import interpolate
+from fvs_rsi.realtime import background_cpus, background_priority
 from fvs_rsi.vision.depth_tap import DepthTap
 from fvs_rsi.vision.detector import BAD_FRAME, DetectorParams, detect_hole
 from fvs_rsi.vision.frames import CameraPose, FrameSource
@@ -92,12 +95,17 @@ class VisionWorker:
         log_format: LogFormat = "json",
         log_level: str = "info",
         image_rate_hz: float | None = None,
+        service_cpus: list[int] | None = None,
+        background: str = "idle",
     ) -> None:
         """``source_factory`` builds the frame source inside the worker (it must pickle). For
         "realsense" and "playback" it defaults to the camera or the file of ``vision``; the
         synthetic camera lives in ``sim`` and is passed in by the composition root:
         ``sim.synthetic_camera.SyntheticSourceFactory(vision)``. ``image_rate_hz``: also hand
-        a subsampled copy of the depth frames out at this rate (``depth_tap``; telemetry)."""
+        a subsampled copy of the depth frames out at this rate (``depth_tap``; telemetry).
+        The worker runs below the service (``background``: realtime.background_priority) and,
+        where there are 2 or more cores, off the service's ``service_cpus`` ([rsi]
+        cpu_affinity)."""
         if source_factory is None:
             if vision.source == "realsense":
                 source_factory = RealSenseFactory(vision)
@@ -112,6 +120,7 @@ class VisionWorker:
         self.t_tcp_cam = mount.matrix()
         self._factory = source_factory
         self._log = (log_format, log_level)
+        self._placement = (background_cpus(service_cpus or []), background)
         self._ctx = mp.get_context("spawn")
         self._handoff = Handoff(self._ctx.RawArray("B", Handoff.size()))
         self._stop_event = self._ctx.Event()
@@ -136,6 +145,7 @@ class VisionWorker:
                 detector_params(self.vision),
                 self._log,
                 self.depth_tap,
+                self._placement,
             ),
             name="fvs-vision",
             daemon=True,
@@ -227,9 +237,11 @@ def _worker_main(
     params: DetectorParams,
     log: tuple[LogFormat, str],
     tap: DepthTap | None = None,
+    placement: tuple[list[int], str] = ([], "idle"),
 ) -> None:
     configure_logging(*log)
     logger = get_logger("fvs_rsi.vision.worker")
+    _step_aside(*placement, logger)
     try:
         _run(handoff, stop_event, factory, t_tcp_cam, min_quality, params, logger, tap)
     except Exception as exc:  # whatever it was: report it, then die
@@ -237,6 +249,24 @@ def _worker_main(
         handoff.beat(time.monotonic(), text)
         logger.error("vision worker failed", error=text, traceback=traceback.format_exc())
         raise SystemExit(1) from None
+
+
+def _step_aside(cpus: list[int], policy: str, logger: Any) -> None:
+    """Below the service, on other cores: a packet that arrives while a frame is detected is
+    answered at once (the service preempts the worker, or runs on a core it does not use). Where
+    that is not permitted (a container's seccomp profile) the worker runs on as it was, said in
+    one line."""
+    problems = [background_priority(policy)]
+    if cpus:
+        with contextlib.suppress(OSError, ValueError):
+            os.sched_setaffinity(0, cpus)
+        if sorted(os.sched_getaffinity(0)) != sorted(cpus):
+            problems.append(f"CPU affinity {cpus} not set")
+    said = "; ".join(p for p in problems if p)
+    if said:
+        logger.warning("vision worker not moved out of the service's way", problems=said)
+    else:
+        logger.info("vision worker below the service", policy=policy, cpus=cpus or None)
 
 
 def _run(

@@ -17,11 +17,15 @@ ROB = (
 )
 
 
-def start_serve(tmp_path: Path, extra: str = "") -> tuple[subprocess.Popen, tuple[str, int]]:
+def start_serve(
+    tmp_path: Path, extra: str = "", args: tuple[str, ...] = ()
+) -> tuple[subprocess.Popen, tuple[str, int]]:
+    """``serve --no-vision`` on a loopback port (``extra``: more config, ``args``: more flags),
+    once it says it serves; returns the process and its address."""
     cfg = tmp_path / "cell.toml"
     cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = 0\n{extra}\n[safety]\nstop_cycles = 5\n')
     proc = subprocess.Popen(
-        [sys.executable, "-m", "fvs_rsi", "serve", "--no-vision", "--config", str(cfg)],
+        [sys.executable, "-m", "fvs_rsi", "serve", "--no-vision", "--config", str(cfg), *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )

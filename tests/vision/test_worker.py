@@ -133,3 +133,29 @@ def test_pose_at_interpolates_and_refuses_stale_poses():
     assert pose_at(samples, 1.15) is p1  # just after the newest: the newest
     assert pose_at(samples, 1.5) is None  # too far from any sample
     assert pose_at([], 1.0) is None
+
+
+@pytest.mark.parametrize(("policy", "wanted"), [("idle", os.SCHED_IDLE), ("batch", os.SCHED_BATCH)])
+def test_the_worker_runs_below_the_service_on_the_other_cores(policy: str, wanted: int) -> None:
+    vision = VisionConfig(source="synthetic", fps=30)
+    service_cpus = sorted(os.sched_getaffinity(0))[:1]
+    worker = VisionWorker(
+        vision,
+        MOUNT,
+        source_factory=SyntheticSourceFactory(vision),
+        service_cpus=service_cpus,
+        background=policy,
+    )
+    worker.start()
+    try:
+        pid = worker.pid
+        assert pid is not None
+        # Set at the top of the worker's main, before the camera starts: a frame comes after.
+        assert wait_for(lambda: os.sched_getscheduler(pid) == wanted)
+        assert os.getpriority(os.PRIO_PROCESS, pid) == 19
+        others = sorted(set(os.sched_getaffinity(0)) - set(service_cpus))
+        if others:  # 2 or more cores: none of the service's
+            assert sorted(os.sched_getaffinity(pid)) == others
+        assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the service itself is untouched
+    finally:
+        worker.stop()
