@@ -1,31 +1,49 @@
-"""Closed-loop timing of the service, against the floor of a bare uvloop UDP echo.
+"""Closed-loop timing of the service as the robot sees it, next to a bare echo and RSIPI.
 
-Per run (default 3 runs, medians printed at the end):
-- floor: the bundled emulator (its own process) drives a bare uvloop DatagramProtocol in another
-  process that answers each <Rob> with a fixed zero <Sen> carrying the IPOC (a regex, no XML
-  parser): what loopback UDP, uvloop and the scheduler cost on this machine;
-- the service at 30 fps and at 90 fps: `fvs-rsi demo`'s closed loop (emulator process, the
-  service in this process on uvloop, the synthetic D435 in its worker process) on the paper's
-  move.
-Answer time as the emulator sees it (its send -> the matching answer), p50/p99/p99.9/max, and
-late cycles. By default all of it runs at SCHED_FIFO where permitted (echo and service 10, the
-emulator 20), as a cell would run it; --realtime-priority 0 measures the default scheduler.
-Targets: 0 late cycles in 15,000; service p99 <= 3x the echo's p99; max < 2 ms.
+Servers, one after the other in every run (the same machine state for all of them):
+- echo: a bare uvloop DatagramProtocol in its own process answering each <Rob> with a fixed
+  zero <Sen> carrying the IPOC (a regex, no XML parser): what loopback UDP, uvloop and the
+  scheduler cost here, the floor;
+- rsipi: RSIPI's ``RSIClient`` (PyPI ``rsipi``; its sensor side answering from its own network
+  process with zero corrections, no control), installed into a scratch folder by this
+  benchmark, not a dependency of the project; skipped with one line where it cannot be
+  installed; at the default scheduler (it asks for no realtime priority itself);
+- service: fvs-rsi's Service in this process on uvloop: without vision, and with the synthetic
+  D435 (its worker process) at 30 and at 90 fps on the paper's move.
+
+Clients, each against every server:
+- emulator: the bundled KR 120 emulator (sim, its own process);
+- independent: benchmarks/independent_robot.py, a minimal robot that shares no code with the
+  project (so a bug in the shared protocol or timing code cannot hide in both).
+
+Per server and client: late answers (not there by the robot's next send), the longest run of
+consecutive late ones, the answer round trip p50/p99/p99.9/max, and the ratios to the echo's
+p99 and the difference to its p50 measured by the same client in the same run. By default the
+servers run at SCHED_FIFO 10 and the clients at 20 where permitted (root), as a cell would run
+it; --realtime-priority 0 measures the default scheduler.
 
     python benchmarks/bench_service.py [--seconds 60] [--runs 3] [--realtime-priority 10]
+        [--servers echo,rsipi,none,30,90] [--clients emulator,independent]
+
+The full default is 3 × 10 one-minute loops (about 35 min); ``--seconds 5 --runs 1`` takes
+about 2 minutes.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import multiprocessing as mp
+import os
 import re
+import signal
 import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from multiprocessing.connection import Connection
 from pathlib import Path
 
@@ -33,13 +51,52 @@ import uvloop
 
 from fvs_rsi.logs import configure_logging
 from fvs_rsi.realtime import realtime_priority
-from fvs_rsi.service.bundled import demo_settings, emulator_command, run_demo
+from fvs_rsi.service.app import make_service, serve_in_background
+from fvs_rsi.service.bundled import demo_settings, emulator_command
+from sim import paper_scenario
 
+_HERE = Path(__file__).resolve().parent
 _IPOC = re.compile(rb"<IPOC>(\d+)</IPOC>")
 _ANSWER = (
     b'<Sen Type="ImFree"><RKorr X="0.0000" Y="0.0000" Z="0.0000" A="0.0000" B="0.0000" '
     b'C="0.0000"/><IPOC>%s</IPOC></Sen>'
 )
+SERVERS = ("echo", "rsipi", "none", "30", "90")  # none/30/90: the service, vision off / fps
+CLIENTS = ("emulator", "independent")
+_CYCLE_S = 0.004
+
+# RSIPI's RSIClient bound to 127.0.0.1:PORT (its RSI_EthernetConfig.xml), answering until
+# SECONDS are over. At the scheduler it runs itself with (it asks for no realtime priority; run
+# at SCHED_FIFO here, its processes took the machine: the benchmark itself stopped running).
+_RSIPI_MAIN = """
+import logging, sys, time
+sys.path.insert(0, sys.argv[1])
+logging.disable(logging.CRITICAL)
+from RSIPI.rsi_client import RSIClient
+client = RSIClient(sys.argv[2])
+client.start()
+time.sleep(float(sys.argv[3]))
+client.stop()
+"""
+_RSIPI_CONFIG = """<ROOT>
+  <CONFIG><IP_NUMBER>127.0.0.1</IP_NUMBER><PORT>{port}</PORT><SENTYPE>ImFree</SENTYPE>
+  <ONLYSEND>FALSE</ONLYSEND></CONFIG>
+  <SEND><ELEMENTS>
+    <ELEMENT TAG="DEF_RIst" TYPE="DOUBLE" INDX="INTERNAL" />
+    <ELEMENT TAG="DEF_RSol" TYPE="DOUBLE" INDX="INTERNAL" />
+    <ELEMENT TAG="DEF_Delay" TYPE="LONG" INDX="INTERNAL" />
+  </ELEMENTS></SEND>
+  <RECEIVE><ELEMENTS>
+    <ELEMENT TAG="DEF_EStr" TYPE="STRING" INDX="INTERNAL" />
+    <ELEMENT TAG="RKorr.X" TYPE="DOUBLE" INDX="1" HOLDON="0" />
+    <ELEMENT TAG="RKorr.Y" TYPE="DOUBLE" INDX="2" HOLDON="0" />
+    <ELEMENT TAG="RKorr.Z" TYPE="DOUBLE" INDX="3" HOLDON="0" />
+    <ELEMENT TAG="RKorr.A" TYPE="DOUBLE" INDX="4" HOLDON="0" />
+    <ELEMENT TAG="RKorr.B" TYPE="DOUBLE" INDX="5" HOLDON="0" />
+    <ELEMENT TAG="RKorr.C" TYPE="DOUBLE" INDX="6" HOLDON="0" />
+  </ELEMENTS></RECEIVE>
+</ROOT>
+"""
 
 
 class _Echo(asyncio.DatagramProtocol):
@@ -63,79 +120,227 @@ def _echo_server(conn: Connection, priority: int) -> None:
         uvloop.run(serve())
 
 
-def floor_run(seconds: float, out: Path, priority: int) -> dict:
-    """The emulator against the bare echo, both at the priorities the service run gets."""
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def install_rsipi(scratch: Path) -> str | None:
+    """``pip install --target scratch rsipi``; None when it worked, else why not (one line)."""
+    if (scratch / "RSIPI" / "rsi_client.py").is_file():
+        return None
+    cmd = [sys.executable, "-m", "pip", "install", "--quiet", "--target", str(scratch), "rsipi"]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"pip install rsipi failed: {exc}"
+    if done.returncode != 0 or not (scratch / "RSIPI" / "rsi_client.py").is_file():
+        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        return f"pip install rsipi failed: {last[:160]}"
+    return None
+
+
+def client_command(client: str, port: int, seconds: float, out: Path, start: str, prio: int):
+    """The robot side: the bundled emulator or the independent client, its summary in out/."""
+    extra = ("--realtime-priority", str(prio)) if prio > 0 else ()
+    if client == "emulator":
+        start_mm_deg = [float(v) for v in start.split(",")]
+        return emulator_command(port, seconds, out, _CYCLE_S, "base", start_mm_deg, extra)
+    return [
+        sys.executable,
+        str(_HERE / "independent_robot.py"),
+        "--port",
+        str(port),
+        "--seconds",
+        f"{seconds:g}",
+        f"--start={start}",
+        "--out",
+        str(out / "emulator_summary.json"),
+        *extra,
+    ]
+
+
+def _read_summary(out: Path) -> dict:
+    path = out / "emulator_summary.json"
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def run_client_blocking(cmd: list[str], out: Path) -> dict:
+    with (out / "client.log").open("wb") as log:
+        subprocess.run(cmd, check=False, stdout=log, stderr=log)
+    return _read_summary(out)
+
+
+def echo_run(client: str, seconds: float, out: Path, priority: int) -> dict:
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
     proc = ctx.Process(target=_echo_server, args=(child, priority), daemon=True)
     proc.start()
     try:
         port = parent.recv()
-        extra = ("--realtime-priority", str(priority + 10)) if priority > 0 else ()
-        cmd = emulator_command(port, seconds, out, 0.004, "base", extra_args=extra)
-        subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
+        cmd = client_command(client, port, seconds, out, start, priority + 10 if priority else 0)
+        return run_client_blocking(cmd, out)
     finally:
         proc.terminate()
         proc.join()
-    return json.loads((out / "emulator_summary.json").read_text())
 
 
-def service_run(seconds: float, fps: int, out: Path, priority: int) -> dict:
-    settings = demo_settings(fps=fps, realtime_priority=priority)
-    demo = uvloop.run(run_demo(settings, seconds, out))
-    emu = dict(demo.emulator_summary)
-    emu["service_answer_us"] = demo.service.totals()["answer_us"]
-    return emu
+def rsipi_run(client: str, seconds: float, out: Path, priority: int, scratch: Path) -> dict:
+    port = _free_udp_port()
+    cfg = out / "RSI_EthernetConfig.xml"
+    cfg.write_text(_RSIPI_CONFIG.format(port=port))
+    log = (out / "rsipi.log").open("wb")
+    server = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            _RSIPI_MAIN,
+            str(scratch),
+            str(cfg),
+            f"{seconds + 5:g}",
+        ],
+        stdout=log,
+        stderr=log,
+        start_new_session=True,  # its network process too is ended with the group below
+    )
+    try:
+        # It binds in its network process after the start signal, and says nothing on stdout
+        # when it has (a line printed after start() never came through a pipe here).
+        time.sleep(3.0)
+        start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
+        cmd = client_command(client, port, seconds, out, start, priority + 10 if priority else 0)
+        return run_client_blocking(cmd, out)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(server.pid, signal.SIGTERM)
+        try:
+            server.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(server.pid, signal.SIGKILL)
+            server.wait()
+        log.close()
 
 
-def _row(name: str, emu: dict) -> str:
-    r = emu["rtt_us"]
-    return (
-        f"{name:<12} cycles {emu['cycles']:>6}  late {emu['late']:>4}  rtt_us p50 {r['p50']:>7.1f}"
-        f"  p99 {r['p99']:>7.1f}  p99.9 {r['p999']:>7.1f}  max {r['max']:>8.1f}"
+async def _service_session(client: str, fps: int | None, seconds: float, out: Path, prio: int):
+    settings = demo_settings(fps=fps, realtime_priority=prio)
+    service = make_service(settings, None, with_vision=fps is not None)
+    task = await serve_in_background(service)
+    try:
+        assert service.local_addr is not None
+        true_mount = (settings.vision.synthetic.mount or settings.camera.mount).matrix()
+        start = ",".join(f"{v:g}" for v in paper_scenario.flange_start_mm_deg(true_mount))
+        cmd = client_command(
+            client, service.local_addr[1], seconds, out, start, prio + 10 if prio else 0
+        )
+        with (out / "client.log").open("wb") as log:
+            proc = await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
+            await proc.wait()
+    finally:
+        service.stop()
+        await task
+    summary = _read_summary(out)
+    summary["service_answer_us"] = service.totals()["answer_us"]
+    return summary
+
+
+def service_run(client: str, server: str, seconds: float, out: Path, priority: int) -> dict:
+    fps = None if server == "none" else int(server)
+    return uvloop.run(_service_session(client, fps, seconds, out, priority))
+
+
+def _label(server: str) -> str:
+    return {"none": "serve no vision", "30": "serve 30 fps", "90": "serve 90 fps"}.get(
+        server, server
     )
 
 
-def main() -> None:
+def _row(name: str, emu: dict, echo: dict | None) -> str:
+    r = emu.get("rtt_us") or {}
+    if not r or r.get("p99") is None:
+        return f"{name:<16} no answers (see client.log)"
+    text = (
+        f"{name:<16} cycles {emu['cycles']:>6}  late {emu['late']:>5}"
+        f"  run {emu.get('max_consecutive_late', '-'):>3}  p50 {r['p50']:>7.1f}"
+        f"  p99 {r['p99']:>7.1f}  p99.9 {r['p999']:>7.1f}  max {r['max']:>8.1f} us"
+    )
+    if echo and name != "echo" and (echo.get("rtt_us") or {}).get("p99"):
+        e = echo["rtt_us"]
+        text += f"  p99/echo {r['p99'] / e['p99']:.2f}  p50-echo {r['p50'] - e['p50']:+.0f} us"
+    return text
+
+
+def _median(runs: list[dict]) -> dict:
+    ok = [r for r in runs if (r.get("rtt_us") or {}).get("p99") is not None]
+    if not ok:
+        return {}
+    return {
+        "cycles": int(statistics.median(r["cycles"] for r in ok)),
+        "late": statistics.median(r["late"] for r in ok),
+        "max_consecutive_late": max(r.get("max_consecutive_late", 0) for r in ok),
+        "rtt_us": {
+            k: statistics.median(r["rtt_us"][k] for r in ok) for k in ("p50", "p99", "p999", "max")
+        },
+    }
+
+
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--seconds", type=float, default=60.0, help="one closed loop, s")
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument(
         "--realtime-priority",
         type=int,
         default=10,
-        help="SCHED_FIFO for echo/service (emulator +10) where permitted; 0 = off",
+        help="SCHED_FIFO for the servers (the clients +10) where permitted; 0 = off",
     )
+    parser.add_argument("--servers", default=",".join(SERVERS), help=f"of {','.join(SERVERS)}")
+    parser.add_argument("--clients", default=",".join(CLIENTS), help=f"of {','.join(CLIENTS)}")
+    parser.add_argument("--scratch", type=Path, help="where rsipi is installed (default: a temp)")
     args = parser.parse_args()
+    servers = [s for s in args.servers.split(",") if s]
+    clients = [c for c in args.clients.split(",") if c]
+    bad = [s for s in servers if s not in SERVERS] + [c for c in clients if c not in CLIENTS]
+    if bad or args.seconds <= 0 or args.runs < 1:
+        parser.error(f"unknown server/client {bad}" if bad else "--seconds > 0, --runs >= 1")
     configure_logging("json", "warning")
-    results: dict[str, list[dict]] = {"echo": [], "service 30fps": [], "service 90fps": []}
     with tempfile.TemporaryDirectory() as tmp:
+        scratch = args.scratch or Path(tmp) / "rsipi"
+        if "rsipi" in servers:
+            why = install_rsipi(scratch)
+            if why is not None:
+                print(f"rsipi column skipped: {why}", flush=True)
+                servers.remove("rsipi")
+        results: dict[tuple[str, str], list[dict]] = {}
         for run in range(args.runs):
-            for name in results:
-                out = Path(tmp) / f"{run}-{name.replace(' ', '-')}"
-                out.mkdir()
-                if name == "echo":
-                    emu = floor_run(args.seconds, out, args.realtime_priority)
-                else:
-                    fps = int(name.split()[1][:2])
-                    emu = service_run(args.seconds, fps, out, args.realtime_priority)
-                results[name].append(emu)
-                print(f"run {run + 1}: {_row(name, emu)}", flush=True)
-    print("\nmedians of", args.runs, "runs:")
-    for name, runs in results.items():
-        med = {
-            "cycles": int(statistics.median(r["cycles"] for r in runs)),
-            "late": statistics.median(r["late"] for r in runs),
-            "rtt_us": {
-                k: statistics.median(r["rtt_us"][k] for r in runs)
-                for k in ("p50", "p99", "p999", "max")
-            },
-        }
-        print(_row(name, med))
-    echo_p99 = statistics.median(r["rtt_us"]["p99"] for r in results["echo"])
-    for name in ("service 30fps", "service 90fps"):
-        p99 = statistics.median(r["rtt_us"]["p99"] for r in results[name])
-        print(f"{name}: p99 / echo p99 = {p99 / echo_p99:.2f}")
+            for client in clients:
+                echo_now: dict | None = None
+                for server in servers:
+                    out = Path(tmp) / f"{run}-{client}-{server}"
+                    out.mkdir()
+                    if server == "echo":
+                        emu = echo_run(client, args.seconds, out, args.realtime_priority)
+                        echo_now = emu
+                    elif server == "rsipi":
+                        emu = rsipi_run(client, args.seconds, out, args.realtime_priority, scratch)
+                    else:
+                        emu = service_run(client, server, args.seconds, out, args.realtime_priority)
+                    results.setdefault((client, server), []).append(emu)
+                    print(
+                        f"run {run + 1} {client:<11} {_row(_label(server), emu, echo_now)}",
+                        flush=True,
+                    )
+    print(f"\nmedians of {args.runs} run(s), {args.seconds:g} s each (late/run: of the cycles):")
+    for client in clients:
+        print(f"measured by the {client}:")
+        echo_med = _median(results.get((client, "echo"), []))
+        for server in servers:
+            print("  " + _row(_label(server), _median(results[(client, server)]), echo_med))
+    print(f"(load average while measuring: {os.getloadavg()[0]:.2f})")
+    return 0
 
 
 if __name__ == "__main__":
