@@ -128,7 +128,8 @@ class Supervisor:
             self.reason = why
         dp = _shrunk(self._last_dp, self._dv_m)
         drot = _shrunk(self._last_drot, self._dw_rad)
-        moving = bool(dp.any() or drot.any())
+        # _shrunk gives _ZERO3 itself or a step longer than the decrement: identity is enough.
+        moving = dp is not _ZERO3 or drot is not _ZERO3
         if self.state is not State.WAITING:
             self.state = State.RAMPING if moving else State.HOLDING
         return self._send(dp, drot)
@@ -166,6 +167,8 @@ def _ramped_towards(last: np.ndarray, wanted: np.ndarray, max_growth: float) -> 
 
 
 def _shrunk(last: np.ndarray, decrement: float) -> np.ndarray:
+    if last is _ZERO3:  # at rest, as most cycles without a pose are: nothing to compute
+        return last
     n = _norm(last)
     if n <= decrement:
         return _ZERO3
