@@ -97,7 +97,8 @@ class CycleTiming:
 
     def dump(self, path: Path) -> dict[str, int]:
         """Write the packets as CSV (times in µs from the first packet kept; ``cause``: the
-        spans overlapping a late packet's wait, "loop" when none did) and return counts of the
+        spans overlapping a late packet's wait, "loop" when none did), the spans beside it
+        (``spans_path``: kind, start on the same scale, duration), and return counts of the
         late packets by cause."""
         rows = self.rows()
         spans = self.spans()
@@ -139,4 +140,14 @@ class CycleTiming:
                     ]
                 )
                 prev = rec
+        with spans_path(path).open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["kind", "start_us", "duration_us"])
+            for kind, a, b in spans:
+                w.writerow([kind, round((a - t0) / 1e3, 1), round((b - a) / 1e3, 1)])
         return causes
+
+
+def spans_path(path: Path) -> Path:
+    """Where ``dump`` puts the spans: timing.csv -> timing.spans.csv."""
+    return path.with_name(f"{path.stem}.spans{path.suffix or '.csv'}")

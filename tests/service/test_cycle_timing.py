@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from fvs_rsi.service.cycle_timing import CycleTiming
+from fvs_rsi.service.cycle_timing import CycleTiming, spans_path
 
 MS = 1_000_000  # ns
 
@@ -35,6 +35,11 @@ def test_a_late_packet_is_blamed_on_what_overlapped_its_wait(tmp_path: Path) -> 
     assert rows[5]["cause"] == "summary"
     assert [r["cause"] for r in rows if r["cause"]] == ["gc", "summary"]
     assert late == {"gc": 1, "summary": 1}
+    spans = list(csv.DictReader(spans_path(tmp_path / "t.csv").open()))
+    assert [(r["kind"], r["start_us"], r["duration_us"]) for r in spans] == [
+        ("gc", "10000.0", "15000.0"),
+        ("summary", "40000.0", "1000.0"),
+    ]
     assert rows[1]["core_us"] == "50.0" and rows[1]["done_us"] == "90.0"
 
 
