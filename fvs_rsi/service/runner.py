@@ -249,11 +249,28 @@ class Service:
                 self.vision.restart()
                 self.worker_restarts += 1
                 last_restart_s = now_s
+            await self._after_next_answer()
             with self._timed("flush"):
                 if self.telemetry is not None:
                     self.telemetry.flush()
             with self._timed("summary"):
                 self._log_summary()
+
+    async def _after_next_answer(self) -> None:
+        """Wait (two cycles at most) until the next answer has gone out: the summary and the
+        flush (≈ 0.5 ms under load, measured with --timing-dump) then run in the rest of the
+        robot's cycle, not while its next packet waits."""
+        protocol = self.protocol
+        if protocol is None or self._stop.is_set():
+            return
+        waiter = asyncio.get_running_loop().create_future()
+        protocol.answer_waiter = waiter
+        try:
+            await asyncio.wait_for(waiter, 2 * self.settings.control.cycle_s)
+        except TimeoutError:
+            pass  # no robot talking: nothing to hold up
+        finally:
+            protocol.answer_waiter = None
 
     async def _stop_robot(self) -> None:
         """Answer Stop = 1 for the configured cycles, if a robot is talking at all."""

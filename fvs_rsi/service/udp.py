@@ -76,6 +76,9 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         self.vision_frames = 0
         self.answer_times_ns: list[int] = []  # this summary window's answer times
         self.last_packet_s: float | None = None
+        # Resolved once the next answer has gone out (the runner's once-a-second work waits
+        # for it, so it runs in the idle rest of a cycle instead of holding a packet up).
+        self.answer_waiter: asyncio.Future[None] | None = None
 
     @property
     def dropped_not_allowed(self) -> int:
@@ -139,6 +142,9 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
             listener(now_s, reply)
         if timing is not None:
             timing.note(t0_ns, t_polled_ns, t_computed_ns, t_sent_ns, time.perf_counter_ns())
+        waiter = self.answer_waiter
+        if waiter is not None and not waiter.done():
+            waiter.set_result(None)
 
     def error_received(self, exc: Exception) -> None:
         # uvloop >= 0.21 reports a failed send here instead of closing the transport.

@@ -1,11 +1,18 @@
-"""The RSI socket's receive buffer: asked for, and what the kernel granted reported."""
+"""The RSI socket's edge: the receive buffer asked for (what the kernel granted reported), and
+the waiter the runner's once-a-second work waits on."""
 
 import asyncio
 import socket
 
 import uvloop
 
-from fvs_rsi.service.udp import RSI_RCVBUF_BYTES, enlarge_receive_buffer
+from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.udp import RSI_RCVBUF_BYTES, RsiDatagramProtocol, enlarge_receive_buffer
+
+ROB = (
+    b'<Rob Type="KUKA"><RIst X="1400.0" Y="0.0" Z="1200.0" A="0.0" B="0.0" C="0.0"/>'
+    b'<Delay D="0"/><IPOC>104</IPOC></Rob>'
+)
 
 
 def test_the_receive_buffer_grows_to_what_the_kernel_grants() -> None:
@@ -35,3 +42,27 @@ def test_a_transport_without_a_socket_is_left_alone() -> None:
             return default
 
     assert enlarge_receive_buffer(NoSocket(), RSI_RCVBUF_BYTES) is None
+
+
+def test_the_answer_waiter_is_resolved_once_the_answer_is_out() -> None:
+    async def scenario() -> tuple[bool, bytes]:
+        loop = asyncio.get_running_loop()
+        transport, protocol = await loop.create_datagram_endpoint(
+            lambda: RsiDatagramProtocol(ServiceCore(), None, ["127.0.0.1"]),
+            local_addr=("127.0.0.1", 0),
+        )
+        robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        robot.setblocking(False)
+        try:
+            waiter = loop.create_future()
+            protocol.answer_waiter = waiter
+            robot.sendto(ROB, transport.get_extra_info("sockname"))
+            await asyncio.wait_for(waiter, 2.0)
+            answer = robot.recv(4096)  # already there when the waiter is resolved
+            return waiter.done() and not waiter.cancelled(), answer
+        finally:
+            robot.close()
+            transport.close()
+
+    resolved, answer = uvloop.run(scenario())
+    assert resolved and b"<IPOC>104</IPOC>" in answer
