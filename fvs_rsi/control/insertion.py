@@ -65,6 +65,7 @@ class InsertionMachine:
     hard_fault: str | None = None  # why it ended without retracting
     entered_s: dict[Phase, float] = field(default_factory=dict)
     _since_s: float | None = None  # start of the current stretch within the aligned band
+    _retracted: bool = False  # the retract reached the standoff: the tool is out
 
     @property
     def aborted(self) -> bool:
@@ -100,6 +101,24 @@ class InsertionMachine:
             self.hard_fault = why
             self._enter(Phase.DONE, now_s)
 
+    def session_restarted(self, now_s: float) -> bool:
+        """A new RSI session began (the robot program ran RSI again, or came back after an
+        outage past its Timeout). The tool may be in the hole, so nothing starts over from
+        where the tool might be: mid-way in (insert, dwell) the task aborts and retracts;
+        retracting goes on; approaching re-checks the alignment from the start. True: the task
+        ended with the tool back out (done, retracted or never in), so the new session may
+        begin a new task; a task a hard fault ended inside the hole stays done (Stop again)."""
+        p = self.phase
+        if p in (Phase.INSERT, Phase.DWELL):
+            self._abort(now_s, "RSI session restarted mid-insertion")
+        elif p is Phase.ALIGNED:
+            self.phase = Phase.APPROACH
+        self._since_s = None
+        if p is not Phase.DONE:
+            return False
+        stuck = self.hard_fault is not None and self.started and not self._retracted
+        return not stuck
+
     def update(self, now_s: float, m: Measure) -> Phase:
         """One cycle; returns the phase to act in this cycle."""
         if not self.entered_s:
@@ -120,6 +139,7 @@ class InsertionMachine:
             if why is not None and self.reason is None:
                 self.reason = why  # already on the way out: keep going, remember why
             if m.at_goal:
+                self._retracted = True
                 self._enter(Phase.DONE, now_s)
         return self.phase
 

@@ -270,6 +270,8 @@ class ServiceCore:
             return True
         if now_s - last > SESSION_GAP_S:
             self._new_session()
+            if self.insertion is not None:
+                self.insertion = self.insertion.session_restarted(now_s)
             return True
         return False
 

@@ -60,6 +60,7 @@ class InsertionHook:
     ) -> None:
         if not targets_agree(target, cfg.target()):
             raise ValueError("[target] must be the one [insertion] tool and standoff_m imply")
+        self._args = (cfg, control, safety, vision, target, supervisor)
         self.cfg = cfg
         self.machine = InsertionMachine(cfg)
         self.path = AxisPath(cfg.speed_m_s, _PATH_ACCEL_SHARE * safety.decel, control.cycle_s)
@@ -82,6 +83,15 @@ class InsertionHook:
         self.depth_m = -cfg.standoff_m  # believed tip depth past the wall surface
         self.max_depth_m = -math.inf
         self.last_lateral_mm = math.nan
+
+    def session_restarted(self, now_s: float) -> InsertionHook:
+        """The hook for the new RSI session: this one, its task aborting into a retract when
+        the tool was on its way in (control/insertion.py), or a new task's when this one ended
+        with the tool out. A task a hard fault ended inside the hole keeps sending Stop."""
+        if self.machine.session_restarted(now_s):
+            return InsertionHook(*self._args)
+        self._stop_sent = False  # done: the new session is stopped again, with the reason
+        return self
 
     @property
     def phase(self) -> Phase:
@@ -188,8 +198,10 @@ class InsertionHook:
         return self._full_m if phase in (Phase.INSERT, Phase.DWELL) else 0.0
 
     def _done_message(self) -> str:
-        why = self.machine.reason
-        return f"insertion aborted: {why}" if why else "insertion done"
+        m = self.machine
+        if m.hard_fault is not None:
+            return f"insertion ended by a fault, the tool may be in the hole: {m.hard_fault}"
+        return f"insertion aborted: {m.reason}" if m.reason else "insertion done"
 
 
 def _r(value: float | None, nd: int) -> float | None:

@@ -11,8 +11,9 @@ from fvs_rsi.config import PoscorrLimits, Settings
 from fvs_rsi.control.insertion import Phase
 from fvs_rsi.control.insertion_geometry import tip_in_hole
 from fvs_rsi.pose import invert, make_transform
+from fvs_rsi.service.core import ServiceCore
 from tests.helpers import paper_settings
-from tests.service.motion_loop import CYCLE_S, HOLE, MOUNT, Loop
+from tests.service.motion_loop import CYCLE_S, HOLE, MOUNT, Loop, rist_packet
 
 WIDE = PoscorrLimits(lower_m=(-1.2, -1.2, -1.2), upper_m=(1.2, 1.2, 1.2))
 MIN_RANGE_M = 0.3
@@ -121,3 +122,58 @@ def test_a_hole_estimate_that_jumps_while_inserting_aborts_and_retracts_along_th
     assert truth[:, 0][truth[:, 2] > -0.5].max() <= 1.0
     assert truth[-1, 2] < -0.59 and loop.answers[-1].stop
     loop.assert_smooth()
+
+
+def _gap(start_s: float, gap_s: float = 0.6):
+    """The robot's packets stop for ``gap_s`` (longer than SESSION_GAP_S: a new RSI session)."""
+    lost = range(round(start_s / CYCLE_S), round((start_s + gap_s) / CYCLE_S))
+    return lambda k, ipoc, t: [] if k in lost else [rist_packet(ipoc, t)]
+
+
+def test_a_new_rsi_session_mid_insertion_aborts_and_retracts() -> None:
+    loop = Loop(_settings(), visible=_in_range, packets=_gap(16.0))
+    loop.run(round(45.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE
+    assert hook.machine.reason == "RSI session restarted mid-insertion"
+    assert loop.core.counters.sessions == 2
+    truth = _truth(loop)
+    k_gap = round(16.0 / CYCLE_S)
+    assert truth[k_gap, 2] > -0.59  # it was on its way in when the session ended
+    assert truth[-1, 2] < -0.59 and loop.answers[-1].stop  # out again before Stop = 1
+    assert loop.answers[-1].estr == "insertion aborted: RSI session restarted mid-insertion"
+    loop.assert_smooth()
+
+
+def test_a_new_session_after_a_finished_task_begins_a_new_one() -> None:
+    first: list[Phase] = []
+
+    def note(k: int, core: ServiceCore) -> None:
+        if k == round(41.9 / CYCLE_S) and core.insertion is not None:
+            first.append(core.insertion.phase)
+
+    loop = Loop(_settings(), visible=_in_range, packets=_gap(42.0), before=note)
+    loop.run(round(45.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert first == [Phase.DONE]  # the first task was over before the gap
+    assert hook is not None and not hook.machine.aborted
+    assert min(hook.machine.entered_s.values()) >= 42.6  # a new task, from approach
+    assert hook.machine.entered_s[Phase.APPROACH] >= 42.6
+    assert not loop.answers[-1].stop
+    loop.assert_smooth()
+
+
+def test_a_task_a_hard_fault_ended_in_the_hole_stays_stopped_in_the_next_session() -> None:
+    def fault(k: int, core: ServiceCore) -> None:
+        if k == round(16.0 / CYCLE_S):
+            core.request_stop("test fault", hard=True)
+
+    loop = Loop(_settings(), visible=_in_range, packets=_gap(17.0), before=fault)
+    loop.run(round(20.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and hook.machine.started
+    assert loop.core.counters.sessions == 2
+    after = [a for a in loop.answers[round(17.6 / CYCLE_S) :] if a.stop]
+    assert after and after[-1].estr.startswith("insertion ended by a fault")
+    moved = loop.poses[round(17.6 / CYCLE_S)][:3, 3] - loop.poses[-1][:3, 3]
+    assert float(np.linalg.norm(moved)) < 1e-9  # nothing moved in the new session
