@@ -23,11 +23,8 @@ import math
 import numpy as np
 
 from fvs_rsi import rot3
-from fvs_rsi.rot3 import Rot, Vec3
 
 _TOO_FAR = "RIst moved farther than the robot can"
-
-_Pose = tuple[Rot, Vec3]  # a TCP pose as floats (rot3), metres
 
 
 class RistGate:
@@ -61,11 +58,11 @@ class RistGate:
         self._cycle_s = cycle_s
         self._confirm = confirm_cycles
         self.last_t: np.ndarray | None = None  # the last plausible T_base_tcp, metres
-        self._last: _Pose | None = None  # the same as floats
+        self._last: rot3.Pose | None = None  # the same as floats
         self.last_s: float | None = None
         self.refused = 0
         self.reanchored = 0  # jumps taken as real after confirm_cycles consistent packets
-        self._candidate: _Pose | None = None
+        self._candidate: rot3.Pose | None = None
         self._candidate_s = 0.0
         self._run = 0
 
@@ -92,7 +89,7 @@ class RistGate:
         self._candidate, self._run = None, 0
         return None
 
-    def _why(self, now_s: float, pose: _Pose) -> str | None:
+    def _why(self, now_s: float, pose: rot3.Pose) -> str | None:
         rot, (x, y, z) = pose
         # One sum is finite iff every term is, unless finite terms overflow it: then ask each.
         if not math.isfinite(sum(rot) + x + y + z) and not all(map(math.isfinite, (*rot, x, y, z))):
@@ -105,13 +102,13 @@ class RistGate:
             return _TOO_FAR
         return None
 
-    def _moved_too_far(self, pose0: _Pose, s0: float, pose1: _Pose, s1: float) -> bool:
+    def _moved_too_far(self, pose0: rot3.Pose, s0: float, pose1: rot3.Pose, s1: float) -> bool:
         dt_s = max(0.0, s1 - s0) + self._cycle_s
         d_m = math.dist(pose0[1], pose1[1])
         d_deg = rot3.relative_angle_deg(pose0[0], pose1[0])
         return d_m > self._max_m_s * dt_s or d_deg > self._max_deg_s * dt_s
 
-    def _confirms(self, now_s: float, pose: _Pose) -> bool:
+    def _confirms(self, now_s: float, pose: rot3.Pose) -> bool:
         c = self._candidate
         if c is not None and not self._moved_too_far(c, self._candidate_s, pose, now_s):
             self._run += 1

@@ -70,8 +70,7 @@ _WIRE_DECIMALS = 4
 _ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _ZERO3 = np.zeros(3)
 
-_Pose = tuple[Rot, Vec3]  # rotation and translation (m) as floats
-_REST: _Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
+_REST: rot3.Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
 
 # The proposal is fitted this far inside v_max·τ / w_max·τ before smoothing, so the wire's
 # rounding (< 0.1 µm per component) never pushes the sent step over the limit: the last check
@@ -154,8 +153,8 @@ class ServiceCore:
         self.counters = CoreCounters()
         # The correction summed since the session started, as the robot's POSCORR sums it: only
         # what the robot applied (see _discount_late_answer). Rotation and translation (m), floats.
-        self._acc: _Pose = _REST
-        self._acc_before: _Pose | None = None  # _acc before the last non-zero answer
+        self._acc: rot3.Pose = _REST
+        self._acc_before: rot3.Pose | None = None  # _acc before the last non-zero answer
         # This cycle's F and ℓ (correction.correction_frame), and the last conversion _fit made
         # (the step's floats and its RKorr), which _to_wire reuses when the smoother passes the
         # fitted step through unchanged.
@@ -448,7 +447,7 @@ class ServiceCore:
         worst = max(moved_mm / self._max_step_mm, step_deg / self._max_step_deg)
         return worst, moved_mm, step_deg
 
-    def _braked_to_rest(self, acc_t: _Pose, korr: CartesianPose) -> _Pose:
+    def _braked_to_rest(self, acc_t: rot3.Pose, korr: CartesianPose) -> rot3.Pose:
         """Where the accumulated correction ends if the ramps brake from this step on: the
         step shrinks by decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel
         about (n + 1)/2 steps more (small rotations add up linearly)."""
@@ -512,7 +511,7 @@ class ServiceCore:
         moved = (x_mm * 1e-3 + sx - lx, y_mm * 1e-3 + sy - ly, z_mm * 1e-3 + sz - lz)
         return math.hypot(*moved) * 1e3, rot3.angle_deg(r_delta)
 
-    def _applied(self, acc: _Pose, korr: CartesianPose) -> _Pose:
+    def _applied(self, acc: rot3.Pose, korr: CartesianPose) -> rot3.Pose:
         return apply_correction(
             acc[0],
             acc[1],
@@ -521,7 +520,7 @@ class ServiceCore:
             self._frame,
         )
 
-    def _inside_envelope(self, acc: _Pose) -> bool:
+    def _inside_envelope(self, acc: rot3.Pose) -> bool:
         p = acc[1]
         for i in range(3):
             if not self._lower_m[i] <= p[i] <= self._upper_m[i]:
