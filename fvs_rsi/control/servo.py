@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fvs_rsi.config import ControlConfig, TargetConfig
-from fvs_rsi.control.features import Error5, FeaturePoints, desired_transform, error_vector
+from fvs_rsi.control.features import Error5, FeaturePoints, Vec3, desired_transform, error_vector
 from fvs_rsi.control.jacobian import Step5, newton_step
 from fvs_rsi.control.limiter import StepLimiter
 
@@ -32,18 +32,28 @@ _NAN5: Error5 = (math.nan, math.nan, math.nan, math.nan, math.nan)
 
 @dataclass(frozen=True, slots=True)
 class ServoStep:
-    """What one cycle gives. When there is no step (``problem`` says why) dp_m and drot_rad are
+    """What one cycle gives. When there is no step (``problem`` says why) dp and drot are
     None: the caller treats it like a missing pose (the supervisor ramps down)."""
 
     error: Error5  # e = (p1x, p2x, p1y, p2y, p1z), metres; NaN if T_cam_hole was not finite
-    dp_m: np.ndarray | None  # camera translation step, current camera frame, metres
-    drot_rad: np.ndarray | None  # camera rotation step, rotation vector, radians (z = 0)
+    dp: Vec3 | None  # camera translation step, current camera frame, metres
+    drot: Vec3 | None  # camera rotation step, rotation vector, radians (z = 0)
     newton: Step5 | None  # the unlimited Newton step Δx = J⁻¹·e: m, m, m, rad, rad
     problem: str | None = None
 
     @property
     def ok(self) -> bool:
         return self.problem is None
+
+    @property
+    def dp_m(self) -> np.ndarray | None:
+        """``dp`` as a numpy vector."""
+        return None if self.dp is None else np.array(self.dp)
+
+    @property
+    def drot_rad(self) -> np.ndarray | None:
+        """``drot`` as a numpy vector."""
+        return None if self.drot is None else np.array(self.drot)
 
 
 class FeatureServo:
@@ -76,4 +86,4 @@ class FeatureServo:
         newton = newton_step(p1, p2, e)
         x, y, z, b, c = newton
         dt, dr = self._limiter.limit((x, y, z), (c, b, 0.0))
-        return ServoStep(e, np.array(dt), np.array(dr), newton)
+        return ServoStep(e, dt, dr, newton)

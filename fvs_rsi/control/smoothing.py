@@ -17,16 +17,16 @@ are balls, so every point between them does too: the sent step satisfies the spe
 the change bound. After a cycle the robot did not apply (a late or zero answer, HOLDON = 0)
 the previous step is zero: ``robot_stood_still()``.
 
-Pure: no clock, plain numpy vectors in, out.
+Pure: no clock; steps are three floats (Vec3), in and out.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
+from fvs_rsi.control.features import Vec3
 
-_ZERO3 = np.zeros(3)
+_ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 class StepSmoother:
@@ -37,8 +37,8 @@ class StepSmoother:
     def __init__(self, cycle_s: float, decel: float, alpha_decel_deg: float) -> None:
         self._dv_m = decel * cycle_s * cycle_s
         self._dw_rad = math.radians(alpha_decel_deg) * cycle_s * cycle_s
-        self.last_dp_m = _ZERO3
-        self.last_drot_rad = _ZERO3
+        self.last_dp_m: Vec3 = _ZERO3
+        self.last_drot_rad: Vec3 = _ZERO3
 
     @property
     def max_change_m(self) -> float:
@@ -50,7 +50,7 @@ class StepSmoother:
 
     @property
     def at_rest(self) -> bool:
-        return not (self.last_dp_m.any() or self.last_drot_rad.any())
+        return not (any(self.last_dp_m) or any(self.last_drot_rad))
 
     def robot_stood_still(self) -> None:
         self.last_dp_m = _ZERO3
@@ -62,23 +62,25 @@ class StepSmoother:
         n_r = _norm(self.last_drot_rad) / self._dw_rad
         return math.ceil(max(n_t, n_r))
 
-    def step(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The step to send: ``(dp_m, drot_rad)`` moved towards by at most the bound."""
-        d_t = dp_m - self.last_dp_m
-        d_r = drot_rad - self.last_drot_rad
+    def step(self, dp_m: Vec3, drot_rad: Vec3) -> tuple[Vec3, Vec3]:
+        """The step to send: ``(dp_m, drot_rad)`` moved towards by at most the bound (the
+        same objects when the whole change is let through)."""
+        lt, lr = self.last_dp_m, self.last_drot_rad
+        d_t = (dp_m[0] - lt[0], dp_m[1] - lt[1], dp_m[2] - lt[2])
+        d_r = (drot_rad[0] - lr[0], drot_rad[1] - lr[1], drot_rad[2] - lr[2])
         s = min(1.0, _room(_norm(d_t), self._dv_m), _room(_norm(d_r), self._dw_rad))
         if s >= 1.0:
             out_t, out_r = dp_m, drot_rad
         else:
-            out_t = self.last_dp_m + s * d_t
-            out_r = self.last_drot_rad + s * d_r
+            out_t = (lt[0] + s * d_t[0], lt[1] + s * d_t[1], lt[2] + s * d_t[2])
+            out_r = (lr[0] + s * d_r[0], lr[1] + s * d_r[1], lr[2] + s * d_r[2])
         self.last_dp_m = out_t
         self.last_drot_rad = out_r
         return out_t, out_r
 
 
-def _norm(v: np.ndarray) -> float:
-    return math.sqrt(float(v @ v))
+def _norm(v: Vec3) -> float:
+    return math.hypot(v[0], v[1], v[2])
 
 
 def _room(change: float, bound: float) -> float:

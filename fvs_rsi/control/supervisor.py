@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fvs_rsi.control.features import Vec3
+
 
 class State(enum.Enum):
     WAITING = "waiting"  # no hole pose seen yet
@@ -46,13 +48,21 @@ class State(enum.Enum):
 
 @dataclass(frozen=True, slots=True)
 class Decision:
-    dp_m: np.ndarray  # camera-frame translation step, metres
-    drot_rad: np.ndarray  # camera-frame rotation step (rotation vector), radians
+    dp: Vec3  # camera-frame translation step, metres
+    drot: Vec3  # camera-frame rotation step (rotation vector), radians
     stop: bool
     message: str | None
 
+    @property
+    def dp_m(self) -> np.ndarray:
+        return np.array(self.dp)
 
-_ZERO3 = np.zeros(3)
+    @property
+    def drot_rad(self) -> np.ndarray:
+        return np.array(self.drot)
+
+
+_ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 class Supervisor:
@@ -89,17 +99,17 @@ class Supervisor:
             self._stop_message = message
             self.reason = message
 
-    def sent(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> None:
+    def sent(self, dp_m: Vec3 | np.ndarray, drot_rad: Vec3 | np.ndarray) -> None:
         """The step that actually went out this cycle (what the next ramp continues from)."""
-        self._last_dp = dp_m
-        self._last_drot = drot_rad
+        self._last_dp = _vec3(dp_m)
+        self._last_drot = _vec3(drot_rad)
 
     @property
     def sending_stop(self) -> bool:
         """Whether answers now carry Stop = 1 (a stop that has finished braking)."""
         if self.state is State.STOPPED:
             return True
-        braking = bool(self._last_dp.any() or self._last_drot.any())
+        braking = any(self._last_dp) or any(self._last_drot)
         return self.state is State.STOPPING and not braking
 
     def robot_stood_still(self) -> None:
@@ -109,7 +119,10 @@ class Supervisor:
         self._last_drot = _ZERO3
 
     def decide(
-        self, dp_m: np.ndarray | None, drot_rad: np.ndarray | None, doubt: str | None
+        self,
+        dp_m: Vec3 | np.ndarray | None,
+        drot_rad: Vec3 | np.ndarray | None,
+        doubt: str | None,
     ) -> Decision:
         """One cycle. ``dp_m``/``drot_rad``: the servo's step (None when there is no pose at
         all); ``doubt``: why the pose is not trusted this cycle (None = trusted)."""
@@ -119,8 +132,8 @@ class Supervisor:
             return self._ramp_down(doubt or "no hole pose")
         self.state = State.TRACKING
         self.reason = None
-        dp = _ramped_towards(self._last_dp, dp_m, self._dv_m)
-        drot = _ramped_towards(self._last_drot, drot_rad, self._dw_rad)
+        dp = _ramped_towards(self._last_dp, _vec3(dp_m), self._dv_m)
+        drot = _ramped_towards(self._last_drot, _vec3(drot_rad), self._dw_rad)
         return self._send(dp, drot)
 
     def _ramp_down(self, why: str) -> Decision:
@@ -135,7 +148,7 @@ class Supervisor:
         return self._send(dp, drot)
 
     def _stopping(self) -> Decision:
-        if self._last_dp.any() or self._last_drot.any():  # still moving: brake first
+        if any(self._last_dp) or any(self._last_drot):  # still moving: brake first
             dp = _shrunk(self._last_dp, self._dv_m)
             drot = _shrunk(self._last_drot, self._dw_rad)
             self._last_dp, self._last_drot = dp, drot
@@ -146,30 +159,42 @@ class Supervisor:
                 self.state = State.STOPPED
         return Decision(_ZERO3, _ZERO3, True, self._stop_message)
 
-    def _send(self, dp: np.ndarray, drot: np.ndarray) -> Decision:
+    def _send(self, dp: Vec3, drot: Vec3) -> Decision:
         self._last_dp = dp
         self._last_drot = drot
         return Decision(dp, drot, False, None)
 
 
-def _norm(v: np.ndarray) -> float:
-    return math.sqrt(float(v @ v))
+def _vec3(v: Vec3 | np.ndarray) -> Vec3:
+    """A step as three floats (the core passes them so; a numpy 3-vector is converted)."""
+    if isinstance(v, tuple):
+        return v
+    x, y, z = v.tolist()
+    return (x, y, z)
 
 
-def _ramped_towards(last: np.ndarray, wanted: np.ndarray, max_growth: float) -> np.ndarray:
+def _norm(v: Vec3) -> float:
+    return math.hypot(v[0], v[1], v[2])
+
+
+def _scaled(v: Vec3, k: float) -> Vec3:
+    return (v[0] * k, v[1] * k, v[2] * k)
+
+
+def _ramped_towards(last: Vec3, wanted: Vec3, max_growth: float) -> Vec3:
     """``wanted``, its magnitude capped at |last| + max_growth (it may shrink freely: the servo
     itself only shrinks smoothly, on the exponential tail)."""
     wanted_norm = _norm(wanted)
     cap = _norm(last) + max_growth
     if wanted_norm <= cap:
         return wanted
-    return wanted * (cap / wanted_norm)
+    return _scaled(wanted, cap / wanted_norm)
 
 
-def _shrunk(last: np.ndarray, decrement: float) -> np.ndarray:
+def _shrunk(last: Vec3, decrement: float) -> Vec3:
     if last is _ZERO3:  # at rest, as most cycles without a pose are: nothing to compute
         return last
     n = _norm(last)
     if n <= decrement:
         return _ZERO3
-    return last * ((n - decrement) / n)
+    return _scaled(last, (n - decrement) / n)

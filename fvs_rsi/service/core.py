@@ -68,7 +68,7 @@ SESSION_GAP_S = 0.5
 _WIRE_DECIMALS = 4
 
 _ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-_ZERO3 = np.zeros(3)
+_ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 _REST: rot3.Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
 
@@ -159,7 +159,7 @@ class ServiceCore:
         # (the step's floats and its RKorr), which _to_wire reuses when the smoother passes the
         # fitted step through unchanged.
         self._korr_frame: tuple[Rot, Vec3] = (rot3.IDENTITY, self._lever_tcp)
-        self._fitted: tuple[np.ndarray, np.ndarray, tuple[float, ...]] | None = None
+        self._fitted: tuple[Vec3, Vec3, tuple[float, ...]] | None = None
         self._wire_rest = [0.0] * 6  # what the wire's grid left out of the last RKorr, mm/deg
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
@@ -299,10 +299,10 @@ class ServiceCore:
             error = step.error
             if step.problem is None:
                 error_norm = self.last_error_norm = math.sqrt(sum(e * e for e in error))
-            dp, drot = step.dp_m, step.drot_rad
+            dp, drot = step.dp, step.drot
             doubt = doubt or step.problem or hole_doubt
         decision = self.supervisor.decide(dp, drot, doubt)
-        korr = self._smooth_to_wire(decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp)
+        korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, t_base_tcp)
         if korr is not _ZERO_KORR:
             acc_t = self._applied(self._acc, korr)
             if not self._inside_envelope(self._braked_to_rest(acc_t, korr)):
@@ -314,9 +314,7 @@ class ServiceCore:
                 smoother.last_dp_m, smoother.last_drot_rad = self._sent_dp, self._sent_drot
                 self.supervisor.sent(self._sent_dp, self._sent_drot)
                 decision = self.supervisor.decide(None, None, None)
-                korr = self._smooth_to_wire(
-                    decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp
-                )
+                korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, t_base_tcp)
                 acc_t = self._applied(self._acc, korr)
             if self._inside_envelope(acc_t):
                 self._acc_before, self._acc = self._acc, acc_t
@@ -382,7 +380,7 @@ class ServiceCore:
         return t, None
 
     def _smooth_to_wire(
-        self, dp_m: np.ndarray, drot_rad: np.ndarray, stop: bool, t_base_tcp: np.ndarray
+        self, dp_m: Vec3, drot_rad: Vec3, stop: bool, t_base_tcp: np.ndarray
     ) -> CartesianPose:
         """The supervised step fitted into the limits, smoothed, as the RKorr that is sent."""
         if stop:
@@ -407,7 +405,7 @@ class ServiceCore:
         self.request_stop(f"internal fault: {why}", hard=True)
         return _ZERO_KORR
 
-    def _rkorr(self, dp: list[float], drot: list[float], scale: float) -> tuple[float, ...]:
+    def _rkorr(self, dp: Vec3, drot: Vec3, scale: float) -> tuple[float, ...]:
         """The camera step (floats) times ``scale`` as RKorr X Y Z mm, A B C deg, unrounded."""
         to_frame, lever = self._korr_frame
         dxyz, dabc = step_to_rkorr(
@@ -418,11 +416,10 @@ class ServiceCore:
         )
         return (*dxyz, *dabc)
 
-    def _fit(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def _fit(self, dp: Vec3, drot: Vec3) -> tuple[Vec3, Vec3] | None:
         """The step scaled (direction kept) until camera and TCP fit within _FIT of v_max·τ
         and w_max·τ, unrounded; None if it cannot be (non-finite)."""
         self._fitted = None
-        dp, drot = dp_m.tolist(), drot_rad.tolist()
         if not (any(dp) or any(drot)):
             return _ZERO3, _ZERO3
         scale = 1.0
@@ -431,9 +428,10 @@ class ServiceCore:
             worst = self._worst(values)[0]
             if worst <= _FIT:
                 if scale != 1.0:
-                    dp_m, drot_rad = dp_m * scale, drot_rad * scale
-                self._fitted = (dp_m, drot_rad, values)
-                return dp_m, drot_rad
+                    dp = (dp[0] * scale, dp[1] * scale, dp[2] * scale)
+                    drot = (drot[0] * scale, drot[1] * scale, drot[2] * scale)
+                self._fitted = (dp, drot, values)
+                return dp, drot
             if not math.isfinite(worst):
                 return None
             scale *= _FIT * 0.999 / worst
@@ -455,7 +453,7 @@ class ServiceCore:
         more = CartesianPose(*(v * k for v in korr.as_tuple()))
         return self._applied(acc_t, more)
 
-    def _to_wire(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> CartesianPose | None:
+    def _to_wire(self, dp: Vec3, drot: Vec3) -> CartesianPose | None:
         """The supervised camera step as the RKorr that is sent, or zero if it fails the check.
 
         Both the camera (the frame the servo and its limiter work in) and the TCP that RIst
@@ -465,13 +463,12 @@ class ServiceCore:
         fit, as sent on the wire. None when it cannot be (non-finite): a hard fault.
         """
         fitted, self._fitted = self._fitted, None
-        dp, drot = dp_m.tolist(), drot_rad.tolist()
         if not (any(dp) or any(drot)):
             self._wire_rest = [0.0] * 6  # holding still: nothing left over is owed
             return _ZERO_KORR
         scale = 1.0
         for _ in range(3):
-            if scale == 1.0 and fitted is not None and fitted[0] is dp_m and fitted[1] is drot_rad:
+            if scale == 1.0 and fitted is not None and fitted[0] is dp and fitted[1] is drot:
                 values = fitted[2]  # the smoother let the fitted step through: same conversion
             else:
                 values = self._rkorr(dp, drot, scale)
