@@ -15,6 +15,7 @@ the service can answer that IPOC with a zero correction.
 
 from __future__ import annotations
 
+import re
 from types import MappingProxyType
 
 from lxml import etree
@@ -68,6 +69,32 @@ _READERS = (
 )
 
 
+# The compact packet a KR C4 sends, byte for byte: <Rob Type="..."> (a plain name), the typed
+# elements in RobotFrame's order, each at most once, with exactly its attributes in order and
+# plain decimals (at most 15 digits either side of the point: always finite), an optional
+# <Delay D="digits"/>, <IPOC>digits</IPOC>, </Rob>, nothing else (no whitespace, declaration,
+# comment, user element). Such a packet is read by this one match (a few µs less than lxml
+# and the element walk); every other packet takes the full parser, which is the spec: the
+# match accepts a subset of what it accepts and gives the same RobotFrame (tested).
+_NUM = rb'="(-?\d{1,15}(?:\.\d{1,15})?)"'
+
+
+def _element(tag: bytes, names: list[str]) -> bytes:
+    return rb"(?:<%s%s/>)?" % (tag, b"".join(b" " + n.encode() + _NUM for n in names))
+
+
+_CANONICAL = re.compile(
+    rb'<Rob Type="([A-Za-z0-9_]{0,32})">'
+    + _element(b"RIst", POSE_NAMES)
+    + _element(b"RSol", POSE_NAMES)
+    + _element(b"AIPos", AXIS_NAMES)
+    + _element(b"ASPos", AXIS_NAMES)
+    + _element(b"EIPos", EXTERNAL_NAMES)
+    + _element(b"ESPos", EXTERNAL_NAMES)
+    + rb'(?:<Delay D="(\d{1,9})"/>)?<IPOC>(\d{1,32})</IPOC></Rob>\Z'
+)
+
+
 def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFrame:
     """One robot datagram as a RobotFrame; ProtocolError (with .ipoc when readable) if bad.
 
@@ -75,9 +102,36 @@ def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFra
     second IPOC tag anywhere (a duplicate, one in a comment or a nested element) or with CDATA
     is refused as ambiguous, its IPOC-looking values in ``candidates``.
     """
-    if len(data) <= max_datagram and ambiguous_ipoc(data):
-        raise ProtocolError("ambiguous IPOC", candidates=ipoc_candidates(data))
+    if len(data) <= max_datagram:
+        if ambiguous_ipoc(data):
+            raise ProtocolError("ambiguous IPOC", candidates=ipoc_candidates(data))
+        match = _CANONICAL.match(data)
+        if match is not None:
+            groups = match.groups()
+            if groups[38].strip(b"0"):  # IPOC 0 is no cycle: the parser refuses it
+                return _canonical_frame(groups)
     return read_datagram(data, max_datagram, _frame)
+
+
+def _canonical_frame(g: tuple[bytes, ...]) -> RobotFrame:
+    """The RobotFrame of _CANONICAL's groups: Type, RIst and RSol (6 each), the four axis
+    sets (6 each), D, IPOC; an element that is not there has None groups."""
+    return RobotFrame(
+        g[38].decode(),
+        g[0].decode(),
+        None if g[1] is None else CartesianPose(*map(float, g[1:7])),
+        None if g[7] is None else CartesianPose(*map(float, g[7:13])),
+        _numbers(g, 13),
+        _numbers(g, 19),
+        _numbers(g, 25),
+        _numbers(g, 31),
+        None if g[37] is None else int(g[37]),
+        EMPTY_MAPPING,
+    )
+
+
+def _numbers(g: tuple[bytes, ...], i: int) -> tuple[float, ...] | None:
+    return None if g[i] is None else tuple(map(float, g[i : i + 6]))
 
 
 def _frame(root: etree._Element) -> RobotFrame:
