@@ -152,8 +152,14 @@ class Fusion:
         self.counts["accepted"] += 1
         return "accepted"
 
-    def current(self, now_s: float, t_base_tcp_now: np.ndarray | None) -> FusedPose:
-        """T_cam_hole for the cycle being answered, and whether to trust it."""
+    def current(
+        self,
+        now_s: float,
+        t_base_tcp_now: np.ndarray | None,
+        tcp_now: rot3.Pose | None = None,
+    ) -> FusedPose:
+        """T_cam_hole for the cycle being answered, and whether to trust it. ``tcp_now``:
+        ``t_base_tcp_now`` as floats, if the caller has them."""
         if self._estimate is None or self._estimate_f is None or self._estimate_time_s is None:
             return FusedPose(None, "no hole pose yet", None)
         age_s = now_s - self._estimate_time_s
@@ -161,7 +167,9 @@ class Fusion:
             if t_base_tcp_now is None:
                 return FusedPose(None, "no TCP pose in this packet", age_s)
             # (T·M)⁻¹·T_base_hole on floats: this runs every 4 ms.
-            t_base_cam = rot3.compose(rot3.of_rows(t_base_tcp_now.tolist()), self._mount)
+            if tcp_now is None:
+                tcp_now = rot3.of_rows(t_base_tcp_now.tolist())
+            t_base_cam = rot3.compose(tcp_now, self._mount)
             t_cam_hole = np.array(rot3.transform_rows(*rot3.relative(t_base_cam, self._estimate_f)))
         else:
             t_cam_hole = self._estimate

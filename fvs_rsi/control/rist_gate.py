@@ -74,11 +74,14 @@ class RistGate:
         self._candidate = None
         self._run = 0
 
-    def check(self, now_s: float, t_base_tcp: np.ndarray) -> str | None:
+    def check(
+        self, now_s: float, t_base_tcp: np.ndarray, pose: rot3.Pose | None = None
+    ) -> str | None:
         """None if usable (it becomes the last plausible pose), else why not (counted). A
         re-anchoring returns None and counts in ``reanchored``: the caller's pose history is
-        from before the jump then."""
-        pose = rot3.of_rows(t_base_tcp.tolist())
+        from before the jump then. ``pose``: the same as floats, if the caller has them."""
+        if pose is None:
+            pose = rot3.of_rows(t_base_tcp.tolist())
         why = self._why(now_s, pose)
         if why is not None:
             if why != _TOO_FAR or not self._confirms(now_s, pose):
@@ -88,6 +91,11 @@ class RistGate:
         self.last_t, self._last, self.last_s = t_base_tcp, pose, now_s
         self._candidate, self._run = None, 0
         return None
+
+    @property
+    def last_pose(self) -> rot3.Pose | None:
+        """``last_t`` as floats."""
+        return self._last
 
     def _why(self, now_s: float, pose: rot3.Pose) -> str | None:
         rot, (x, y, z) = pose

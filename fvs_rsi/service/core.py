@@ -45,7 +45,7 @@ from fvs_rsi.control.rkorr import apply_correction
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.control.smoothing import StepSmoother
 from fvs_rsi.control.supervisor import State, Supervisor
-from fvs_rsi.pose import invert, matrix_to_pose, pose_to_matrix
+from fvs_rsi.pose import invert, matrix_to_pose
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob
@@ -276,12 +276,12 @@ class ServiceCore:
     ) -> Reply:
         """One new robot cycle; ``rist`` None (an IPOC-only or unreadable packet) or
         ``doubt`` set: the step ramps down on the last plausible pose."""
-        t_base_tcp, rist_doubt = self._plausible_pose(rist, now_s)
+        t_base_tcp, tcp, rist_doubt = self._plausible_pose(rist, now_s)
         rist_doubt = doubt or rist_doubt
-        if t_base_tcp is None:  # no plausible pose yet this session: nothing to steer from
+        if t_base_tcp is None or tcp is None:  # no plausible pose yet: nothing to steer from
             self._stood_still()
             return self._zero_reply(ipoc, started, missed)
-        fused = self.fusion.current(now_s, t_base_tcp)
+        fused = self.fusion.current(now_s, t_base_tcp, tcp)
         if self._held_hole is not None:
             fused = FusedPose(invert(t_base_tcp @ self._t_tcp_cam) @ self._held_hole, None, None)
         self.last_vision_age_s = fused.age_s
@@ -291,7 +291,7 @@ class ServiceCore:
         doubt = rist_doubt or fused.doubt
         if fused.t_cam_hole is not None:
             seen = self.new_hole.new_holes
-            t_base_cam = rot3.compose(rot3.of_rows(t_base_tcp.tolist()), self._mount)
+            t_base_cam = rot3.compose(tcp, self._mount)
             t_base_hole = rot3.compose(t_base_cam, rot3.of_rows(fused.t_cam_hole.tolist()))
             hole_doubt = self.new_hole.check(t_base_hole, self.smoother.at_rest)
             self.counters.new_holes += self.new_hole.new_holes - seen
@@ -302,7 +302,7 @@ class ServiceCore:
             dp, drot = step.dp, step.drot
             doubt = doubt or step.problem or hole_doubt
         decision = self.supervisor.decide(dp, drot, doubt)
-        korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, t_base_tcp)
+        korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
         if korr is not _ZERO_KORR:
             acc_t = self._applied(self._acc, korr)
             if not self._inside_envelope(self._braked_to_rest(acc_t, korr)):
@@ -314,7 +314,7 @@ class ServiceCore:
                 smoother.last_dp_m, smoother.last_drot_rad = self._sent_dp, self._sent_drot
                 self.supervisor.sent(self._sent_dp, self._sent_drot)
                 decision = self.supervisor.decide(None, None, None)
-                korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, t_base_tcp)
+                korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
                 acc_t = self._applied(self._acc, korr)
             if self._inside_envelope(acc_t):
                 self._acc_before, self._acc = self._acc, acc_t
@@ -360,34 +360,40 @@ class ServiceCore:
 
     def _plausible_pose(
         self, r: CartesianPose | None, now_s: float
-    ) -> tuple[np.ndarray | None, str | None]:
-        """The TCP pose to steer from this cycle: RIst if plausible (and then into the pose
-        history), else the last plausible one with the doubt (counted)."""
+    ) -> tuple[np.ndarray | None, rot3.Pose | None, str | None]:
+        """The TCP pose to steer from this cycle, as a 4x4 and as floats: RIst if plausible
+        (and then into the pose history), else the last plausible one with the doubt
+        (counted)."""
+        gate = self.rist_gate
         if r is None:
-            return self.rist_gate.last_t, "no RIst in this packet"
-        t = pose_to_matrix(r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3, r.a_deg, r.b_deg, r.c_deg)
-        anchored = self.rist_gate.reanchored
-        why = self.rist_gate.check(now_s, t)
+            return gate.last_t, gate.last_pose, "no RIst in this packet"
+        # pose_to_matrix, keeping the floats it is built from
+        pose = (
+            rot3.from_abc_deg(r.a_deg, r.b_deg, r.c_deg),
+            (r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3),
+        )
+        t = np.array(rot3.transform_rows(*pose))
+        anchored = gate.reanchored
+        why = gate.check(now_s, t, pose)
         if why is not None:
             self.counters.implausible_rist += 1
-            return self.rist_gate.last_t, why
+            return gate.last_t, gate.last_pose, why
         if self.rist_gate.reanchored != anchored:
             # The robot is really elsewhere: camera frames taken before the jump are placed
             # with poses that no longer interpolate, so they start over.
             self.fusion.reset()
             self.new_hole.reset()
         self.fusion.history.add(now_s, t)
-        return t, None
+        return t, pose, None
 
     def _smooth_to_wire(
-        self, dp_m: Vec3, drot_rad: Vec3, stop: bool, t_base_tcp: np.ndarray
+        self, dp_m: Vec3, drot_rad: Vec3, stop: bool, r_base_tcp: Rot
     ) -> CartesianPose:
         """The supervised step fitted into the limits, smoothed, as the RKorr that is sent."""
         if stop:
             self.smoother.robot_stood_still()
             self._wire_rest = [0.0] * 6
             return _ZERO_KORR
-        r_base_tcp = rot3.of_rows(t_base_tcp.tolist())[0]
         self._korr_frame = correction_frame(
             r_base_tcp, self._r_tcp_cam, self._lever_tcp, self._frame
         )
