@@ -23,6 +23,7 @@ so callers need not reach into the fusion, session or supervisor.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +67,7 @@ SESSION_GAP_S = 0.5
 # steps fall below one quantum once the error is under 0.1 mm / 0.1°, and dropping them would
 # stall the approach there.
 _WIRE_DECIMALS = 4
+_WIRE_DIGITS = (_WIRE_DECIMALS,) * 6  # round's ndigits for each of X Y Z A B C
 
 _ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
@@ -304,8 +306,9 @@ class ServiceCore:
         decision = self.supervisor.decide(dp, drot, doubt)
         korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
         if korr is not _ZERO_KORR:
-            acc_t = self._applied(self._acc, korr)
-            if not self._inside_envelope(self._braked_to_rest(acc_t, korr)):
+            sent = korr.as_tuple()
+            acc_t = self._applied(self._acc, sent)
+            if not self._inside_envelope(self._braked_to_rest(acc_t, sent)):
                 # Brake now: the braking distance from this step no longer fits; the one from
                 # the last step was reserved a cycle ago.
                 self.counters.envelope_stops += 1
@@ -315,7 +318,7 @@ class ServiceCore:
                 self.supervisor.sent(self._sent_dp, self._sent_drot)
                 decision = self.supervisor.decide(None, None, None)
                 korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
-                acc_t = self._applied(self._acc, korr)
+                acc_t = self._applied(self._acc, korr.as_tuple())
             if self._inside_envelope(acc_t):
                 self._acc_before, self._acc = self._acc, acc_t
             else:  # the reserve did not hold (the step turned): refuse the step outright
@@ -451,13 +454,13 @@ class ServiceCore:
         worst = max(moved_mm / self._max_step_mm, step_deg / self._max_step_deg)
         return worst, moved_mm, step_deg
 
-    def _braked_to_rest(self, acc_t: rot3.Pose, korr: CartesianPose) -> rot3.Pose:
+    def _braked_to_rest(self, acc_t: rot3.Pose, korr: tuple[float, ...]) -> rot3.Pose:
         """Where the accumulated correction ends if the ramps brake from this step on: the
         step shrinks by decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel
         about (n + 1)/2 steps more (small rotations add up linearly)."""
         k = (self.smoother.brake_cycles() + 1) / 2
-        more = CartesianPose(*(v * k for v in korr.as_tuple()))
-        return self._applied(acc_t, more)
+        x, y, z, a, b, c = korr
+        return self._applied(acc_t, (x * k, y * k, z * k, a * k, b * k, c * k))
 
     def _to_wire(self, dp: Vec3, drot: Vec3) -> CartesianPose | None:
         """The supervised camera step as the RKorr that is sent, or zero if it fails the check.
@@ -478,14 +481,14 @@ class ServiceCore:
                 values = fitted[2]  # the smoother let the fitted step through: same conversion
             else:
                 values = self._rkorr(dp, drot, scale)
-            wanted = [v + r for v, r in zip(values, self._wire_rest, strict=True)]
-            rounded = tuple(round(v, _WIRE_DECIMALS) for v in wanted)
+            wanted = tuple(map(operator.add, values, self._wire_rest))
+            rounded = tuple(map(round, wanted, _WIRE_DIGITS))
             worst, moved_mm, step_deg = self._worst(rounded)
             if worst <= 1.0:
                 c = self.counters
                 c.max_step_mm = max(c.max_step_mm, moved_mm)
                 c.max_step_deg = max(c.max_step_deg, step_deg)
-                self._wire_rest = [w - k for w, k in zip(wanted, rounded, strict=True)]
+                self._wire_rest = list(map(operator.sub, wanted, rounded))
                 return CartesianPose(*rounded)
             if not math.isfinite(worst):
                 break
@@ -514,13 +517,11 @@ class ServiceCore:
         moved = (x_mm * 1e-3 + sx - lx, y_mm * 1e-3 + sy - ly, z_mm * 1e-3 + sz - lz)
         return math.hypot(*moved) * 1e3, rot3.angle_deg(r_delta)
 
-    def _applied(self, acc: rot3.Pose, korr: CartesianPose) -> rot3.Pose:
+    def _applied(self, acc: rot3.Pose, korr: tuple[float, ...]) -> rot3.Pose:
+        """``acc`` after the robot applies ``korr`` (X Y Z mm, A B C deg)."""
+        x, y, z, a, b, c = korr
         return apply_correction(
-            acc[0],
-            acc[1],
-            (korr.x_mm * 1e-3, korr.y_mm * 1e-3, korr.z_mm * 1e-3),
-            (korr.a_deg, korr.b_deg, korr.c_deg),
-            self._frame,
+            acc[0], acc[1], (x * 1e-3, y * 1e-3, z * 1e-3), (a, b, c), self._frame
         )
 
     def _inside_envelope(self, acc: rot3.Pose) -> bool:
