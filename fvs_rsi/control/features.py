@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvs_rsi import rot3
 from fvs_rsi.config import TargetConfig
 from fvs_rsi.pose import invert, pose_to_matrix
 
@@ -50,7 +51,11 @@ class FeaturePoints:
         self._u: Vec3 = (ux, uy, uz)
 
     def points(self, t_cam_hole: np.ndarray) -> tuple[Vec3, Vec3]:
-        (r00, r01, r02, tx), (r10, r11, r12, ty), (r20, r21, r22, tz) = t_cam_hole[:3].tolist()
+        return self.points_of(rot3.of_rows(t_cam_hole.tolist()))
+
+    def points_of(self, cam_hole: rot3.Pose) -> tuple[Vec3, Vec3]:
+        """``points`` of T_cam_hole as floats."""
+        (r00, r01, r02, r10, r11, r12, r20, r21, r22), (tx, ty, tz) = cam_hole
         qx, qy, qz = self._q
         ux, uy, uz = self._u
         p1x = r00 * qx + r01 * qy + r02 * qz + tx

@@ -76,6 +76,7 @@ class FusedPose:
     t_cam_hole: np.ndarray | None
     doubt: str | None  # why not to trust it this cycle; None = trusted
     age_s: float | None  # age of the newest accepted observation
+    cam_hole: rot3.Pose | None = None  # t_cam_hole as floats, when Fusion made it
 
 
 class Fusion:
@@ -170,15 +171,16 @@ class Fusion:
             if tcp_now is None:
                 tcp_now = rot3.of_rows(t_base_tcp_now.tolist())
             t_base_cam = rot3.compose(tcp_now, self._mount)
-            t_cam_hole = np.array(rot3.transform_rows(*rot3.relative(t_base_cam, self._estimate_f)))
+            cam_hole = rot3.relative(t_base_cam, self._estimate_f)
+            t_cam_hole = np.array(rot3.transform_rows(*cam_hole))
         else:
-            t_cam_hole = self._estimate
+            t_cam_hole, cam_hole = self._estimate, self._estimate_f
         doubt = None
         if age_s > self._max_age_s:
             doubt = f"hole pose is {age_s:.3f} s old" + (
                 f" (last frame: {self._last_rejection})" if self._last_rejection else ""
             )
-        return FusedPose(t_cam_hole, doubt, age_s)
+        return FusedPose(t_cam_hole, doubt, age_s, cam_hole)
 
     def _reject(self, kind: str) -> str:
         self.counts[kind] += 1

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fvs_rsi import rot3
 from fvs_rsi.config import ControlConfig, TargetConfig
 from fvs_rsi.control.features import Error5, FeaturePoints, Vec3, desired_transform, error_vector
 from fvs_rsi.control.jacobian import Step5, newton_step
@@ -69,8 +70,12 @@ class FeatureServo:
         """Forget the previous step (a new session starts from rest)."""
         self._limiter.reset()
 
-    def step(self, t_cam_hole: np.ndarray) -> ServoStep:
-        p1, p2 = self._points.points(t_cam_hole)
+    def step(self, t_cam_hole: np.ndarray, cam_hole: rot3.Pose | None = None) -> ServoStep:
+        """One cycle on the measured T_cam_hole (``cam_hole``: the same as floats, if the
+        caller has them)."""
+        if cam_hole is None:
+            cam_hole = rot3.of_rows(t_cam_hole.tolist())
+        p1, p2 = self._points.points_of(cam_hole)
         e = error_vector(p1, p2)
         # NaN and inf reach every point coordinate (NaN·0 is NaN), so one sum checks them all.
         if not math.isfinite(sum(p1) + sum(p2)):

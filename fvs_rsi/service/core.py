@@ -294,10 +294,13 @@ class ServiceCore:
         if fused.t_cam_hole is not None:
             seen = self.new_hole.new_holes
             t_base_cam = rot3.compose(tcp, self._mount)
-            t_base_hole = rot3.compose(t_base_cam, rot3.of_rows(fused.t_cam_hole.tolist()))
+            cam_hole = fused.cam_hole
+            if cam_hole is None:  # the held hole
+                cam_hole = rot3.of_rows(fused.t_cam_hole.tolist())
+            t_base_hole = rot3.compose(t_base_cam, cam_hole)
             hole_doubt = self.new_hole.check(t_base_hole, self.smoother.at_rest)
             self.counters.new_holes += self.new_hole.new_holes - seen
-            step = self.servo.step(fused.t_cam_hole)
+            step = self.servo.step(fused.t_cam_hole, cam_hole)
             error = step.error
             if step.problem is None:
                 error_norm = self.last_error_norm = math.sqrt(sum(e * e for e in error))
