@@ -23,6 +23,7 @@ so callers need not reach into the fusion, session or supervisor.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,7 +47,7 @@ from fvs_rsi.control.rkorr import apply_correction
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.control.smoothing import StepSmoother
 from fvs_rsi.control.supervisor import State, Supervisor
-from fvs_rsi.pose import invert, matrix_to_pose, pose_to_matrix
+from fvs_rsi.pose import invert, matrix_to_pose
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob
@@ -68,9 +69,10 @@ SESSION_GAP_S = 0.5
 # steps fall below one quantum once the error is under 0.1 mm / 0.1°, and dropping them would
 # stall the approach there.
 _WIRE_DECIMALS = 4
+_WIRE_DIGITS = (_WIRE_DECIMALS,) * 6  # round's ndigits for each of X Y Z A B C
 
 _ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-_ZERO3 = np.zeros(3)
+_ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 _REST: rot3.Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
 
@@ -167,7 +169,7 @@ class ServiceCore:
         # (the step's floats and its RKorr), which _to_wire reuses when the smoother passes the
         # fitted step through unchanged.
         self._korr_frame: tuple[Rot, Vec3] = (rot3.IDENTITY, self._lever_tcp)
-        self._fitted: tuple[np.ndarray, np.ndarray, tuple[float, ...]] | None = None
+        self._fitted: tuple[Vec3, Vec3, tuple[float, ...]] | None = None
         self._wire_rest = [0.0] * 6  # what the wire's grid left out of the last RKorr, mm/deg
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
@@ -286,12 +288,12 @@ class ServiceCore:
     ) -> Reply:
         """One new robot cycle; ``rist`` None (an IPOC-only or unreadable packet) or
         ``doubt`` set: the step ramps down on the last plausible pose."""
-        t_base_tcp, rist_doubt = self._plausible_pose(rist, now_s)
+        t_base_tcp, tcp, rist_doubt = self._plausible_pose(rist, now_s)
         rist_doubt = doubt or rist_doubt
-        if t_base_tcp is None:  # no plausible pose yet this session: nothing to steer from
+        if t_base_tcp is None or tcp is None:  # no plausible pose yet: nothing to steer from
             self._stood_still()
             return self._zero_reply(ipoc, started, missed)
-        fused = self.fusion.current(now_s, t_base_tcp)
+        fused = self.fusion.current(now_s, t_base_tcp, tcp)
         if self._held_hole is not None:
             fused = FusedPose(invert(t_base_tcp @ self._t_tcp_cam) @ self._held_hole, None, None)
         if self.insertion is not None:  # issue 16: blind travel, the task's faults
@@ -303,12 +305,15 @@ class ServiceCore:
         doubt = rist_doubt or fused.doubt
         if fused.t_cam_hole is not None:
             seen = self.new_hole.new_holes
-            t_base_cam = rot3.compose(rot3.of_rows(t_base_tcp.tolist()), self._mount)
-            t_base_hole = rot3.compose(t_base_cam, rot3.of_rows(fused.t_cam_hole.tolist()))
+            t_base_cam = rot3.compose(tcp, self._mount)
+            cam_hole = fused.cam_hole
+            if cam_hole is None:  # the held hole
+                cam_hole = rot3.of_rows(fused.t_cam_hole.tolist())
+            t_base_hole = rot3.compose(t_base_cam, cam_hole)
             hole_doubt = self.new_hole.check(t_base_hole, self.smoother.at_rest)
             self.counters.new_holes += self.new_hole.new_holes - seen
             if self.insertion is None:
-                step = self.servo.step(fused.t_cam_hole)
+                step = self.servo.step(fused.t_cam_hole, cam_hole)
             else:  # issue 16: the goal moves along the hole axis
                 step, hole_doubt = self.insertion.step(
                     self.servo,
@@ -321,13 +326,14 @@ class ServiceCore:
             error = step.error
             if step.problem is None:
                 error_norm = self.last_error_norm = math.sqrt(sum(e * e for e in error))
-            dp, drot = step.dp_m, step.drot_rad
+            dp, drot = step.dp, step.drot
             doubt = doubt or step.problem or hole_doubt
         decision = self.supervisor.decide(dp, drot, doubt)
-        korr = self._smooth_to_wire(decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp)
+        korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
         if korr is not _ZERO_KORR:
-            acc_t = self._applied(self._acc, korr)
-            if not self._inside_envelope(self._braked_to_rest(acc_t, korr)):
+            sent = korr.as_tuple()
+            acc_t = self._applied(self._acc, sent)
+            if not self._inside_envelope(self._braked_to_rest(acc_t, sent)):
                 # Brake now: the braking distance from this step no longer fits; the one from
                 # the last step was reserved a cycle ago.
                 self.counters.envelope_stops += 1
@@ -336,10 +342,8 @@ class ServiceCore:
                 smoother.last_dp_m, smoother.last_drot_rad = self._sent_dp, self._sent_drot
                 self.supervisor.sent(self._sent_dp, self._sent_drot)
                 decision = self.supervisor.decide(None, None, None)
-                korr = self._smooth_to_wire(
-                    decision.dp_m, decision.drot_rad, decision.stop, t_base_tcp
-                )
-                acc_t = self._applied(self._acc, korr)
+                korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
+                acc_t = self._applied(self._acc, korr.as_tuple())
             if self._inside_envelope(acc_t):
                 self._acc_before, self._acc = self._acc, acc_t
             else:  # the reserve did not hold (the step turned): refuse the step outright
@@ -386,34 +390,40 @@ class ServiceCore:
 
     def _plausible_pose(
         self, r: CartesianPose | None, now_s: float
-    ) -> tuple[np.ndarray | None, str | None]:
-        """The TCP pose to steer from this cycle: RIst if plausible (and then into the pose
-        history), else the last plausible one with the doubt (counted)."""
+    ) -> tuple[np.ndarray | None, rot3.Pose | None, str | None]:
+        """The TCP pose to steer from this cycle, as a 4x4 and as floats: RIst if plausible
+        (and then into the pose history), else the last plausible one with the doubt
+        (counted)."""
+        gate = self.rist_gate
         if r is None:
-            return self.rist_gate.last_t, "no RIst in this packet"
-        t = pose_to_matrix(r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3, r.a_deg, r.b_deg, r.c_deg)
-        anchored = self.rist_gate.reanchored
-        why = self.rist_gate.check(now_s, t)
+            return gate.last_t, gate.last_pose, "no RIst in this packet"
+        # pose_to_matrix, keeping the floats it is built from
+        pose = (
+            rot3.from_abc_deg(r.a_deg, r.b_deg, r.c_deg),
+            (r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3),
+        )
+        t = np.array(rot3.transform_rows(*pose))
+        anchored = gate.reanchored
+        why = gate.check(now_s, t, pose)
         if why is not None:
             self.counters.implausible_rist += 1
-            return self.rist_gate.last_t, why
+            return gate.last_t, gate.last_pose, why
         if self.rist_gate.reanchored != anchored:
             # The robot is really elsewhere: camera frames taken before the jump are placed
             # with poses that no longer interpolate, so they start over.
             self.fusion.reset()
             self.new_hole.reset()
         self.fusion.history.add(now_s, t)
-        return t, None
+        return t, pose, None
 
     def _smooth_to_wire(
-        self, dp_m: np.ndarray, drot_rad: np.ndarray, stop: bool, t_base_tcp: np.ndarray
+        self, dp_m: Vec3, drot_rad: Vec3, stop: bool, r_base_tcp: Rot
     ) -> CartesianPose:
         """The supervised step fitted into the limits, smoothed, as the RKorr that is sent."""
         if stop:
             self.smoother.robot_stood_still()
             self._wire_rest = [0.0] * 6
             return _ZERO_KORR
-        r_base_tcp = rot3.of_rows(t_base_tcp.tolist())[0]
         self._korr_frame = correction_frame(
             r_base_tcp, self._r_tcp_cam, self._lever_tcp, self._frame
         )
@@ -431,7 +441,7 @@ class ServiceCore:
         self.request_stop(f"internal fault: {why}", hard=True)
         return _ZERO_KORR
 
-    def _rkorr(self, dp: list[float], drot: list[float], scale: float) -> tuple[float, ...]:
+    def _rkorr(self, dp: Vec3, drot: Vec3, scale: float) -> tuple[float, ...]:
         """The camera step (floats) times ``scale`` as RKorr X Y Z mm, A B C deg, unrounded."""
         to_frame, lever = self._korr_frame
         dxyz, dabc = step_to_rkorr(
@@ -442,11 +452,10 @@ class ServiceCore:
         )
         return (*dxyz, *dabc)
 
-    def _fit(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def _fit(self, dp: Vec3, drot: Vec3) -> tuple[Vec3, Vec3] | None:
         """The step scaled (direction kept) until camera and TCP fit within _FIT of v_max·τ
         and w_max·τ, unrounded; None if it cannot be (non-finite)."""
         self._fitted = None
-        dp, drot = dp_m.tolist(), drot_rad.tolist()
         if not (any(dp) or any(drot)):
             return _ZERO3, _ZERO3
         scale = 1.0
@@ -455,9 +464,10 @@ class ServiceCore:
             worst = self._worst(values)[0]
             if worst <= _FIT:
                 if scale != 1.0:
-                    dp_m, drot_rad = dp_m * scale, drot_rad * scale
-                self._fitted = (dp_m, drot_rad, values)
-                return dp_m, drot_rad
+                    dp = (dp[0] * scale, dp[1] * scale, dp[2] * scale)
+                    drot = (drot[0] * scale, drot[1] * scale, drot[2] * scale)
+                self._fitted = (dp, drot, values)
+                return dp, drot
             if not math.isfinite(worst):
                 return None
             scale *= _FIT * 0.999 / worst
@@ -471,15 +481,15 @@ class ServiceCore:
         worst = max(moved_mm / self._max_step_mm, step_deg / self._max_step_deg)
         return worst, moved_mm, step_deg
 
-    def _braked_to_rest(self, acc_t: rot3.Pose, korr: CartesianPose) -> rot3.Pose:
+    def _braked_to_rest(self, acc_t: rot3.Pose, korr: tuple[float, ...]) -> rot3.Pose:
         """Where the accumulated correction ends if the ramps brake from this step on: the
         step shrinks by decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel
         about (n + 1)/2 steps more (small rotations add up linearly)."""
         k = (self.smoother.brake_cycles() + 1) / 2
-        more = CartesianPose(*(v * k for v in korr.as_tuple()))
-        return self._applied(acc_t, more)
+        x, y, z, a, b, c = korr
+        return self._applied(acc_t, (x * k, y * k, z * k, a * k, b * k, c * k))
 
-    def _to_wire(self, dp_m: np.ndarray, drot_rad: np.ndarray) -> CartesianPose | None:
+    def _to_wire(self, dp: Vec3, drot: Vec3) -> CartesianPose | None:
         """The supervised camera step as the RKorr that is sent, or zero if it fails the check.
 
         Both the camera (the frame the servo and its limiter work in) and the TCP that RIst
@@ -489,24 +499,23 @@ class ServiceCore:
         fit, as sent on the wire. None when it cannot be (non-finite): a hard fault.
         """
         fitted, self._fitted = self._fitted, None
-        dp, drot = dp_m.tolist(), drot_rad.tolist()
         if not (any(dp) or any(drot)):
             self._wire_rest = [0.0] * 6  # holding still: nothing left over is owed
             return _ZERO_KORR
         scale = 1.0
         for _ in range(3):
-            if scale == 1.0 and fitted is not None and fitted[0] is dp_m and fitted[1] is drot_rad:
+            if scale == 1.0 and fitted is not None and fitted[0] is dp and fitted[1] is drot:
                 values = fitted[2]  # the smoother let the fitted step through: same conversion
             else:
                 values = self._rkorr(dp, drot, scale)
-            wanted = [v + r for v, r in zip(values, self._wire_rest, strict=True)]
-            rounded = tuple(round(v, _WIRE_DECIMALS) for v in wanted)
+            wanted = tuple(map(operator.add, values, self._wire_rest))
+            rounded = tuple(map(round, wanted, _WIRE_DIGITS))
             worst, moved_mm, step_deg = self._worst(rounded)
             if worst <= 1.0:
                 c = self.counters
                 c.max_step_mm = max(c.max_step_mm, moved_mm)
                 c.max_step_deg = max(c.max_step_deg, step_deg)
-                self._wire_rest = [w - k for w, k in zip(wanted, rounded, strict=True)]
+                self._wire_rest = list(map(operator.sub, wanted, rounded))
                 return CartesianPose(*rounded)
             if not math.isfinite(worst):
                 break
@@ -535,13 +544,11 @@ class ServiceCore:
         moved = (x_mm * 1e-3 + sx - lx, y_mm * 1e-3 + sy - ly, z_mm * 1e-3 + sz - lz)
         return math.hypot(*moved) * 1e3, rot3.angle_deg(r_delta)
 
-    def _applied(self, acc: rot3.Pose, korr: CartesianPose) -> rot3.Pose:
+    def _applied(self, acc: rot3.Pose, korr: tuple[float, ...]) -> rot3.Pose:
+        """``acc`` after the robot applies ``korr`` (X Y Z mm, A B C deg)."""
+        x, y, z, a, b, c = korr
         return apply_correction(
-            acc[0],
-            acc[1],
-            (korr.x_mm * 1e-3, korr.y_mm * 1e-3, korr.z_mm * 1e-3),
-            (korr.a_deg, korr.b_deg, korr.c_deg),
-            self._frame,
+            acc[0], acc[1], (x * 1e-3, y * 1e-3, z * 1e-3), (a, b, c), self._frame
         )
 
     def path_inside_envelope(self, dp_cam_m: np.ndarray, t_base_tcp: np.ndarray) -> bool:
@@ -551,7 +558,7 @@ class ServiceCore:
         dxyz_mm, dabc_deg = camera_step_to_rkorr(
             dp_cam_m, _ZERO3, t_base_tcp, self._t_tcp_cam, self._frame
         )
-        return self._inside_envelope(self._applied(self._acc, CartesianPose(*dxyz_mm, *dabc_deg)))
+        return self._inside_envelope(self._applied(self._acc, (*dxyz_mm, *dabc_deg)))
 
     def _inside_envelope(self, acc: rot3.Pose) -> bool:
         p = acc[1]

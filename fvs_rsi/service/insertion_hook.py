@@ -114,7 +114,7 @@ class InsertionHook:
         self._driven = (t_base_cam, fused.t_cam_hole)
         if is_moving(self.machine.phase) and not fresh:
             self.max_blind_m = max(self.max_blind_m, self.blind_m)
-            return FusedPose(fused.t_cam_hole, None, fused.age_s)  # blind on the BASE estimate
+            return FusedPose(fused.t_cam_hole, None, fused.age_s, fused.cam_hole)  # blind, BASE
         return fused
 
     def step(
@@ -160,10 +160,12 @@ class InsertionHook:
             self._stop_sent = True
         ds_m = self.path.advance(self._goal_m(phase), go=doubt is None and is_moving(phase))
         step = servo.step(servo_goal(t_cam_hole, self._r_des, self.path.s))
-        if step.dp_m is not None and ds_m != 0.0:
+        if step.dp is not None and ds_m != 0.0:
             # Feedforward: the camera moves with the tip along the hole axis (its z in camera).
-            dp_m = step.dp_m + ds_m * t_cam_hole[:3, 2]
-            step = ServoStep(step.error, dp_m, step.drot_rad, step.newton, step.problem)
+            ax, ay, az = t_cam_hole[:3, 2].tolist()
+            x, y, z = step.dp
+            dp = (x + ds_m * ax, y + ds_m * ay, z + ds_m * az)
+            step = ServoStep(step.error, dp, step.drot, step.newton, step.problem)
         return step, hole_doubt
 
     def estr(self, message: str | None) -> str:
