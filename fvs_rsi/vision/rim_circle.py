@@ -129,10 +129,13 @@ def irls_circle(
         weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
         jw = jac * weight[:, None]
         step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
+        before = params.copy()
         params[:k] += step
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
         # free, s trades against the centre when part of the rim is unseen.
         params[3] = min(max(params[3], 0.0), bore_max_m)
-        if not np.all(np.isfinite(params)) or float(np.abs(step).max()) < 1e-4 * scale:
+        # Converged when the parameters stop moving (after the bound: at the bound the step
+        # asked for s stays the same every iteration, and the parameters do not move).
+        if not np.all(np.isfinite(params)) or float(np.abs(params - before).max()) < 1e-4 * scale:
             break
     return params
