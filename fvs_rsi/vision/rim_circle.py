@@ -52,12 +52,20 @@ def robust_circle(
     if not np.any(ok):
         return None, none
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
-    dist = np.abs(np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs)
-    counts = np.count_nonzero(dist < thr, axis=0)
-    # The hypothesis is chosen by its seen support first: an unseen edge (a dropout's outer
-    # edge) is a few pixels outside the rim, and a circle through it must not win on it.
-    seen_counts = np.count_nonzero((dist < thr) & ~unseen[:, None], axis=0)
-    best = int(np.argmax(seen_counts + _UNSEEN_WEIGHT * (counts - seen_counts)))
+    signed = np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs
+    counts = np.count_nonzero(np.abs(signed) < thr, axis=0)
+    # The hypothesis is chosen by its seen support first, and by how close the points lie
+    # (MSAC: each counts 1 − (res/thr)², so a circle a pixel off, its points still within the
+    # threshold, loses to the one through them). An unseen point only bounds the rim from
+    # outside: it counts within the window the inliers are chosen by (up to _UNSEEN_OUTER_PX
+    # outside), so a dropout's outer edge, a few px outside the rim, does not carry a circle
+    # through it.
+    outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)[:, None]
+    support = (
+        np.where((signed > -thr) & (signed < outer), 1.0 - (signed / thr) ** 2, 0.0)
+        * np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
+    )
+    best = int(np.argmax(support.sum(axis=0)))
     if counts[best] < _MIN_RANSAC_SHARE * n:
         return None, none  # no circle carries most of these edge points: not a round hole
     params = np.array([cxs[best], cys[best], rs[best], 0.0])

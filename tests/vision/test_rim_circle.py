@@ -3,13 +3,16 @@ import numpy as np
 from fvs_rsi.vision.rim_circle import robust_circle
 
 
-def rim(rng: np.random.Generator, n: int = 120) -> tuple[np.ndarray, np.ndarray]:
+def rim(
+    rng: np.random.Generator, n: int = 120, dropout_m: float = 0.003
+) -> tuple[np.ndarray, np.ndarray]:
     """A 20 mm rim at (1, -2) mm sampled with 0.3 px noise (1 px = 1 mm here), an arc of a
-    quarter of it pushed 3 px out (a dropout's outer edge, unseen) and ragged outliers."""
+    quarter of it pushed ``dropout_m`` out (a dropout's outer edge, unseen) and ragged
+    outliers."""
     ang = np.linspace(-np.pi, np.pi, n, endpoint=False)
     r = 0.02 + rng.normal(0.0, 0.0003, n)
     unseen = np.abs(ang - np.pi / 2) < np.pi / 4
-    r[unseen] += 0.003
+    r[unseen] += dropout_m
     ragged = (np.arange(n) % 9 == 0) & ~unseen
     r[ragged] -= 0.004  # wall-like mixed pixels inside the rim
     q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
@@ -24,10 +27,19 @@ def test_dropout_edge_and_outliers_do_not_pull_the_circle():
     assert np.hypot(cx - 0.001, cy + 0.002) < 0.0003 and abs(r - 0.02) < 0.0003
     assert s == 0.0
     assert not inl[unseen].any()  # the dropout's outer edge is no part of the rim
-    # Without knowing which points are unseen the dropout arc pulls the circle its way.
+
+
+def test_without_knowing_the_unseen_points_a_near_dropout_pulls_the_circle():
+    # A dropout edge 1.2 px out lies within the inlier threshold (1.5 px): only its being
+    # unseen (it may lie at most 0.75 px outside) keeps it out of the fit.
+    q, unseen = rim(np.random.default_rng(1), dropout_m=0.0012)
+    told, inl = robust_circle(q, unseen, 0.001, None, 0.0, np.random.default_rng(0))
     blind, _ = robust_circle(q, np.zeros_like(unseen), 0.001, None, 0.0, np.random.default_rng(0))
-    assert blind is not None
-    assert np.hypot(blind[0] - 0.001, blind[1] + 0.002) > np.hypot(cx - 0.001, cy + 0.002)
+    assert told is not None and blind is not None
+    assert np.count_nonzero(inl[unseen]) < np.count_nonzero(unseen) // 4
+    off_told = np.hypot(told[0] - 0.001, told[1] + 0.002)
+    assert off_told < 0.0002
+    assert np.hypot(blind[0] - 0.001, blind[1] + 0.002) > max(0.0003, 1.5 * off_told)
 
 
 def test_bore_term_stays_within_its_bounds():
