@@ -49,7 +49,13 @@ from scipy import ndimage
 from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.intrinsics import Intrinsics
-from fvs_rsi.vision.rim_circle import RIM_BINS, circle_residuals, robust_circle
+from fvs_rsi.vision.rim_circle import (
+    RIM_BINS,
+    circle_residuals,
+    refine_across_band,
+    robust_circle,
+)
+from fvs_rsi.vision.rim_sides import interior, rim_edges
 from fvs_rsi.vision.tracking import tracking_roi
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
@@ -528,6 +534,7 @@ class _Run:
         # growing away from the rim; a loose limit would call its first pixels wall and pull
         # the rim inwards on that side.
         tol2 = self._tol2(wp) * scale2
+        tol2_plain = tol2
         no_depth = w_roi == 0.0
         # A depth edge seen: depth, and off the wall by more than its full tolerance.
         off_wall = ~no_depth & (diff * diff >= tol2)
@@ -554,10 +561,11 @@ class _Run:
             return None
         # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
         region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
-        edge_u, edge_v, unseen = _edge_points(region, ~off_wall)
-        if edge_u.size < self.p.min_rim_points:
+        inner = interior(region, w_roi, tol2_plain)
+        edge_u, edge_v, unseen, side = rim_edges(region, inner, ~no_depth, off_wall)
+        if np.count_nonzero(side >= 0) < self.p.min_rim_points:
             return None  # a region of a few pixels: no rim to fit
-        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen)
+        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
 
     def _local_plane(
         self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
@@ -596,6 +604,7 @@ class _Run:
         edge_u: np.ndarray,
         edge_v: np.ndarray,
         unseen: np.ndarray,
+        side: np.ndarray,
     ) -> _Candidate:
         norm = float(np.linalg.norm(coef))
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
@@ -626,12 +635,19 @@ class _Run:
         far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
         # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
         bore_max_m = _MAX_WALL_M * tan_view
-        circle, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
+        # The wall's edge points find the rim; the interior's (against mixed pixels, inside the
+        # rim by as much as the wall's lie outside it) then take the band's bias out of it.
+        wall = side >= 0
+        q_inner, q, unseen, side = q[~wall], q[wall], unseen[wall], side[wall]
+        start, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
-        if circle is None:
+        if start is None:
             return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
-        cx, cy, radius, _ = circle
-        resid = circle_residuals(q[inl], circle, far_dir)
+        circle, inl = refine_across_band(
+            q, unseen, side, inl, q_inner, start, far_dir, footprint, bore_max_m
+        )
+        cx, cy, radius, _, _ = circle
+        resid = circle_residuals(q[inl], circle, far_dir, side[inl])
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
         bins = np.unique(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
@@ -640,7 +656,7 @@ class _Run:
         # An edge point with no depth on its hole side, outside the circle, is where a dropout
         # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
         # says; it does not contradict the circle.
-        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir) > 0.0)
+        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir, side) > 0.0)
         share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
@@ -680,32 +696,6 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
     nbrs[:, 1:] += m[:, :-1]
     nbrs[:, :-1] += m[:, 1:]
     return float(np.count_nonzero(m & (nbrs >= 2))) / max(1, gy.size)
-
-
-def _edge_points(
-    region: np.ndarray, unseen_px: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it, and for
-    each whether the region's pixel there is ``unseen_px`` (no depth edge seen: the rim there
-    is only bounded)."""
-    us, vs, unseen = [], [], []
-    for axis in (1, 0):
-        a = [slice(None), slice(None)]
-        b = [slice(None), slice(None)]
-        a[axis], b[axis] = slice(None, -1), slice(1, None)
-        cross = region[tuple(a)] != region[tuple(b)]
-        v, u = np.nonzero(cross)
-        inside_first = region[tuple(a)][v, u]
-        # The region's pixel of each pair: the first one or the next along the axis.
-        rv, ru = (v, u + ~inside_first) if axis == 1 else (v + ~inside_first, u)
-        unseen.append(unseen_px[rv, ru])
-        if axis == 1:
-            us.append(u + 0.5)
-            vs.append(v.astype(float))
-        else:
-            us.append(u.astype(float))
-            vs.append(v + 0.5)
-    return np.concatenate(us), np.concatenate(vs), np.concatenate(unseen)
 
 
 def _score(

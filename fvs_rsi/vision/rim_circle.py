@@ -20,6 +20,8 @@ _IRLS_ITERATIONS = 12
 _UNSEEN_OUTER_PX = 0.75  # an unseen point outside the circle counts only within this many px
 _UNSEEN_WEIGHT = 0.2  # ... and weighs this much where the seen points span _SEEN_SPAN
 _SEEN_SPAN = 0.75
+_MIN_SIDE_POINTS = 6  # δ is fitted only with this many points on each side of the band
+_BAND_PX = 2.0  # the mixed-pixel band's half-width the interior's boundary is looked for in
 
 
 def robust_circle(
@@ -96,12 +98,18 @@ def robust_circle(
 
 
 def circle_residuals(
-    q: np.ndarray, params: np.ndarray | tuple[float, ...], far_dir: np.ndarray | None
+    q: np.ndarray,
+    params: np.ndarray | tuple[float, ...],
+    far_dir: np.ndarray | None,
+    side: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Distance of each point from the rim model: |p − c| − r + s·max(0, cos(θ − θ_far))."""
+    """Distance of each point from the rim model: |p − c| − r + s·max(0, cos(θ − θ_far)),
+    minus side·δ when the points' sides of the mixed-pixel band are given (params[4] = δ)."""
     dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
     d = np.hypot(dx, dy)
     res = d - params[2]
+    if side is not None and len(params) > 4:
+        res = res - side * params[4]
     if far_dir is not None:
         res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / np.maximum(d, 1e-12), 0)
     return res
@@ -114,18 +122,26 @@ def irls_circle(
     scale: float,
     prior: np.ndarray,
     bore_max_m: float,
+    side: np.ndarray | None = None,
 ) -> np.ndarray:
     """Gauss-Newton on the rim model with Huber weights (iteratively reweighted): points more
     than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
-    quadratically. Without a far direction the bore term s stays 0."""
+    quadratically. Without a far direction the bore term s stays 0. With ``side`` (and a
+    5-parameter start) only the radius and the band δ are fitted, the centre and the bore
+    held (refine_across_band)."""
     params = np.array(start, dtype=float)
-    k = 4 if far_dir is not None else 3
+    cols = [0, 1, 2] + ([3] if far_dir is not None else [])
+    if side is not None and len(params) > 4:
+        cols = [2, 4]
+    k = len(cols)
     for _ in range(_IRLS_ITERATIONS):
         dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
         d = np.maximum(np.hypot(dx, dy), 1e-12)
         ux, uy = dx / d, dy / d
-        jac = np.empty((len(q), k))
+        jac = np.zeros((len(q), len(params)))
         jac[:, 0], jac[:, 1], jac[:, 2] = -ux, -uy, -1.0
+        if 4 in cols:
+            jac[:, 4] = -side
         if far_dir is not None:
             cos_far = ux * far_dir[0] + uy * far_dir[1]
             on = cos_far > 0.0
@@ -133,17 +149,74 @@ def irls_circle(
             jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
             jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
             jac[:, 3] = np.maximum(cos_far, 0.0)
-        res = circle_residuals(q, params, far_dir)
+        res = circle_residuals(q, params, far_dir, side)
         weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
+        jac = jac[:, cols]
         jw = jac * weight[:, None]
         step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
         before = params.copy()
-        params[:k] += step
+        params[cols] += step
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
         # free, s trades against the centre when part of the rim is unseen.
         params[3] = min(max(params[3], 0.0), bore_max_m)
+        if 4 in cols:
+            params[4] = max(params[4], 0.0)  # the wall's boundary lies outside the interior's
         # Converged when the parameters stop moving (after the bound: at the bound the step
         # asked for s stays the same every iteration, and the parameters do not move).
         if not np.all(np.isfinite(params)) or float(np.abs(params - before).max()) < 1e-4 * scale:
             break
     return params
+
+
+def refine_across_band(
+    q: np.ndarray,
+    unseen: np.ndarray,
+    side: np.ndarray,
+    inl: np.ndarray,
+    q_inner: np.ndarray,
+    start: tuple[float, float, float, float],
+    far_dir: np.ndarray | None,
+    footprint: float,
+    bore_max_m: float,
+) -> tuple[tuple[float, float, float, float, float], np.ndarray]:
+    """The rim between the wall's boundary and the interior's (vision/rim_sides.py).
+
+    ``q``, ``unseen``, ``side``, ``inl``: the wall's edge points, which are unseen, their side
+    (+1: against a mixed pixel, 0: against the interior or no depth) and which are rim inliers
+    of ``start`` (cx, cy, r, s, from robust_circle); ``q_inner``: the interior's edge points
+    against mixed pixels. The model adds the band δ: a wall point against a mixed pixel lies δ
+    outside the rim, an interior point δ inside. Only the radius and δ are fitted: the band
+    moves the wall's boundary out evenly all round (the radius, not the centre), and the
+    interior is seen only where the surface behind is (not in the stereo shadow): it would pull
+    a free centre its way. Returns (cx, cy, r, s, δ) and the wall's rim
+    inliers for it (re-selected twice, as robust_circle does); ``start`` with δ = 0 and ``inl``
+    when either side has too few points to fit δ."""
+    thr = RIM_INLIER_PX * footprint
+    outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)
+    params = np.array((*start, 0.0))
+    wall_inl = inl
+    # The interior's boundary lies up to two band widths inside the wall's (each of up to
+    # _BAND_PX): first taken that far in, then within the threshold of the fitted model.
+    lo, hi = -2.0 * _BAND_PX * footprint, 0.5 * thr
+    for _ in range(2):
+        res_in = circle_residuals(q_inner, params, far_dir, np.full(len(q_inner), -1, np.int8))
+        inner = (res_in > lo) & (res_in < hi)
+        lo, hi = -thr, thr
+        if min(np.count_nonzero(wall_inl & (side > 0)), np.count_nonzero(inner)) < _MIN_SIDE_POINTS:
+            return (*start, 0.0), inl
+        pts = np.concatenate((q[wall_inl], q_inner[inner]))
+        sides = np.concatenate((side[wall_inl], np.full(np.count_nonzero(inner), -1, np.int8)))
+        params = irls_circle(pts, params, far_dir, footprint, np.ones(len(pts)), bore_max_m, sides)
+        if not np.all(np.isfinite(params)) or params[2] <= 0.0:
+            return (*start, 0.0), inl
+        res = circle_residuals(q, params, far_dir, side)
+        wall_inl = (res > -thr) & (res < outer)
+    if np.count_nonzero(wall_inl) < 5:
+        return (*start, 0.0), inl
+    return (
+        float(params[0]),
+        float(params[1]),
+        float(params[2]),
+        float(params[3]),
+        float(params[4]),
+    ), wall_inl

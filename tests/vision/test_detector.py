@@ -365,16 +365,17 @@ def test_far_range_realistic_found_and_never_confidently_wrong():
                 assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
 
 
-def test_a_wall_pixel_weighing_double_takes_the_rims_outward_bias_away():
-    # Realistic mixed pixels at 0.6 m (the frame tests/commands/test_detect.py uses): the
-    # symmetric vote moves the rim out (radius 22.3 mm), wall_votes=4 puts it back.
+def test_the_mixed_pixel_band_does_not_move_the_rim_out():
+    # Realistic mixed pixels at 0.6 m (the frame tests/commands/test_detect.py uses): the wall's
+    # boundary alone lies outside the rim (radius 22.3 mm on the first frame); fitted together
+    # with the interior's boundary (vision/rim_sides.py) the rim is back at 20 mm.
     scene = wall_ahead(0.6, holes=(Hole(0.03, -0.02, 0.02),))
-    frame = SyntheticD435(artifacts=D435_ARTIFACTS, seed=4).render(scene, np.eye(4))
-    symmetric = detect(frame)
-    weighted = detect(frame, params=DetectorParams(wall_votes=4))
-    assert weighted.found and weighted.radius_m == pytest.approx(0.02, abs=0.001)
-    assert abs(weighted.radius_m - 0.02) < abs(symmetric.radius_m - 0.02)
-    assert errors(weighted, frame.t_cam_hole)[0] < 1.0
+    cam = SyntheticD435(artifacts=D435_ARTIFACTS, seed=4)
+    dets = [(detect(f), f) for f in (cam.render(scene, np.eye(4)) for _ in range(12))]
+    used = [(d, f) for d, f in dets if d.found and d.score >= MIN_QUALITY]
+    assert len(used) >= 11
+    assert np.median([d.radius_m for d, _ in used]) == pytest.approx(0.02, abs=0.0003)
+    assert np.median([errors(d, f.t_cam_hole)[0] for d, f in used]) < 1.0
     with pytest.raises(ValueError, match="wall_votes"):
         DetectorParams(wall_votes=0)
 

@@ -1,6 +1,6 @@
 import numpy as np
 
-from fvs_rsi.vision.rim_circle import robust_circle
+from fvs_rsi.vision.rim_circle import refine_across_band, robust_circle
 
 
 def rim(
@@ -54,3 +54,29 @@ def test_too_few_or_no_circle():
     assert robust_circle(np.zeros((4, 2)), np.zeros(4, bool), 0.001, None, 0.0, rng)[0] is None
     scatter = rng.uniform(-0.05, 0.05, (80, 2))
     assert robust_circle(scatter, np.zeros(80, bool), 0.001, None, 0.0, rng)[0] is None
+
+
+def test_refine_across_band_puts_the_rim_between_the_wall_and_the_interior():
+    # The wall's boundary 1.5 px outside a 12 px rim, the interior's 1.5 px inside it (mixed
+    # pixels on both sides of the edge); the wall alone gives 13.5 px, both give 12.
+    rng = np.random.default_rng(4)
+    ang = np.linspace(-np.pi, np.pi, 90, endpoint=False)
+    centre = np.array([0.003, -0.001])
+
+    def ring(r_px: float) -> np.ndarray:
+        r = (r_px + rng.normal(0.0, 0.3, ang.size)) * 0.001
+        return centre + np.column_stack((r * np.cos(ang), r * np.sin(ang)))
+
+    wall, inner = ring(13.5), ring(10.5)
+    unseen = np.zeros(ang.size, dtype=bool)
+    side = np.ones(ang.size, dtype=np.int8)
+    start, inl = robust_circle(wall, unseen, 0.001, None, 0.0, np.random.default_rng(0))
+    assert start is not None and abs(start[2] - 0.0135) < 0.0002
+    (cx, cy, r, _, band), _ = refine_across_band(
+        wall, unseen, side, inl, inner, start, None, 0.001, 0.0
+    )
+    assert abs(r - 0.012) < 0.0002 and abs(band - 0.0015) < 0.0002
+    assert np.hypot(cx - centre[0], cy - centre[1]) < 0.0002
+    # Without an interior (nothing behind: no depth inside) the start stays, band 0.
+    same, _ = refine_across_band(wall, unseen, side, inl, np.zeros((0, 2)), start, None, 0.001, 0.0)
+    assert same == (*start, 0.0)
