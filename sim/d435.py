@@ -57,9 +57,10 @@ class DepthArtifacts:
 
     The defaults are noise, invalid patches and the stereo shadow only: flying pixels, rim
     dropouts and close-range speckle are off by default (issue #11: with them the detector
-    does not yet meet every bound its consumers check: at 1.0-1.2 m confident finds up to 2.7 mm
-    off, 17 of 20 found at 1.0 m off-axis; a scan's worst found viewpoint 5.8 mm off, vs 2 and 5
-    mm; see docs/vision.md). ``REALISTIC`` sets them to what a D435 shows."""
+    does not yet meet every bound its consumers check: at 1.0-1.2 m confident finds up to
+    3.7-4.5 mm off vs 2, the worker test's hole at 0.6 m 2.2 mm off vs 2, a scan's worst found
+    viewpoint 5.2 mm off vs 5; the demo converges with them; see docs/vision.md). ``REALISTIC``
+    sets them to what a D435 shows."""
 
     subpixel_rms_px: float = 0.08  # σ_d of stereo matching
     flying_pixel_share: tuple[float, float] = (0.0, 0.0)  # of the edge band, drawn per frame

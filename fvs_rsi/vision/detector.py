@@ -24,7 +24,9 @@ Steps:
    its ray onto the local plane (so depth noise does not enter the rim at all), and marked
    *unseen* when its hole-side pixel has no depth (a dropout, the stereo shadow, nothing behind:
    there the edge only bounds the rim from outside); a circle fitted in the plane (RANSAC
-   start, Gauss-Newton with Huber weights on the inliers, re-selected once); checks: enough rim
+   start, Gauss-Newton with Huber weights on the inliers, re-selected once), its radius then
+   refitted with the interior's edge (vision/rim_sides.py: mixed pixels put the wall's edge
+   outside the rim and the interior's inside it by as much); checks: enough rim
    points, enough of the rim seen, a small residual, a plausible radius, and some depth edge
    (a round blob of no depth in the wall is not a hole).
 4. Several holes: the one nearest the previous estimate when one is given, else the one nearest
@@ -120,10 +122,10 @@ class DetectorParams:
     # specular spot) has none and can be as round as a hole with nothing behind it.
     min_depth_edge_share: float = 0.04
     # A wall pixel's weight in the mixed-pixel vote, in half votes (vision/edge_band.py): 2 is
-    # symmetric. 4 (double) takes the rim's outward bias under mixed pixels away (radius 22.3 ->
-    # 20.0 mm at 0.6 m with half the edge band mixed) but pulls the rim inwards where the bore of
-    # a thick wall is seen without mixed pixels (1.4 -> 2.1 mm centre error, 1.0 m, 15°/-13°):
-    # symmetric until the detector tells the two apart (issue #11).
+    # symmetric. 4 (double) pulls the wall's boundary back in under mixed pixels but also where
+    # the bore of a thick wall is seen without them (1.4 -> 2.1 mm centre error, 1.0 m,
+    # 15°/-13°); the band's outward bias is taken out by the two-sided rim (vision/rim_sides.py)
+    # instead, and 4 lowers the found rate on realistic frames (docs/vision.md).
     wall_votes: int = 2
     max_planes: int = 3
     ransac_hypotheses: int = 96

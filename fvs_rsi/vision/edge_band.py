@@ -18,7 +18,9 @@ rarely wall-like on the hole side but nearly always not-wall on the wall side, a
 symmetric vote half of the band mixed (plus a few dropouts) moves the rim outwards by 1-1.5 px
 (radius 22.3 mm for 20 mm at 0.6 m); weighted, the radius median is 20.0-20.4 mm on those frames.
 Without mixed pixels, though, the weighted vote makes the first pixels of a thick wall's bore
-wall (seen obliquely), pulling the rim in: the detector's default stays symmetric (issue #11).
+wall (seen obliquely), pulling the rim in: the detector's default stays symmetric, and the band's
+outward bias is taken out after the vote, by fitting the rim from both sides of the band
+(vision/rim_sides.py).
 """
 
 from __future__ import annotations

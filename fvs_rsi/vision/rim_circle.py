@@ -131,7 +131,8 @@ def irls_circle(
     held (refine_across_band)."""
     params = np.array(start, dtype=float)
     cols = [0, 1, 2] + ([3] if far_dir is not None else [])
-    if side is not None and len(params) > 4:
+    band = side if side is not None and len(params) > 4 else None
+    if band is not None:
         cols = [2, 4]
     k = len(cols)
     for _ in range(_IRLS_ITERATIONS):
@@ -140,8 +141,8 @@ def irls_circle(
         ux, uy = dx / d, dy / d
         jac = np.zeros((len(q), len(params)))
         jac[:, 0], jac[:, 1], jac[:, 2] = -ux, -uy, -1.0
-        if 4 in cols:
-            jac[:, 4] = -side
+        if band is not None:
+            jac[:, 4] = -band
         if far_dir is not None:
             cos_far = ux * far_dir[0] + uy * far_dir[1]
             on = cos_far > 0.0
@@ -159,7 +160,7 @@ def irls_circle(
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
         # free, s trades against the centre when part of the rim is unseen.
         params[3] = min(max(params[3], 0.0), bore_max_m)
-        if 4 in cols:
+        if band is not None:
             params[4] = max(params[4], 0.0)  # the wall's boundary lies outside the interior's
         # Converged when the parameters stop moving (after the bound: at the bound the step
         # asked for s stays the same every iteration, and the parameters do not move).

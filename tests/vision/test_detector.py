@@ -124,9 +124,9 @@ def _worst(name: str, back_wall_m: float | None):
             back_wall_m,
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="issue #11: half the edge band mixed, a surface 5 cm behind: 5 of 8 "
-                "finds used (bound 6), radius 23.2 mm (the symmetric vote moves the rim out; "
-                "wall_votes=4 gives 7 of 8, 0.49 mm, but pulls a thick wall's bore in elsewhere)",
+                reason="issue #11: half the edge band mixed, a surface 5 cm behind: 8 of 8 "
+                "finds used (bound 6) but median centre error 1.09 mm (bound 1.0); radius "
+                "20.0-21.4 mm (23.2 before the rim was fitted from both sides of the band)",
             ),
         )
     return pytest.param(name, back_wall_m)
@@ -349,8 +349,8 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
 # moves it most. The defaults leave these artifacts off until this passes.
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 17 of 20 found (3 "
-    "rim_mostly_hidden), confident finds up to 2.7 mm off; at 1.2 m head-on up to 2.2 mm (bound 2)",
+    reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 18 of 20 found (2 "
+    "rim_mostly_hidden), confident finds up to 3.7 mm off; at 1.2 m head-on up to 4.5 mm (bound 2)",
 )
 def test_far_range_realistic_found_and_never_confidently_wrong():
     arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
