@@ -21,7 +21,7 @@ _UNSEEN_OUTER_PX = 0.75  # an unseen point outside the circle counts only within
 _UNSEEN_WEIGHT = 0.2  # ... and weighs this much where the seen points span _SEEN_SPAN
 _SEEN_SPAN = 0.75
 _MIN_SIDE_POINTS = 6  # δ is fitted only with this many points on each side of the band
-_BAND_PX = 2.0  # the mixed-pixel band's half-width the interior's boundary is looked for in
+_INNER_SEARCH_PX = 4.0  # how far inside the wall fit the interior's boundary is first looked for
 
 
 def robust_circle(
@@ -196,9 +196,9 @@ def refine_across_band(
     outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)
     params = np.array((*start, 0.0))
     wall_inl = inl
-    # The interior's boundary lies up to two band widths inside the wall's (each of up to
-    # _BAND_PX): first taken that far in, then within the threshold of the fitted model.
-    lo, hi = -2.0 * _BAND_PX * footprint, 0.5 * thr
+    # The interior's boundary lies up to two band widths inside the wall's (2 px each on a
+    # D435): first taken that far in, then within the threshold of the fitted model.
+    lo, hi = -_INNER_SEARCH_PX * footprint, 0.5 * thr
     for _ in range(2):
         res_in = circle_residuals(q_inner, params, far_dir, np.full(len(q_inner), -1, np.int8))
         inner = (res_in > lo) & (res_in < hi)

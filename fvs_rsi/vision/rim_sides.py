@@ -25,7 +25,7 @@ from scipy import ndimage
 # least this many of its 8 neighbours: the surface behind, or a bore, is smooth; a mixed pixel's
 # depth is drawn anew for each pixel and agrees with a neighbour only by chance.
 _MIN_AGREEING = 3
-_BAND_PX = 3  # the widest band of mixed pixels on either side of the rim
+_MIXED_REACH_PX = 3  # the widest band of mixed pixels on either side of the rim
 
 
 def interior(region: np.ndarray, w: np.ndarray, tol2: np.ndarray) -> np.ndarray:
@@ -64,7 +64,7 @@ def rim_edges(
     mixed = region & has_depth & ~inner
     # The band the rim's mixed pixels lie in: within a few pixels of the wall. Mixed pixels
     # farther in are those of an edge inside the hole (the stereo shadow on the surface behind).
-    near_wall = ndimage.maximum_filter((~region).view(np.uint8), size=2 * _BAND_PX + 1) > 0
+    near_wall = ndimage.maximum_filter((~region).view(np.uint8), size=2 * _MIXED_REACH_PX + 1) > 0
     wall_u, wall_v, hole_px, _ = _pairs(region)
     unseen = ~off_wall[hole_px]
     side_wall = np.where(mixed[hole_px], 1, 0).astype(np.int8)
