@@ -50,6 +50,7 @@ from scipy import ndimage
 
 from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
+from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
 from fvs_rsi.vision.intrinsics import Intrinsics
 from fvs_rsi.vision.rim_circle import (
     RIM_BINS,
@@ -88,6 +89,10 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 _SIGMA_GOOD_PX = 0.1
 _SIGMA_BAD_PX = 0.4
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
+# A rim smaller than this (radius, px) has few edge points and its fit's errors run along whole
+# arcs (dropouts beside the shadow): the centre is then taken from the hole's pixels' area
+# (vision/hole_region.py), whose tails are shorter there (docs/vision.md).
+_REGION_MAX_RIM_PX = 10.0
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
 _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
@@ -188,6 +193,7 @@ class _Candidate:
     radius_m: float
     quality: HoleQuality
     reason: str | None  # None when it passed every check
+    bore_m: float = 0.0  # the rim fit's pull-in s on the bore's side (vision/rim_circle.py)
 
 
 def detect_hole(
@@ -567,7 +573,45 @@ class _Run:
         edge_u, edge_v, unseen, side = rim_edges(region, inner, ~no_depth, off_wall)
         if np.count_nonzero(side >= 0) < self.p.min_rim_points:
             return None  # a region of a few pixels: no rim to fit
-        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
+        cand = self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
+        rim_px = cand.radius_m * self.intr.fx / float(cand.centre_cam[2])
+        if cand.reason is None and rim_px < _REGION_MAX_RIM_PX:
+            centre = self._region_centre(cand, coef, w_roi, wp, tol2_plain, u0, v0)
+            if centre is not None:
+                cand = replace(cand, centre_cam=centre)
+        return cand
+
+    def _region_centre(
+        self,
+        cand: _Candidate,
+        coef: np.ndarray,
+        w_roi: np.ndarray,
+        wp: np.ndarray,
+        tol2: np.ndarray,
+        u0: int,
+        v0: int,
+    ) -> np.ndarray | None:
+        """The hole's centre from its pixels' votes (vision/hole_region.py) around the rim fit's,
+        None when they do not pin one."""
+        diff = w_roi - wp
+        valid = w_roi > 0.0
+        deep = valid & (diff < 0.0) & (diff * diff >= tol2)
+        shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m)
+        vy, vx = np.nonzero(valid | shadow)  # other pixels without depth do not vote
+        rays = np.column_stack((self.xn[u0 + vx], self.yn[v0 + vy], np.ones(vx.size)))
+        rel = rays.astype(np.float64) / (rays @ coef)[:, None] - cand.centre_cam
+        e1, e2 = _plane_axes(cand.normal)
+        far_dir, _ = _bore_side(cand.normal, cand.centre_cam, e1, e2)
+        footprint = float(cand.centre_cam[2]) / self.intr.fx
+        fit = region_circle(
+            np.column_stack((rel @ e1, rel @ e2)),
+            (deep | shadow)[vy, vx],
+            cand.radius_m,
+            footprint,
+            far_dir,
+            cand.bore_m,
+        )
+        return None if fit is None else cand.centre_cam + fit[0] * e1 + fit[1] * e2
 
     def _local_plane(
         self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
@@ -619,22 +663,14 @@ class _Run:
         )
         points = rays / (rays @ coef)[:, None]  # each rim ray meets the local plane
         foot = normal / norm
-        e1 = np.cross(normal, [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0])
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(normal, e1)
+        e1, e2 = _plane_axes(normal)
         q = np.column_stack(((points - foot) @ e1, (points - foot) @ e2))
         # Pixel footprint on the wall at the candidate, widened by the viewing obliquity.
         mid = points.mean(axis=0)
         depth_along_n = float(normal @ mid)
         cos_view = abs(depth_along_n) / float(np.linalg.norm(mid))
         footprint = float(mid[2]) / self.intr.fx / max(cos_view, 0.5)
-        # Seen obliquely, a thick wall shows its bore on the rim's far side (the way the line
-        # of sight runs on along the wall); those first bore pixels lie within the noise of the
-        # wall and pull the rim in there by s·max(0, cos(θ − θ_far)). That term is fitted too.
-        lateral = mid - depth_along_n * normal
-        far = np.array([lateral @ e1, lateral @ e2])
-        tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
-        far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
+        far_dir, tan_view = _bore_side(normal, mid, e1, e2)
         # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
         bore_max_m = _MAX_WALL_M * tan_view
         # The wall's edge points find the rim; the interior's (against mixed pixels, inside the
@@ -648,7 +684,7 @@ class _Run:
         circle, inl = refine_across_band(
             q, unseen, side, inl, q_inner, start, far_dir, footprint, bore_max_m
         )
-        cx, cy, radius, _, _ = circle
+        cx, cy, radius, bore_m, _ = circle
         resid = circle_residuals(q[inl], circle, far_dir, side[inl])
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
@@ -674,7 +710,31 @@ class _Run:
             reason = "rim_not_circular"
         elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share:
             reason = "no_depth_edge"
-        return _Candidate(centre, normal, radius, quality, reason)
+        return _Candidate(
+            centre, normal, radius, quality, reason, bore_m if far_dir is not None else 0.0
+        )
+
+
+def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors spanning the plane with this normal (the rim is fitted in them)."""
+    e1 = np.cross(normal, [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(normal, e1)
+
+
+def _bore_side(
+    normal: np.ndarray, mid: np.ndarray, e1: np.ndarray, e2: np.ndarray
+) -> tuple[np.ndarray | None, float]:
+    """Where the bore shows, and tan of the viewing angle. Seen obliquely, a thick wall shows its
+    bore on the rim's far side (the way the line of sight runs on along the wall); those first
+    bore pixels lie within the noise of the wall and pull the rim in there by
+    s·max(0, cos(θ − θ_far)). Returns the far side's unit direction in (e1, e2), None below
+    _MIN_BORE_TAN (then the term is not fitted)."""
+    depth_along_n = float(normal @ mid)
+    lateral = mid - depth_along_n * normal
+    far = np.array([lateral @ e1, lateral @ e2])
+    tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
+    return (far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None), tan_view
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:

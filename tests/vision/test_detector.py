@@ -350,7 +350,8 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
 @pytest.mark.xfail(
     strict=True,
     reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 18 of 20 found (2 "
-    "rim_mostly_hidden), confident finds up to 3.7 mm off; at 1.2 m head-on up to 4.5 mm (bound 2)",
+    "rim_mostly_hidden); the confident finds are within the bound since the small rim's centre "
+    "comes from the hole's area (test_far_range_realistic_never_confidently_wrong)",
 )
 def test_far_range_realistic_found_and_never_confidently_wrong():
     arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
@@ -363,6 +364,24 @@ def test_far_range_realistic_found_and_never_confidently_wrong():
             if det.score >= MIN_QUALITY:
                 centre_mm, axis_deg = errors(det, frame.t_cam_hole)
                 assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
+
+
+def test_far_range_realistic_never_confidently_wrong():
+    # A rim of 7-9 px has few edge points, and its fit's errors run along whole arcs (dropouts
+    # beside the shadow): up to 3.7 mm at 1.0 m and 4.5 mm at 1.2 m from the rim alone. The
+    # centre from the hole's area (vision/hole_region.py): 1.94 / 1.62 mm at worst.
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
+    for dist, x, b in ((1.0, 0.1875, 1.0), (1.2, 0.0, 0.0)):
+        scene = wall_ahead(dist, holes=(Hole(x * dist, 0.0, 0.02),), b_deg=b)
+        confident = 0
+        for seed in range(20):
+            frame = shot(scene, seed=seed, artifacts=arts)
+            det = detect(frame)
+            if det.found and det.score >= MIN_QUALITY:
+                confident += 1
+                centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+                assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
+        assert confident >= 15
 
 
 def test_the_mixed_pixel_band_does_not_move_the_rim_out():

@@ -1,0 +1,94 @@
+"""A second, independent estimate of the hole's circle: from the pixels' area, not the rim's edge.
+
+Every pixel near the fitted rim votes whether its ray passes through the hole: one with depth
+deeper than the wall plane by more than the wall's tolerance does, one within it does not. Mixed
+pixels in the band on both sides of the rim vote either way at random, as much on the wall's side
+as on the hole's: that moves the area's edge radially, not its centre. Pixels without depth do
+not vote, but for the stereo shadow (stereo_shadow): inside the rim they are nothing behind the
+hole or the shadow, on the wall's side a rim dropout, and an arc of dropout must not pull the
+circle over it (the rim fit's problem, vision/rim_circle.py: an unseen edge only bounds the rim
+from outside). The shadow, a strip of known width just right of what is seen behind the hole,
+votes "hole" whatever depth its mixed pixels take: else the hole's right side would have no
+votes there, or wall votes, and the circle would slip left.
+
+Seen obliquely a thick wall shows its bore on the far side, within the wall's noise of it: those
+pixels vote "wall". The pixels that see *past* the bore lie inside the front disc (centre c,
+radius r) and inside the back one projected along the view, the same disc shifted by
+s = thickness·tan(view) towards the near side: the rim pulled in by s·max(0, cos(θ − θ_far)), the
+rim fit's model (vision/rim_circle.py), with the rim fit's s. Coverage
+σ((r − s·max(0, cos(θ − θ_far)) − ρ)/f), f about a pixel's footprint, is fitted (c, r) by
+Gauss-Newton. A region fit sums over the whole band, hundreds of pixels, where the rim fit has
+one edge point per pixel along the rim; its errors do not run along whole arcs of the rim the way
+the rim fit's do on a small rim.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_ITERATIONS = 12
+_REACH_PX = 4.0  # pixels within this many footprints of the rim vote
+# The shadow strip reaches this far past its computed width: its end falls inside a pixel
+# (0 or 1 px: larger centre errors at 0.9-1.2 m on realistic frames).
+_SHADOW_MARGIN_PX = 0.5
+
+
+def region_circle(
+    q: np.ndarray,
+    deep: np.ndarray,
+    radius_m: float,
+    footprint_m: float,
+    far_dir: np.ndarray | None,
+    bore_m: float,
+) -> tuple[float, float, float] | None:
+    """(dx, dy, radius) of the hole the votes fit best, in the plane coordinates of ``q`` (the
+    pixel centres on the wall, metres, relative to the rim fit's centre); None when too few vote.
+
+    ``deep``: per pixel, whether it votes "hole"; ``far_dir``: the unit direction (plane
+    coordinates) in which the bore shows, None head-on; ``bore_m``: its pull-in s, the rim fit's
+    (the votes alone barely tell s from a shift and a smaller radius)."""
+    rho0 = np.hypot(q[:, 0], q[:, 1])
+    near = np.abs(rho0 - radius_m) < _REACH_PX * footprint_m
+    q, y = q[near], deep[near].astype(np.float64)
+    if q.shape[0] < 20 or y.min() == y.max():
+        return None
+    far = np.zeros(2) if far_dir is None else np.asarray(far_dir, dtype=np.float64)
+    c = np.array([0.0, 0.0, radius_m])
+    f = footprint_m
+    for _ in range(_ITERATIONS):
+        d = q - c[:2]
+        rho = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+        pull = bore_m * np.maximum((d @ far) / rho, 0.0)  # s·max(0, cos(θ − θ_far))
+        cov = 1.0 / (1.0 + np.exp(-np.clip((c[2] - pull - rho) / f, -30.0, 30.0)))
+        g = cov * (1.0 - cov) / f  # d cov / d (r_eff − ρ)
+        jac = np.column_stack((g * d[:, 0] / rho, g * d[:, 1] / rho, g))
+        step = np.linalg.lstsq(jac, y - cov, rcond=None)[0]
+        # A step beyond a footprint: the votes do not pin a disc near the rim fit's; go slowly.
+        step *= min(1.0, f / max(float(np.linalg.norm(step)), 1e-12))
+        c += step
+        if float(np.linalg.norm(step)) < 0.01 * f:
+            break
+    return float(c[0]), float(c[1]), float(c[2])
+
+
+def stereo_shadow(
+    deep: np.ndarray, w_roi: np.ndarray, w_wall: np.ndarray, fb_px_m: float
+) -> np.ndarray:
+    """The stereo shadow of the wall's edge inside the hole: the strip just right of what is
+    seen behind it that the right imager (B to the right) cannot see past the rim. It is
+    f·B·(w_wall − w_behind) pixels wide (w inverse depth) after the last pixel of the surface
+    behind; its pixels have no depth, or a mixed one (the strip is within the mixed band of
+    both its edges), and are hole whatever their depth says.
+
+    ``deep``: pixels with depth behind the wall (2-D, the region of interest). A pixel of the
+    surface behind is one of a run of two deep pixels (a lone deep one may be a mixed pixel on
+    the wall's side)."""
+    h, w = deep.shape
+    behind = deep.copy()
+    behind[:, 1:] &= deep[:, :-1]
+    cols = np.broadcast_to(np.arange(w), (h, w))
+    last = np.maximum.accumulate(np.where(behind, cols, -1), axis=1)
+    rows = np.broadcast_to(np.arange(h)[:, None], (h, w))
+    w_behind = w_roi[rows, np.maximum(last, 0)]
+    width_px = fb_px_m * (w_wall - w_behind) + _SHADOW_MARGIN_PX
+    return (last >= 0) & ~deep & (cols - last <= width_px)

@@ -1,0 +1,59 @@
+import numpy as np
+import pytest
+
+from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
+
+
+def _grid(half: int = 14) -> np.ndarray:
+    g = np.mgrid[-half : half + 1, -half : half + 1].reshape(2, -1).T
+    return g.astype(float)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_region_circle_finds_a_sampled_disc_to_a_fraction_of_a_pixel(seed):
+    # Votes at pixel centres (footprint 1) of a disc of 8.4 px off the grid: the centre from the
+    # whole area, not the one edge pixel per row a rim fit has.
+    rng = np.random.default_rng(seed)
+    c0 = rng.uniform(-0.5, 0.5, 2)
+    q = _grid()
+    deep = np.hypot(*(q - c0).T) < 8.4
+    dx, dy, r = region_circle(q, deep, 8.4, 1.0, None, 0.0)
+    assert np.hypot(dx - c0[0], dy - c0[1]) < 0.1
+    assert r == pytest.approx(8.4, abs=0.3)
+
+
+def test_region_circle_leaves_the_bore_out_of_the_centre():
+    # Seen obliquely the bore cuts s off the far side (+x here): with s given, the front disc's
+    # centre, not the cut one's.
+    q = _grid()
+    far = np.array([1.0, 0.0])
+    rho = np.hypot(q[:, 0], q[:, 1])
+    pull = 1.5 * np.maximum(q[:, 0] / np.maximum(rho, 1e-9), 0.0)
+    deep = rho < 8.4 - pull
+    dx, dy, _ = region_circle(q, deep, 8.4, 1.0, far, 1.5)
+    assert abs(dx) < 0.15 and abs(dy) < 0.1
+    dx_blind, _, _ = region_circle(q, deep, 8.4, 1.0, None, 0.0)
+    assert dx_blind < -0.5  # without the bore the centre slips to the near side
+
+
+def test_region_circle_needs_votes_both_ways():
+    q = _grid()
+    assert region_circle(q, np.ones(len(q), dtype=bool), 8.4, 1.0, None, 0.0) is None
+    assert region_circle(q[:10], np.arange(10) < 5, 8.4, 1.0, None, 0.0) is None
+
+
+def test_stereo_shadow_is_the_strip_right_of_what_is_behind():
+    # Wall w = 1 (1 m), behind w = 0.5 (2 m), f·B = 4 px·m: the strip is 4·0.5 = 2 px (+0.5).
+    w_wall = np.ones((3, 12))
+    w_roi = np.ones((3, 12))
+    w_roi[:, 2:6] = 0.5  # the surface behind
+    w_roi[:, 6:9] = 0.0  # no depth: 2 px of shadow, then a rim dropout on the wall's side
+    w_roi[1, 7] = 0.9  # a mixed pixel in the strip: shadow all the same
+    deep = w_roi == 0.5
+    shadow = stereo_shadow(deep, w_roi, w_wall, 4.0)
+    assert shadow[:, 6:8].all()
+    assert not shadow[:, 8:].any() and not shadow[:, :6].any()
+    # A lone deep pixel (a mixed one on the wall) starts no strip.
+    lone = np.zeros_like(deep)
+    lone[0, 3] = True
+    assert not stereo_shadow(lone, w_roi, w_wall, 4.0).any()
