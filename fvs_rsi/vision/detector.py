@@ -89,10 +89,13 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 _SIGMA_GOOD_PX = 0.1
 _SIGMA_BAD_PX = 0.4
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
-# A rim smaller than this (radius, px) has few edge points and its fit's errors run along whole
-# arcs (dropouts beside the shadow): the centre is then taken from the hole's pixels' area
-# (vision/hole_region.py), whose tails are shorter there (docs/vision.md).
+# The centre from the hole's pixels' area (vision/hole_region.py) replaces the rim fit's where
+# the rim is smaller than this (radius, px): few edge points, and the fit's errors run along
+# whole arcs (dropouts beside the shadow); the area's tails are shorter there (docs/vision.md).
 _REGION_MAX_RIM_PX = 10.0
+# ... and on a larger rim where the two centres lie further apart than this (px): one of them
+# is off, and on realistic frames at 0.5-0.8 m it was the rim fit (2-3 mm; the area's < 1.9 mm).
+_REGION_APART_PX = 0.8
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
 _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
@@ -574,10 +577,17 @@ class _Run:
         if np.count_nonzero(side >= 0) < self.p.min_rim_points:
             return None  # a region of a few pixels: no rim to fit
         cand = self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
-        rim_px = cand.radius_m * self.intr.fx / float(cand.centre_cam[2])
-        if cand.reason is None and rim_px < _REGION_MAX_RIM_PX:
-            centre = self._region_centre(cand, coef, w_roi, wp, tol2_plain, u0, v0)
-            if centre is not None:
+        if cand.reason is None:
+            # A wall quieter than the model (ideal frames) is judged by the model: its tolerance
+            # scaled down would call the rounding of a flat wall "deeper".
+            tol2_vote = self._tol2(wp) * max(scale2, np.float32(1.0))
+            centre = self._region_centre(cand, coef, w_roi, wp, tol2_vote, u0, v0)
+            footprint = float(cand.centre_cam[2]) / self.intr.fx
+            small = cand.radius_m < _REGION_MAX_RIM_PX * footprint
+            apart = centre is not None and (
+                float(np.linalg.norm(centre - cand.centre_cam)) > _REGION_APART_PX * footprint
+            )
+            if centre is not None and (small or apart):
                 cand = replace(cand, centre_cam=centre)
         return cand
 

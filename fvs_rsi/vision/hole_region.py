@@ -78,7 +78,8 @@ def stereo_shadow(
     seen behind it that the right imager (B to the right) cannot see past the rim. It is
     f·B·(w_wall − w_behind) pixels wide (w inverse depth) after the last pixel of the surface
     behind; its pixels have no depth, or a mixed one (the strip is within the mixed band of
-    both its edges), and are hole whatever their depth says.
+    both its edges), and are hole whatever their depth says, where the strip is mostly without
+    depth.
 
     ``deep``: pixels with depth behind the wall (2-D, the region of interest). A pixel of the
     surface behind is one of a run of two deep pixels (a lone deep one may be a mixed pixel on
@@ -91,4 +92,10 @@ def stereo_shadow(
     rows = np.broadcast_to(np.arange(h)[:, None], (h, w))
     w_behind = w_roi[rows, np.maximum(last, 0)]
     width_px = fb_px_m * (w_wall - w_behind) + _SHADOW_MARGIN_PX
-    return (last >= 0) & ~deep & (cols - last <= width_px)
+    # A strip that is there: at least a third of it without depth (the rest mixed pixels, at
+    # most half of a band); a frame without the shadow (another camera) has none.
+    none = np.cumsum(w_roi == 0.0, axis=1)
+    end = np.minimum(last + width_px.astype(int), w - 1)
+    start = np.maximum(last, 0)
+    dark = none[rows, end] - none[rows, start] >= np.maximum(width_px / 3.0, 1.0)
+    return (last >= 0) & ~deep & (cols - last <= width_px) & dark

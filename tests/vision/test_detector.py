@@ -117,23 +117,8 @@ WORST = {
 }  # fmt: skip
 
 
-def _worst(name: str, back_wall_m: float | None):
-    if (name, back_wall_m) == ("flying", 0.05):
-        return pytest.param(
-            name,
-            back_wall_m,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="issue #11: half the edge band mixed, a surface 5 cm behind: 8 of 8 "
-                "finds used (bound 6) but median centre error 1.09 mm (bound 1.0); radius "
-                "20.0-21.4 mm (23.2 before the rim was fitted from both sides of the band)",
-            ),
-        )
-    return pytest.param(name, back_wall_m)
-
-
 @pytest.mark.parametrize(
-    ("name", "back_wall_m"), [_worst(n, b) for b in (None, 0.05, 2.0) for n in sorted(WORST)]
+    ("name", "back_wall_m"), [(n, b) for b in (None, 0.05, 2.0) for n in sorted(WORST)]
 )
 def test_each_artifact_at_its_worst(name, back_wall_m):
     scene = wall_ahead(0.6, holes=(Hole(0.1, 0.0, 0.02),), b_deg=10.0, back_wall_m=back_wall_m)

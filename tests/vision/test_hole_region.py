@@ -57,3 +57,6 @@ def test_stereo_shadow_is_the_strip_right_of_what_is_behind():
     lone = np.zeros_like(deep)
     lone[0, 3] = True
     assert not stereo_shadow(lone, w_roi, w_wall, 4.0).any()
+    # No shadow where the strip has depth (a camera without it): the wall is not made hole.
+    seen = np.where(w_roi == 0.0, 1.0, w_roi)
+    assert not stereo_shadow(seen == 0.5, seen, w_wall, 4.0).any()
