@@ -95,7 +95,8 @@ _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fi
 _REGION_MAX_RIM_PX = 10.0
 # ... and on a larger rim where the two centres lie further apart than this (px): one of them
 # is off, and on realistic frames at 0.5-0.8 m it was the rim fit (2-3 mm; the area's < 1.9 mm).
-_REGION_APART_PX = 0.8
+# 0.8 px left the worker test's hole at 0.6 m 2.1 mm off with the realistic artifacts (bound 2).
+_REGION_APART_PX = 0.6
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
 _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
