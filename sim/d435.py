@@ -56,10 +56,9 @@ class DepthArtifacts:
     ``REALISTIC`` switches the realistic set on.
 
     The defaults are noise, invalid patches and the stereo shadow only: flying pixels, rim
-    dropouts and close-range speckle are off by default (issue #11: with them the detector
-    does not yet meet every bound its consumers check: at 1.0-1.2 m confident finds up to
-    3.7-4.5 mm off vs 2, the worker test's hole at 0.6 m 2.2 mm off vs 2, a scan's worst found
-    viewpoint 5.2 mm off vs 5; the demo converges with them; see docs/vision.md). ``REALISTIC``
+    dropouts and close-range speckle are off by default (issue #11: with them every consumer
+    test but one passes; the bundled calibration came out 1.05 mm off vs 1 mm once under load;
+    see docs/vision.md). ``REALISTIC``
     sets them to what a D435 shows."""
 
     subpixel_rms_px: float = 0.08  # σ_d of stereo matching
