@@ -24,7 +24,9 @@ Steps:
    its ray onto the local plane (so depth noise does not enter the rim at all), and marked
    *unseen* when its hole-side pixel has no depth (a dropout, the stereo shadow, nothing behind:
    there the edge only bounds the rim from outside); a circle fitted in the plane (RANSAC
-   start, Gauss-Newton with Huber weights on the inliers, re-selected once); checks: enough rim
+   start, Gauss-Newton with Huber weights on the inliers, re-selected once), its radius then
+   refitted with the interior's edge (vision/rim_sides.py: mixed pixels put the wall's edge
+   outside the rim and the interior's inside it by as much); checks: enough rim
    points, enough of the rim seen, a small residual, a plausible radius, and some depth edge
    (a round blob of no depth in the wall is not a hole).
 4. Several holes: the one nearest the previous estimate when one is given, else the one nearest
@@ -48,8 +50,15 @@ from scipy import ndimage
 
 from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
+from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
 from fvs_rsi.vision.intrinsics import Intrinsics
-from fvs_rsi.vision.rim_circle import RIM_BINS, circle_residuals, robust_circle
+from fvs_rsi.vision.rim_circle import (
+    RIM_BINS,
+    circle_residuals,
+    refine_across_band,
+    robust_circle,
+)
+from fvs_rsi.vision.rim_sides import interior, rim_edges
 from fvs_rsi.vision.tracking import tracking_roi
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
@@ -80,6 +89,14 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 _SIGMA_GOOD_PX = 0.1
 _SIGMA_BAD_PX = 0.4
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
+# The centre from the hole's pixels' area (vision/hole_region.py) replaces the rim fit's where
+# the rim is smaller than this (radius, px): few edge points, and the fit's errors run along
+# whole arcs (dropouts beside the shadow); the area's tails are shorter there (docs/vision.md).
+_REGION_MAX_RIM_PX = 10.0
+# ... and on a larger rim where the two centres lie further apart than this (px): one of them
+# is off, and on realistic frames at 0.5-0.8 m it was the rim fit (2-3 mm; the area's < 1.9 mm).
+# 0.8 px left the worker test's hole at 0.6 m 2.1 mm off with the realistic artifacts (bound 2).
+_REGION_APART_PX = 0.6
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
 _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
@@ -114,10 +131,10 @@ class DetectorParams:
     # specular spot) has none and can be as round as a hole with nothing behind it.
     min_depth_edge_share: float = 0.04
     # A wall pixel's weight in the mixed-pixel vote, in half votes (vision/edge_band.py): 2 is
-    # symmetric. 4 (double) takes the rim's outward bias under mixed pixels away (radius 22.3 ->
-    # 20.0 mm at 0.6 m with half the edge band mixed) but pulls the rim inwards where the bore of
-    # a thick wall is seen without mixed pixels (1.4 -> 2.1 mm centre error, 1.0 m, 15°/-13°):
-    # symmetric until the detector tells the two apart (issue #11).
+    # symmetric. 4 (double) pulls the wall's boundary back in under mixed pixels but also where
+    # the bore of a thick wall is seen without them (1.4 -> 2.1 mm centre error, 1.0 m,
+    # 15°/-13°); the band's outward bias is taken out by the two-sided rim (vision/rim_sides.py)
+    # instead, and 4 lowers the found rate on realistic frames (docs/vision.md).
     wall_votes: int = 2
     max_planes: int = 3
     ransac_hypotheses: int = 96
@@ -180,6 +197,7 @@ class _Candidate:
     radius_m: float
     quality: HoleQuality
     reason: str | None  # None when it passed every check
+    bore_m: float = 0.0  # the rim fit's pull-in s on the bore's side (vision/rim_circle.py)
 
 
 def detect_hole(
@@ -528,6 +546,7 @@ class _Run:
         # growing away from the rim; a loose limit would call its first pixels wall and pull
         # the rim inwards on that side.
         tol2 = self._tol2(wp) * scale2
+        tol2_plain = tol2
         no_depth = w_roi == 0.0
         # A depth edge seen: depth, and off the wall by more than its full tolerance.
         off_wall = ~no_depth & (diff * diff >= tol2)
@@ -554,10 +573,56 @@ class _Run:
             return None
         # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
         region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
-        edge_u, edge_v, unseen = _edge_points(region, ~off_wall)
-        if edge_u.size < self.p.min_rim_points:
+        inner = interior(region, w_roi, tol2_plain)
+        edge_u, edge_v, unseen, side = rim_edges(region, inner, ~no_depth, off_wall)
+        if np.count_nonzero(side >= 0) < self.p.min_rim_points:
             return None  # a region of a few pixels: no rim to fit
-        return self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen)
+        cand = self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
+        if cand.reason is None:
+            # A wall quieter than the model (ideal frames) is judged by the model: its tolerance
+            # scaled down would call the rounding of a flat wall "deeper".
+            tol2_vote = self._tol2(wp) * max(scale2, np.float32(1.0))
+            centre = self._region_centre(cand, coef, w_roi, wp, tol2_vote, u0, v0)
+            footprint = float(cand.centre_cam[2]) / self.intr.fx
+            small = cand.radius_m < _REGION_MAX_RIM_PX * footprint
+            apart = centre is not None and (
+                float(np.linalg.norm(centre - cand.centre_cam)) > _REGION_APART_PX * footprint
+            )
+            if centre is not None and (small or apart):
+                cand = replace(cand, centre_cam=centre)
+        return cand
+
+    def _region_centre(
+        self,
+        cand: _Candidate,
+        coef: np.ndarray,
+        w_roi: np.ndarray,
+        wp: np.ndarray,
+        tol2: np.ndarray,
+        u0: int,
+        v0: int,
+    ) -> np.ndarray | None:
+        """The hole's centre from its pixels' votes (vision/hole_region.py) around the rim fit's,
+        None when they do not pin one."""
+        diff = w_roi - wp
+        valid = w_roi > 0.0
+        deep = valid & (diff < 0.0) & (diff * diff >= tol2)
+        shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m)
+        vy, vx = np.nonzero(valid | shadow)  # other pixels without depth do not vote
+        rays = np.column_stack((self.xn[u0 + vx], self.yn[v0 + vy], np.ones(vx.size)))
+        rel = rays.astype(np.float64) / (rays @ coef)[:, None] - cand.centre_cam
+        e1, e2 = _plane_axes(cand.normal)
+        far_dir, _ = _bore_side(cand.normal, cand.centre_cam, e1, e2)
+        footprint = float(cand.centre_cam[2]) / self.intr.fx
+        fit = region_circle(
+            np.column_stack((rel @ e1, rel @ e2)),
+            (deep | shadow)[vy, vx],
+            cand.radius_m,
+            footprint,
+            far_dir,
+            cand.bore_m,
+        )
+        return None if fit is None else cand.centre_cam + fit[0] * e1 + fit[1] * e2
 
     def _local_plane(
         self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
@@ -596,6 +661,7 @@ class _Run:
         edge_u: np.ndarray,
         edge_v: np.ndarray,
         unseen: np.ndarray,
+        side: np.ndarray,
     ) -> _Candidate:
         norm = float(np.linalg.norm(coef))
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
@@ -608,30 +674,29 @@ class _Run:
         )
         points = rays / (rays @ coef)[:, None]  # each rim ray meets the local plane
         foot = normal / norm
-        e1 = np.cross(normal, [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0])
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(normal, e1)
+        e1, e2 = _plane_axes(normal)
         q = np.column_stack(((points - foot) @ e1, (points - foot) @ e2))
         # Pixel footprint on the wall at the candidate, widened by the viewing obliquity.
         mid = points.mean(axis=0)
         depth_along_n = float(normal @ mid)
         cos_view = abs(depth_along_n) / float(np.linalg.norm(mid))
         footprint = float(mid[2]) / self.intr.fx / max(cos_view, 0.5)
-        # Seen obliquely, a thick wall shows its bore on the rim's far side (the way the line
-        # of sight runs on along the wall); those first bore pixels lie within the noise of the
-        # wall and pull the rim in there by s·max(0, cos(θ − θ_far)). That term is fitted too.
-        lateral = mid - depth_along_n * normal
-        far = np.array([lateral @ e1, lateral @ e2])
-        tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
-        far_dir = far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None
+        far_dir, tan_view = _bore_side(normal, mid, e1, e2)
         # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
         bore_max_m = _MAX_WALL_M * tan_view
-        circle, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
+        # The wall's edge points find the rim; the interior's (against mixed pixels, inside the
+        # rim by as much as the wall's lie outside it) then take the band's bias out of it.
+        wall = side >= 0
+        q_inner, q, unseen, side = q[~wall], q[wall], unseen[wall], side[wall]
+        start, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
-        if circle is None:
+        if start is None:
             return _Candidate(mid, normal, 0.0, empty, "too_few_rim_points")
-        cx, cy, radius, _ = circle
-        resid = circle_residuals(q[inl], circle, far_dir)
+        circle, inl = refine_across_band(
+            q, unseen, side, inl, q_inner, start, far_dir, footprint, bore_max_m
+        )
+        cx, cy, radius, bore_m, _ = circle
+        resid = circle_residuals(q[inl], circle, far_dir, side[inl])
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
         bins = np.unique(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
@@ -640,7 +705,7 @@ class _Run:
         # An edge point with no depth on its hole side, outside the circle, is where a dropout
         # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
         # says; it does not contradict the circle.
-        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir) > 0.0)
+        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir, side) > 0.0)
         share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
@@ -656,7 +721,31 @@ class _Run:
             reason = "rim_not_circular"
         elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share:
             reason = "no_depth_edge"
-        return _Candidate(centre, normal, radius, quality, reason)
+        return _Candidate(
+            centre, normal, radius, quality, reason, bore_m if far_dir is not None else 0.0
+        )
+
+
+def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors spanning the plane with this normal (the rim is fitted in them)."""
+    e1 = np.cross(normal, [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(normal, e1)
+
+
+def _bore_side(
+    normal: np.ndarray, mid: np.ndarray, e1: np.ndarray, e2: np.ndarray
+) -> tuple[np.ndarray | None, float]:
+    """Where the bore shows, and tan of the viewing angle. Seen obliquely, a thick wall shows its
+    bore on the rim's far side (the way the line of sight runs on along the wall); those first
+    bore pixels lie within the noise of the wall and pull the rim in there by
+    s·max(0, cos(θ − θ_far)). Returns the far side's unit direction in (e1, e2), None below
+    _MIN_BORE_TAN (then the term is not fitted)."""
+    depth_along_n = float(normal @ mid)
+    lateral = mid - depth_along_n * normal
+    far = np.array([lateral @ e1, lateral @ e2])
+    tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
+    return (far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None), tan_view
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:
@@ -680,32 +769,6 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
     nbrs[:, 1:] += m[:, :-1]
     nbrs[:, :-1] += m[:, 1:]
     return float(np.count_nonzero(m & (nbrs >= 2))) / max(1, gy.size)
-
-
-def _edge_points(
-    region: np.ndarray, unseen_px: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Midpoints (u, v) between the region's pixels and their 4-neighbours outside it, and for
-    each whether the region's pixel there is ``unseen_px`` (no depth edge seen: the rim there
-    is only bounded)."""
-    us, vs, unseen = [], [], []
-    for axis in (1, 0):
-        a = [slice(None), slice(None)]
-        b = [slice(None), slice(None)]
-        a[axis], b[axis] = slice(None, -1), slice(1, None)
-        cross = region[tuple(a)] != region[tuple(b)]
-        v, u = np.nonzero(cross)
-        inside_first = region[tuple(a)][v, u]
-        # The region's pixel of each pair: the first one or the next along the axis.
-        rv, ru = (v, u + ~inside_first) if axis == 1 else (v + ~inside_first, u)
-        unseen.append(unseen_px[rv, ru])
-        if axis == 1:
-            us.append(u + 0.5)
-            vs.append(v.astype(float))
-        else:
-            us.append(u.astype(float))
-            vs.append(v + 0.5)
-    return np.concatenate(us), np.concatenate(vs), np.concatenate(unseen)
 
 
 def _score(

@@ -117,23 +117,8 @@ WORST = {
 }  # fmt: skip
 
 
-def _worst(name: str, back_wall_m: float | None):
-    if (name, back_wall_m) == ("flying", 0.05):
-        return pytest.param(
-            name,
-            back_wall_m,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="issue #11: half the edge band mixed, a surface 5 cm behind: 5 of 8 "
-                "finds used (bound 6), radius 23.2 mm (the symmetric vote moves the rim out; "
-                "wall_votes=4 gives 7 of 8, 0.49 mm, but pulls a thick wall's bore in elsewhere)",
-            ),
-        )
-    return pytest.param(name, back_wall_m)
-
-
 @pytest.mark.parametrize(
-    ("name", "back_wall_m"), [_worst(n, b) for b in (None, 0.05, 2.0) for n in sorted(WORST)]
+    ("name", "back_wall_m"), [(n, b) for b in (None, 0.05, 2.0) for n in sorted(WORST)]
 )
 def test_each_artifact_at_its_worst(name, back_wall_m):
     scene = wall_ahead(0.6, holes=(Hole(0.1, 0.0, 0.02),), b_deg=10.0, back_wall_m=back_wall_m)
@@ -349,8 +334,9 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
 # moves it most. The defaults leave these artifacts off until this passes.
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 17 of 20 found (3 "
-    "rim_mostly_hidden), confident finds up to 2.7 mm off; at 1.2 m head-on up to 2.2 mm (bound 2)",
+    reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 18 of 20 found (2 "
+    "rim_mostly_hidden); the confident finds are within the bound since the small rim's centre "
+    "comes from the hole's area (test_far_range_realistic_never_confidently_wrong)",
 )
 def test_far_range_realistic_found_and_never_confidently_wrong():
     arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
@@ -365,16 +351,35 @@ def test_far_range_realistic_found_and_never_confidently_wrong():
                 assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
 
 
-def test_a_wall_pixel_weighing_double_takes_the_rims_outward_bias_away():
-    # Realistic mixed pixels at 0.6 m (the frame tests/commands/test_detect.py uses): the
-    # symmetric vote moves the rim out (radius 22.3 mm), wall_votes=4 puts it back.
+def test_far_range_realistic_never_confidently_wrong():
+    # A rim of 7-9 px has few edge points, and its fit's errors run along whole arcs (dropouts
+    # beside the shadow): up to 3.7 mm at 1.0 m and 4.5 mm at 1.2 m from the rim alone. The
+    # centre from the hole's area (vision/hole_region.py): 1.94 / 1.62 mm at worst.
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
+    for dist, x, b in ((1.0, 0.1875, 1.0), (1.2, 0.0, 0.0)):
+        scene = wall_ahead(dist, holes=(Hole(x * dist, 0.0, 0.02),), b_deg=b)
+        confident = 0
+        for seed in range(20):
+            frame = shot(scene, seed=seed, artifacts=arts)
+            det = detect(frame)
+            if det.found and det.score >= MIN_QUALITY:
+                confident += 1
+                centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+                assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
+        assert confident >= 15
+
+
+def test_the_mixed_pixel_band_does_not_move_the_rim_out():
+    # Realistic mixed pixels at 0.6 m (the frame tests/commands/test_detect.py uses): the wall's
+    # boundary alone lies outside the rim (radius 22.3 mm on the first frame); fitted together
+    # with the interior's boundary (vision/rim_sides.py) the rim is back at 20 mm.
     scene = wall_ahead(0.6, holes=(Hole(0.03, -0.02, 0.02),))
-    frame = SyntheticD435(artifacts=D435_ARTIFACTS, seed=4).render(scene, np.eye(4))
-    symmetric = detect(frame)
-    weighted = detect(frame, params=DetectorParams(wall_votes=4))
-    assert weighted.found and weighted.radius_m == pytest.approx(0.02, abs=0.001)
-    assert abs(weighted.radius_m - 0.02) < abs(symmetric.radius_m - 0.02)
-    assert errors(weighted, frame.t_cam_hole)[0] < 1.0
+    cam = SyntheticD435(artifacts=D435_ARTIFACTS, seed=4)
+    dets = [(detect(f), f) for f in (cam.render(scene, np.eye(4)) for _ in range(12))]
+    used = [(d, f) for d, f in dets if d.found and d.score >= MIN_QUALITY]
+    assert len(used) >= 11
+    assert np.median([d.radius_m for d, _ in used]) == pytest.approx(0.02, abs=0.0003)
+    assert np.median([errors(d, f.t_cam_hole)[0] for d, f in used]) < 1.0
     with pytest.raises(ValueError, match="wall_votes"):
         DetectorParams(wall_votes=0)
 
