@@ -556,7 +556,7 @@ class ServiceCore:
         turn) from the correction summed so far ends inside the POSCORR envelope (a box: a
         straight path inside it iff its ends are; issue 16 plans the insertion with it)."""
         dxyz_mm, dabc_deg = camera_step_to_rkorr(
-            dp_cam_m, _ZERO3, t_base_tcp, self._t_tcp_cam, self._frame
+            dp_cam_m, np.zeros(3), t_base_tcp, self._t_tcp_cam, self._frame
         )
         return self._inside_envelope(self._applied(self._acc, (*dxyz_mm, *dabc_deg)))
 

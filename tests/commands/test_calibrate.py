@@ -32,10 +32,12 @@ def test_bundled_calibration_recovers_the_true_mount(tmp_path: Path) -> None:
         f"[vision.synthetic]\nmount = {{ x = {x}, y = {y}, z = {z}, a = {a}, b = {b}, c = {c} }}\n"
     )
     out = tmp_path / "out"
-    args = [*QUIET, "calibrate", "--config", str(cfg), "--out", str(out), "--poses", "10"]
+    # The command's default 15 poses (3 frames each, not 5, for time): with 10 the error was
+    # 0.75-1.004 mm over 10 runs, a coin toss at the 1 mm bound; with 15, 0.65-0.70 mm.
+    args = [*QUIET, "calibrate", "--config", str(cfg), "--out", str(out), "--poses", "15"]
     assert main([*args, "--frames", "3"]) == 0
     s = json.loads((out / "summary.json").read_text())
-    assert s["problems"] == [] and s["poses_reached"] == 10 and s["emulator_exit_code"] == 0
+    assert s["problems"] == [] and s["poses_reached"] == 15 and s["emulator_exit_code"] == 0
     assert s["truth_error_mm"] < 1.0 and s["truth_error_deg"] < 0.2
     assert s["condition"] < 1e3 and s["observations"] >= 10
     # mount.toml is a ready [camera] table: the config reads it back as the estimate
