@@ -323,6 +323,7 @@ class Service:
             state=self.core.state.value,
             reason=self.core.reason,
             gc_max_pause_us=round(self.gc_watch.max_pause_us, 1),
+            **({"insertion": ins.phase.value} if (ins := self.core.insertion) else {}),
             **self._warning,
         )
 

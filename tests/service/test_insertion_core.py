@@ -177,3 +177,13 @@ def test_a_task_a_hard_fault_ended_in_the_hole_stays_stopped_in_the_next_session
     assert after and after[-1].estr.startswith("insertion ended by a fault")
     moved = loop.poses[round(17.6 / CYCLE_S)][:3, 3] - loop.poses[-1][:3, 3]
     assert float(np.linalg.norm(moved)) < 1e-9  # nothing moved in the new session
+
+
+def test_the_once_a_second_summary_names_the_phase_only_with_the_task_on() -> None:
+    from fvs_rsi.service.runner import Service
+    from fvs_rsi.service.udp import RsiDatagramProtocol
+
+    for s, phase in ((_settings(), "approach"), (paper_settings(), None)):
+        service = Service(s, vision=object())  # a stand-in: no camera is read here
+        service.protocol = RsiDatagramProtocol(service.core, None, frozenset())
+        assert service.summary_fields().get("insertion") == phase
