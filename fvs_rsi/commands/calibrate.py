@@ -15,13 +15,11 @@ run ended early, 2 on bad input.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import time
 from pathlib import Path
 
 import numpy as np
-import uvloop
 from rich.console import Console
 
 from fvs_rsi.calibrate.poses import calibration_viewpoints
@@ -29,7 +27,11 @@ from fvs_rsi.calibrate.report import summary_dict, write_outputs
 from fvs_rsi.calibrate.session import CalibrationRun, serve_calibration
 from fvs_rsi.calibrate.solve import CalibrationInputError, solve_mount
 from fvs_rsi.commands import CommandError
-from fvs_rsi.commands.robot_args import add_robot_arguments, check_robot_arguments
+from fvs_rsi.commands.robot_args import (
+    add_robot_arguments,
+    check_robot_arguments,
+    serve_robot_task,
+)
 from fvs_rsi.config import Settings, load_settings
 from fvs_rsi.scan.grid import GridError, Viewpoint
 from fvs_rsi.scan.workspace import TcpCheck, check_workspace, envelope_check
@@ -152,20 +154,13 @@ def _serve(
     def show(done: int, total: int, text: str) -> None:
         console.print(f"pose {done}/{total}: {text}", highlight=False)
 
-    try:
-        with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
-            return runner.run(
-                serve_calibration(
-                    settings, viewpoints, args.frames, args.out, start, args.log_format, show,
-                    args.connect_timeout, checks,
-                )
-            )  # fmt: skip
-    except OSError as exc:  # e.g. the port is taken
-        raise CommandError(
-            f"cannot serve on {settings.rsi.host}:{settings.rsi.port}: {exc}"
-        ) from None
-    except GridError as exc:  # refused at the start pose, before anything moved
-        raise CommandError(str(exc)) from None
+    return serve_robot_task(
+        settings,
+        serve_calibration(
+            settings, viewpoints, args.frames, args.out, start, args.log_format, show,
+            args.connect_timeout, checks,
+        ),
+    )  # fmt: skip
 
 
 def _write_json_only(out: Path, summary: dict[str, object]) -> None:

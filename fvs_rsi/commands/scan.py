@@ -14,7 +14,6 @@ recommendation, 1 without one or when a through-RSI scan ended early, 2 on bad i
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import math
 import os
@@ -23,13 +22,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import uvloop
 from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from fvs_rsi.commands import CommandError
-from fvs_rsi.commands.robot_args import add_robot_arguments, check_robot_arguments
+from fvs_rsi.commands.robot_args import (
+    add_robot_arguments,
+    check_robot_arguments,
+    serve_robot_task,
+)
 from fvs_rsi.config import ScanConfig, Settings, load_settings
 from fvs_rsi.pose import angle_between_deg, matrix_to_pose
 from fvs_rsi.scan.attempts import ViewpointResult
@@ -245,20 +247,13 @@ def _scan_through_rsi(
         def show(done: int, total: int, text: str) -> None:
             progress.update(task, completed=done, total=total, description=text)
 
-        try:
-            with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
-                outcome = runner.run(
-                    serve_scan(
-                        settings, grid, scan, args.out, start, args.log_format, show,
-                        args.connect_timeout, checks, truth,
-                    )
-                )  # fmt: skip
-        except OSError as exc:  # e.g. the port is taken
-            raise CommandError(
-                f"cannot serve on {settings.rsi.host}:{settings.rsi.port}: {exc}"
-            ) from None
-        except GridError as exc:  # refused at the start pose, before anything moved
-            raise CommandError(str(exc)) from None
+        outcome = serve_robot_task(
+            settings,
+            serve_scan(
+                settings, grid, scan, args.out, start, args.log_format, show,
+                args.connect_timeout, checks, truth,
+            ),
+        )  # fmt: skip
     result, service, emulator_code = outcome
     totals = service.totals()
     info: dict[str, Any] = {
