@@ -5,6 +5,11 @@ Tests import from here, never from one another (a test module's tables belong to
 
 from __future__ import annotations
 
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 
 from fvs_rsi.config import Settings
@@ -41,3 +46,25 @@ def rob_packet(ipoc: int, t_base_tcp: np.ndarray | None, delay: int = 0) -> byte
 def seen(t_base_tcp: np.ndarray) -> np.ndarray:
     """T_cam_hole, exactly, with the TCP at ``t_base_tcp`` (the paper's hole and mount)."""
     return invert(t_base_tcp @ MOUNT) @ HOLE
+
+
+def free_udp_port() -> int:
+    """A loopback UDP port free just now (the OS picks it; a test then serves or sends there)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def run_serve(
+    tmp_path: Path, toml: str, *flags: str, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    """``fvs-rsi serve FLAGS --config tmp_path/cell.toml`` (with ``toml`` in it) to its end."""
+    cfg = tmp_path / "cell.toml"
+    cfg.write_text(toml)
+    return subprocess.run(
+        [sys.executable, "-m", "fvs_rsi", "serve", *flags, "--config", str(cfg)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )

@@ -155,7 +155,6 @@ def _serve(
         console.print(f"pose {done}/{total}: {text}", highlight=False)
 
     return serve_robot_task(
-        settings,
         serve_calibration(
             settings, viewpoints, args.frames, args.out, start, args.log_format, show,
             args.connect_timeout, checks,

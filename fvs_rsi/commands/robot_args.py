@@ -11,7 +11,6 @@ from typing import Any, TypeVar
 import uvloop
 
 from fvs_rsi.commands import CommandError
-from fvs_rsi.config import Settings
 from fvs_rsi.scan.grid import GridError
 
 __all__ = ["add_robot_arguments", "check_robot_arguments", "serve_robot_task"]
@@ -41,15 +40,13 @@ def check_robot_arguments(args: argparse.Namespace) -> None:
         raise CommandError("--connect-timeout must be > 0")
 
 
-def serve_robot_task(settings: Settings, task: Coroutine[Any, Any, T]) -> T:
+def serve_robot_task(task: Coroutine[Any, Any, T]) -> T:
     """Run a task that serves [rsi] (on uvloop) to its end; one-line CommandErrors for a port
     that cannot be served and for a start pose refused before anything moved."""
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
             return runner.run(task)
-    except OSError as exc:  # e.g. the port is taken
-        raise CommandError(
-            f"cannot serve on {settings.rsi.host}:{settings.rsi.port}: {exc}"
-        ) from None
+    except OSError as exc:  # e.g. the port is taken: one line from the service
+        raise CommandError(str(exc)) from None
     except GridError as exc:  # refused at the start pose, before anything moved
         raise CommandError(str(exc)) from None

@@ -248,7 +248,6 @@ def _scan_through_rsi(
             progress.update(task, completed=done, total=total, description=text)
 
         outcome = serve_robot_task(
-            settings,
             serve_scan(
                 settings, grid, scan, args.out, start, args.log_format, show,
                 args.connect_timeout, checks, truth,

@@ -64,7 +64,5 @@ def run(args: argparse.Namespace) -> int:
     try:
         with asyncio.Runner(loop_factory=uvloop.new_event_loop) as runner:
             return runner.run(service.run())
-    except OSError as exc:  # e.g. the port is taken
-        raise CommandError(
-            f"cannot serve on {settings.rsi.host}:{settings.rsi.port}: {exc}"
-        ) from None
+    except OSError as exc:  # e.g. the port is taken: one line from the service
+        raise CommandError(str(exc)) from None

@@ -139,18 +139,23 @@ class Service:
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
         rsi = self.settings.rsi
+        # The port first: a port that cannot be had must not leave a camera worker behind.
+        try:
+            transport, protocol = await loop.create_datagram_endpoint(
+                lambda: RsiDatagramProtocol(
+                    self.core,
+                    self.vision,
+                    [robot for robot in rsi.allowed_robots if robot != ANY_ROBOT],
+                    self.listeners,
+                    self.timing,
+                ),
+                local_addr=(rsi.host, rsi.port),
+            )
+        except OSError as exc:  # uvloop says "could not bind"; the errno is in the cause
+            reason = getattr(exc.__cause__, "strerror", None) or exc.strerror or str(exc)
+            raise OSError(f"cannot serve on {rsi.host}:{rsi.port}: {reason}") from None
         if self.vision is not None:
             self.vision.start()
-        transport, protocol = await loop.create_datagram_endpoint(
-            lambda: RsiDatagramProtocol(
-                self.core,
-                self.vision,
-                [robot for robot in rsi.allowed_robots if robot != ANY_ROBOT],
-                self.listeners,
-                self.timing,
-            ),
-            local_addr=(rsi.host, rsi.port),
-        )
         rcvbuf = enlarge_receive_buffer(transport, RSI_RCVBUF_BYTES)
         self.protocol = protocol
         self.local_addr = transport.get_extra_info("sockname")[:2]

@@ -4,7 +4,6 @@ mounted off what the service believes), no robot (exit 1, with the reason), bad 
 from __future__ import annotations
 
 import json
-import socket
 from pathlib import Path
 
 import numpy as np
@@ -13,15 +12,10 @@ import pytest
 from fvs_rsi.cli import main
 from fvs_rsi.config import load_settings
 from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
+from tests.helpers import free_udp_port
 
 QUIET = ["--log-level", "error"]
 TRUE_MOUNT = (0.05, -0.03, 0.08, 5.0, -3.0, 2.0)
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_bundled_calibration_recovers_the_true_mount(tmp_path: Path) -> None:

@@ -13,12 +13,7 @@ import pytest
 from fvs_rsi.config import VisionConfig
 from fvs_rsi.doctor.camera import camera_check
 from fvs_rsi.vision.devices import RealSenseDevice, list_realsense
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
+from tests.helpers import free_udp_port
 
 
 def cell(tmp_path: Path, port: int, extra: str = "") -> Path:
@@ -55,7 +50,7 @@ def write_robot_files(cfg: Path, out: Path) -> None:
 
 
 def test_a_consistent_loopback_cell_passes(tmp_path: Path) -> None:
-    cfg = cell(tmp_path, free_port())
+    cfg = cell(tmp_path, free_udp_port())
     write_robot_files(cfg, tmp_path / "robot")
     rc, checks = doctor("--config", str(cfg), "--rsi-dir", str(tmp_path / "robot"))
     assert list(checks) == [
@@ -135,7 +130,7 @@ def test_camera_lines_for_devices_seen() -> None:
 
 
 def test_the_table_is_printed_without_json(tmp_path: Path) -> None:
-    cfg = cell(tmp_path, free_port())
+    cfg = cell(tmp_path, free_udp_port())
     r = subprocess.run(
         [sys.executable, "-m", "fvs_rsi", "doctor", "--config", str(cfg)],
         capture_output=True,

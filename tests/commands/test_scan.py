@@ -20,6 +20,7 @@ from fvs_rsi.cli import main
 from fvs_rsi.config import ControlConfig, ScanConfig
 from fvs_rsi.pose import invert, pose_to_matrix, rotation_angle_deg
 from sim import paper_scenario
+from tests.helpers import free_udp_port
 
 QUIET = ["--log-level", "error"]
 
@@ -207,12 +208,6 @@ def test_bundled_robot_refuses_a_grid_beyond_the_envelope_before_starting(tmp_pa
     assert err[0].startswith("fvs-rsi scan: outside the robot's workspace: viewpoint d = 1.5 m")
     assert "outside the POSCORR limits -500..500 mm ([rsi.poscorr])" in err[0]
     assert not out.exists()
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def start_robot_once_served(port: int, trajectory: Path, started: list) -> None:

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from fvs_rsi.protocol.sen import parse_sen
+from tests.helpers import run_serve
 
 ROB = (
     b'<Rob Type="KUKA"><RIst X="1400.0" Y="0.0" Z="1200.0" A="0.0" B="0.0" C="0.0"/>'
@@ -114,34 +115,15 @@ def test_bad_config_exits_2_naming_the_key(tmp_path: Path) -> None:
 
 
 def test_port_in_use_is_a_clear_error(tmp_path: Path) -> None:
-    busy = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    busy.bind(("127.0.0.1", 0))
-    port = busy.getsockname()[1]
-    cfg = tmp_path / "cell.toml"
-    cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = {port}\n')
-    try:
-        r = subprocess.run(
-            [sys.executable, "-m", "fvs_rsi", "serve", "--no-vision", "--config", str(cfg)],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-    finally:
-        busy.close()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        port = busy.getsockname()[1]
+        # With the camera on: a port that cannot be had must not leave a worker process behind
+        # (it used to start first, and its orphan printed a traceback once the service had gone).
+        toml = f'[rsi]\nhost = "127.0.0.1"\nport = {port}\n[vision]\nsource = "synthetic"\n'
+        r = run_serve(tmp_path, toml)
     assert r.returncode == 2
-    assert f"127.0.0.1:{port}" in r.stderr and "Traceback" not in r.stderr
-
-
-def run_serve(tmp_path: Path, toml: str, *flags: str, env: dict[str, str] | None = None):
-    cfg = tmp_path / "cell.toml"
-    cfg.write_text(toml)
-    return subprocess.run(
-        [sys.executable, "-m", "fvs_rsi", "serve", *flags, "--config", str(cfg)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=env,
-    )
+    assert r.stderr == f"fvs-rsi serve: cannot serve on 127.0.0.1:{port}: Address already in use\n"
 
 
 def test_default_host_without_allowed_robots_refuses_to_start(tmp_path: Path) -> None:

@@ -4,12 +4,11 @@ import csv
 import json
 import signal
 import socket
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 from tests.commands.test_serve import ROB, start_serve
+from tests.helpers import run_serve
 
 
 def test_the_dump_has_every_packet_and_names_what_held_a_late_one(tmp_path: Path) -> None:
@@ -44,25 +43,9 @@ def test_the_dump_has_every_packet_and_names_what_held_a_late_one(tmp_path: Path
 
 
 def test_a_dump_into_a_missing_directory_is_refused_in_one_line(tmp_path: Path) -> None:
-    cfg = tmp_path / "cell.toml"
-    cfg.write_text('[rsi]\nhost = "127.0.0.1"\nport = 0\n')
     missing = tmp_path / "nowhere" / "timing.csv"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "fvs_rsi",
-            "serve",
-            "--no-vision",
-            "--config",
-            str(cfg),
-            "--timing-dump",
-            str(missing),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    toml = '[rsi]\nhost = "127.0.0.1"\nport = 0\n'
+    proc = run_serve(tmp_path, toml, "--no-vision", "--timing-dump", str(missing))
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "--timing-dump" in proc.stderr
     assert "Traceback" not in proc.stderr

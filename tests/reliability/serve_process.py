@@ -6,7 +6,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-import socket
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -16,12 +15,6 @@ from sim import paper_scenario
 
 START_TIMEOUT_S = 60.0
 READER_END_TIMEOUT_S = 10.0
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def write_paper_config(path: Path, port: int, extra: str = "") -> Path:

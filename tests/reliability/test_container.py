@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.reliability.serve_process import ServeProcess, free_udp_port, write_paper_config
+from tests.helpers import free_udp_port
+from tests.reliability.serve_process import ServeProcess, write_paper_config
 
 ROOT = Path(__file__).resolve().parents[2]
 UNIX_ACCEPTING = 0x00010000  # __SO_ACCEPTCON in /proc/net/unix Flags: a listening socket

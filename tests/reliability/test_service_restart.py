@@ -25,8 +25,9 @@ import pytest
 
 from fvs_rsi.service.bundled import demo_settings, emulator_command
 from sim import paper_scenario
+from tests.helpers import free_udp_port
 from tests.reliability import checks
-from tests.reliability.serve_process import ServeProcess, free_udp_port, write_paper_config
+from tests.reliability.serve_process import ServeProcess, write_paper_config
 
 SETTINGS = demo_settings()
 PRIORITY = 10  # SCHED_FIFO for the service, where permitted (root here and in CI)

@@ -11,8 +11,6 @@ import contextlib
 import json
 import socket
 import struct
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -22,7 +20,7 @@ import websockets
 from fvs_rsi.config import RsiConfig, SafetyConfig, Settings, TelemetryConfig
 from fvs_rsi.pose import pose_to_matrix
 from fvs_rsi.service.app import make_service, serve_in_background
-from tests.helpers import rob_packet
+from tests.helpers import rob_packet, run_serve
 
 TOPICS = {"/tf", "/hole", "/depth", "/depth/calibration", "/detection", "/scene", "/servo", "/rsi"}
 START = pose_to_matrix(1.4, 0.0, 1.2, 0.0, 90.0, 0.0)
@@ -101,26 +99,12 @@ def test_a_live_port_in_use_is_refused_with_one_line_and_exit_2(tmp_path: Path) 
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        cfg = tmp_path / "cell.toml"
-        cfg.write_text(f'[rsi]\nhost = "127.0.0.1"\nport = 0\n[telemetry]\nlive_port = {port}\n')
-        proc = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "fvs_rsi",
-                "serve",
-                "--no-vision",
-                "--live",
-                "--config",
-                str(cfg),
-            ],
-            capture_output=True,
-            timeout=60,
-        )
-    err = proc.stderr.decode().strip()
+        toml = f'[rsi]\nhost = "127.0.0.1"\nport = 0\n[telemetry]\nlive_port = {port}\n'
+        proc = run_serve(tmp_path, toml, "--no-vision", "--live")
+    err = proc.stderr.strip()
     assert proc.returncode == 2, err
     assert err == (
         f"fvs-rsi serve: cannot serve the live view on 127.0.0.1:{port}: "
         "Failed to bind port: Address already in use (os error 98)"
     )
-    assert b'"serving"' not in proc.stdout
+    assert '"serving"' not in proc.stdout
