@@ -15,7 +15,6 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-import uvloop
 
 from fvs_rsi.pose import abc_to_matrix, pose_to_matrix
 from fvs_rsi.protocol import CartesianPose, RobotFrame, SensorAnswer, build_sen, parse_rob
@@ -29,11 +28,6 @@ pytestmark = pytest.mark.asyncio
 
 Policy = Callable[[RobotFrame], bytes | None]
 ZERO = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-@pytest.fixture
-def event_loop_policy():
-    return uvloop.EventLoopPolicy()
 
 
 def answer(frame: RobotFrame, korr: CartesianPose = ZERO, **kw) -> bytes:
