@@ -48,6 +48,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
+from fvs_rsi.vision.cross_check import cross_check
 from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
@@ -89,14 +90,6 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 _SIGMA_GOOD_PX = 0.1
 _SIGMA_BAD_PX = 0.4
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
-# The centre from the hole's pixels' area (vision/hole_region.py) replaces the rim fit's where
-# the rim is smaller than this (radius, px): few edge points, and the fit's errors run along
-# whole arcs (dropouts beside the shadow); the area's tails are shorter there (docs/vision.md).
-_REGION_MAX_RIM_PX = 10.0
-# ... and on a larger rim where the two centres lie further apart than this (px): one of them
-# is off, and on realistic frames at 0.5-0.8 m it was the rim fit (2-3 mm; the area's < 1.9 mm).
-# 0.8 px left the worker test's hole at 0.6 m 2.1 mm off with the realistic artifacts (bound 2).
-_REGION_APART_PX = 0.6
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
 _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
@@ -582,14 +575,11 @@ class _Run:
             # A wall quieter than the model (ideal frames) is judged by the model: its tolerance
             # scaled down would call the rounding of a flat wall "deeper".
             tol2_vote = self._tol2(wp) * max(scale2, np.float32(1.0))
-            centre = self._region_centre(cand, coef, w_roi, wp, tol2_vote, u0, v0)
+            area = self._region_centre(cand, coef, w_roi, wp, tol2_vote, u0, v0)
             footprint = float(cand.centre_cam[2]) / self.intr.fx
-            small = cand.radius_m < _REGION_MAX_RIM_PX * footprint
-            apart = centre is not None and (
-                float(np.linalg.norm(centre - cand.centre_cam)) > _REGION_APART_PX * footprint
-            )
-            if centre is not None and (small or apart):
-                cand = replace(cand, centre_cam=centre)
+            centre, trust = cross_check(cand.centre_cam, area, cand.radius_m, footprint)
+            score = cand.quality.score * trust
+            cand = replace(cand, centre_cam=centre, quality=replace(cand.quality, score=score))
         return cand
 
     def _region_centre(
