@@ -7,7 +7,10 @@ shadow, a ragged stretch of mixed pixels), the area fit's from the pixel grid qu
 disc's edge and from how the shadow strip is modelled.
 
 - On a small rim (radius under _AREA_RIM_PX pixels) the rim has too few edge points for its
-  arcs' errors to average out, and the area is the better estimate: it is used.
+  arcs' errors to average out, and the area is the better estimate: it is used. Not blindly:
+  where the two disagree the area can be the one far off (10 mm with nothing behind at
+  0.9-1.2 m, bench_vision --seed 2: the area 5-9 mm off, the rim fit 0.3-5.8 mm, 1.8-2.9 px
+  apart, and four confident wrong finds), so the doubt below holds for it too.
 - On a larger rim the rim fit is the better one where both are fine (0.3-0.4 m: the area's centre
   took the insertion's entry error from 0.12 to 0.65 mm), but neither is reliably better where
   they disagree (bench_vision's realistic set: either one 2-5 mm off). A disagreement between
@@ -40,8 +43,6 @@ def cross_check(
     wall at the hole."""
     if area_centre is None:
         return rim_centre, 1.0
-    if radius_m < _AREA_RIM_PX * footprint_m:
-        return area_centre, 1.0
     apart_px = float(np.linalg.norm(area_centre - rim_centre)) / footprint_m
-    doubt = (apart_px - _AGREE_PX) / (_DISAGREE_PX - _AGREE_PX)
-    return rim_centre, min(max(1.0 - doubt, 0.0), 1.0)
+    trust = min(max(1.0 - (apart_px - _AGREE_PX) / (_DISAGREE_PX - _AGREE_PX), 0.0), 1.0)
+    return (area_centre if radius_m < _AREA_RIM_PX * footprint_m else rim_centre), trust

@@ -90,6 +90,12 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 _SIGMA_GOOD_PX = 0.1
 _SIGMA_BAD_PX = 0.4
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
+# The radius check allows for the measurement's bias, in pixels: where the mixed-pixel band is
+# not taken out (refine_across_band needs points on both sides of it: not on a small rim with
+# nothing behind) the rim lies up to the band's width out, 2 px on a D435 (10 mm at 1.2 m came
+# out 13-15 mm, beyond 10 mm + 30 %); inwards the pixel grid's half pixel.
+_RADIUS_OUT_PX = 2.0
+_RADIUS_IN_PX = 0.5
 _LOCAL_PLANE_M = 0.12  # the local plane takes the wall this far around the hole (at least)
 _LOCAL_PLANE_MAX_POINTS = 3000
 _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not trusted as one
@@ -703,7 +709,11 @@ class _Run:
         reason = None
         if n_in < self.p.min_rim_points:
             reason = "too_few_rim_points"
-        elif not self.p.min_radius_m <= radius <= self.p.max_radius_m:
+        elif not (
+            self.p.min_radius_m - _RADIUS_IN_PX * footprint
+            <= radius
+            <= self.p.max_radius_m + _RADIUS_OUT_PX * footprint
+        ):
             reason = "radius_out_of_range"
         elif rim_fraction <= self.p.min_rim_fraction:
             reason = "rim_mostly_hidden"

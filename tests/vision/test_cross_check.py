@@ -11,10 +11,15 @@ def _apart(px: float) -> np.ndarray:
     return RIM + np.array([0.6, 0.8, 0.0]) * px * FOOTPRINT_M
 
 
-def test_a_small_rim_takes_the_area_centre_at_full_trust():
-    area = _apart(1.5)
-    centre, trust = cross_check(RIM, area, 5.0 * FOOTPRINT_M, FOOTPRINT_M)
-    assert centre is area and trust == 1.0
+def test_a_small_rim_takes_the_area_centre_and_doubts_it_as_much():
+    small, large = 5.0 * FOOTPRINT_M, 20.0 * FOOTPRINT_M
+    area = _apart(0.8)
+    assert cross_check(RIM, area, small, FOOTPRINT_M) == (area, 1.0)
+    # Far apart, the area can be the one far off (nothing behind a small hole at range).
+    area = _apart(2.0)
+    centre, trust = cross_check(RIM, area, small, FOOTPRINT_M)
+    assert centre is area and trust < 0.5
+    assert trust == cross_check(RIM, area, large, FOOTPRINT_M)[1]
 
 
 @pytest.mark.parametrize("apart_px", [0.0, 0.5, 0.95])
