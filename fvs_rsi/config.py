@@ -219,16 +219,14 @@ class SyntheticVisionConfig(_Model):
     wall_size_m: tuple[WallSide, WallSide] = (2.0, 2.0)
     back_wall_m: Annotated[float, Field(gt=0.02, le=10.0)] | None = 0.5
     back_wall_tilt_deg: Annotated[float, _bounds("deg", -60.0, 60.0)] = 0.0
-    # D435 artifacts (with noise = true; sim/d435.py DepthArtifacts). Flying pixels, rim dropouts
-    # and close-range speckle are OFF by default (issue #11: the detector does not yet meet every
-    # bound on them; realistic values: flying_pixel_share (0.1, 0.5), rim_dropout_max 0.25,
-    # close_speckle_max 0.15 = sim.d435.REALISTIC; docs/vision.md has the measured gaps).
-    flying_pixel_share: tuple[ShareFloat, ShareFloat] = (0.0, 0.0)  # of the edge band, per frame
+    # D435 artifacts (with noise = true; sim/d435.py DepthArtifacts), realistic by default (issue
+    # #11, = sim.d435.REALISTIC): what a D435 shows at depth edges and at close range.
+    flying_pixel_share: tuple[ShareFloat, ShareFloat] = (0.1, 0.5)  # of the edge band, per frame
     flying_band_px: Annotated[int, Field(ge=1, le=5, json_schema_extra={"unit": "px"})] = 2
     flying_beyond_m: Annotated[float, _bounds("m", 0.0, 0.2)] = 0.03
-    rim_dropout_max: ShareFloat = 0.0  # share of the rim without depth, up to, per frame
+    rim_dropout_max: ShareFloat = 0.25  # share of the rim without depth, up to, per frame
     invalid_patches_per_frame: Annotated[float, _bounds("per frame", 0.0, 50.0)] = 1.0
-    close_speckle_max: ShareFloat = 0.0  # share of pixels dropped at the minimum range
+    close_speckle_max: ShareFloat = 0.15  # share of pixels dropped at the minimum range
 
     @model_validator(mode="after")
     def _share_ordered(self) -> SyntheticVisionConfig:
@@ -263,6 +261,9 @@ class VisionConfig(_Model):
     radius_tolerance: Annotated[float, _bounds("(relative)", 0.0, 0.99, above=True)] = 0.3
     max_jump_m: Annotated[float, _bounds("m", 1e-4, 0.5)] = 0.02
     max_jump_deg: Annotated[float, _bounds("deg", 0.01, 90.0)] = 3.0
+    # fusion = "base": the hole estimate is the mean of the last this many accepted frames (the
+    # hole does not move in BASE; per-frame noise falls as 1/sqrt(N)); 1 = the newest frame only.
+    average_frames: Annotated[int, Field(ge=1, le=100)] = 10
     synthetic: SyntheticVisionConfig = SyntheticVisionConfig()
 
     @model_validator(mode="after")

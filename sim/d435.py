@@ -55,22 +55,20 @@ class DepthArtifacts:
     """What makes a D435 image imperfect (see the module header). ``IDEAL`` switches all off,
     ``REALISTIC`` switches the realistic set on.
 
-    The defaults are noise, invalid patches and the stereo shadow only: flying pixels, rim
-    dropouts and close-range speckle are off by default (issue #11: with them every consumer
-    test but one passes; the bundled calibration came out 1.05 mm off vs 1 mm once under load;
-    see docs/vision.md). ``REALISTIC``
-    sets them to what a D435 shows."""
+    The defaults are what a D435 shows (issue #11): noise, invalid patches, the stereo shadow,
+    and flying pixels in 10-50 % of the edge band, rim dropouts of up to a quarter of the rim,
+    speckle of up to 15 % at the minimum range. ``REALISTIC`` is the defaults, by name."""
 
     subpixel_rms_px: float = 0.08  # σ_d of stereo matching
-    flying_pixel_share: tuple[float, float] = (0.0, 0.0)  # of the edge band, drawn per frame
+    flying_pixel_share: tuple[float, float] = (0.1, 0.5)  # of the edge band, drawn per frame
     flying_band_px: int = 2  # band half-width on each side of a depth edge
     flying_beyond_m: float = 0.03  # how far beyond either surface a mixed depth may lie
-    rim_dropout_max: float = 0.0  # share of the rim an arc of no depth may take, per frame
+    rim_dropout_max: float = 0.25  # share of the rim an arc of no depth may take, per frame
     invalid_patches_per_frame: float = 1.0  # Poisson mean of invalid blobs
     patch_radius_px: tuple[float, float] = (4.0, 14.0)
     stereo_occlusion: bool = True  # the left band and the shadows beside foreground edges
     close_range_m: float = 0.45  # below this depth speckle and invalid patches grow
-    close_speckle_max: float = 0.0  # share of pixels dropped at the minimum range
+    close_speckle_max: float = 0.15  # share of pixels dropped at the minimum range
 
     def __post_init__(self) -> None:
         lo, hi = self.flying_pixel_share
@@ -97,12 +95,8 @@ IDEAL = DepthArtifacts(
 
 
 # What a D435 shows (the issue's ranges): mixed pixels in 10-50 % of the edge band, rim dropouts
-# of up to a quarter of the rim, speckle of up to 15 % at the minimum range.
-REALISTIC = DepthArtifacts(
-    flying_pixel_share=(0.1, 0.5),
-    rim_dropout_max=0.25,
-    close_speckle_max=0.15,
-)
+# of up to a quarter of the rim, speckle of up to 15 % at the minimum range: the defaults.
+REALISTIC = DepthArtifacts()
 
 
 def artifacts_from_config(syn: SyntheticVisionConfig) -> DepthArtifacts:

@@ -19,6 +19,13 @@ below the threshold, the RIst history does not cover its capture time, or it jum
 current estimate by more than max_jump_m / max_jump_deg. A jump that the next frames confirm
 (``confirm_frames`` in a row agreeing with each other) is accepted: the hole estimate was wrong,
 not the new frames. Pure: times are arguments.
+
+Averaging ("base" only, ``average_frames`` N > 1): the hole does not move in BASE, so the
+estimate is the running mean of the accepted observations (up to N, then each new one weighs
+1/N: exponential; position linear, rotation geodesic), not the newest alone. A D435's per-frame
+centre noise at 0.6 m with mixed pixels and rim dropouts, 0.4-0.8 mm RMS, falls by about
+sqrt(1/(2N)), under the insertion's 0.5 mm alignment band. A confirmed jump starts the mean
+afresh (a new hole, or the old estimate wrong); camera fusion is not averaged (its frame moves).
 """
 
 from __future__ import annotations
@@ -90,6 +97,7 @@ class Fusion:
         max_jump_deg: float,
         history_tolerance_s: float = 0.012,
         confirm_frames: int = 3,
+        average_frames: int = 1,
     ) -> None:
         self.mode = mode
         self._t_tcp_cam = t_tcp_cam
@@ -100,6 +108,8 @@ class Fusion:
         self._max_jump_deg = max_jump_deg
         self._tolerance_s = history_tolerance_s
         self._confirm_frames = confirm_frames
+        self._average_frames = average_frames if mode == "base" else 1
+        self._averaged = 0  # observations in the running mean so far (up to _average_frames)
         self.history = PoseHistory()
         # The accepted estimate: T_base_hole ("base") or T_cam_hole ("camera").
         self._estimate: np.ndarray | None = None
@@ -121,6 +131,7 @@ class Fusion:
         self._estimate_f = None
         self._estimate_time_s = None
         self._pending = []
+        self._averaged = 0
         self._last_rejection = None
 
     def on_observation(
@@ -145,7 +156,12 @@ class Fusion:
             self._pending.append(candidate)
             if len(self._pending) < self._confirm_frames:
                 return self._reject("outlier")
+            self._averaged = 0  # confirmed: the mean starts again from this frame
         self._pending = []
+        self._averaged = min(self._averaged + 1, self._average_frames)
+        if self._estimate is not None and self._averaged > 1:
+            # Running mean over the last _averaged observations (an exponential one once full).
+            candidate = interpolate(self._estimate, candidate, 1.0 / self._averaged)
         self._estimate = candidate
         self._estimate_f = rot3.of_rows(candidate.tolist())
         self._estimate_time_s = capture_time_s

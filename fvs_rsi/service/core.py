@@ -144,8 +144,9 @@ class ServiceCore:
         self._upper_m = lim.upper_m
         self._max_rot_deg = lim.max_rot_deg
         self.fusion = Fusion(
-            v.fusion, self._t_tcp_cam, v.max_age_s, v.min_quality, v.max_jump_m, v.max_jump_deg
-        )
+            v.fusion, self._t_tcp_cam, v.max_age_s, v.min_quality, v.max_jump_m, v.max_jump_deg,
+            average_frames=v.average_frames,
+        )  # fmt: skip
         self.servo = FeatureServo(ctl, target)
         self.supervisor = Supervisor(ctl.cycle_s, s.decel, s.alpha_decel, s.stop_cycles)
         ins = insertion or (settings.insertion if settings else InsertionConfig())

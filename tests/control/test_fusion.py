@@ -92,3 +92,46 @@ def test_a_single_jump_is_an_outlier_but_confirmed_jumps_are_accepted() -> None:
     est = f.current(0.0, tcp_at(0.0)).t_cam_hole
     assert np.allclose(est, moved, atol=1e-12)
     assert rotation_angle_deg(est[:3, :3].T @ good[:3, :3]) < 1e-9
+
+
+def _noisy(rng: np.random.Generator, sigma_m: float) -> np.ndarray:
+    t = HOLE_IN_BASE.copy()
+    t[:3, 3] += rng.normal(0.0, sigma_m, 3)
+    return t
+
+
+def test_base_fusion_averages_frames_of_the_still_hole_and_restarts_on_a_jump() -> None:
+    rng = np.random.default_rng(1)
+    f = Fusion("base", MOUNT, 0.2, 0.5, 0.02, 3.0, average_frames=10)
+    single = make("base")
+    f.history.add(0.0, tcp_at(0.0))
+    single.history.add(0.0, tcp_at(0.0))
+    tcp = tcp_at(0.0)
+    avg_err, one_err = [], []
+    for _ in range(200):
+        obs = invert(tcp @ MOUNT) @ _noisy(rng, 0.0005)
+        f.on_observation(0.0, True, obs, 0.9)
+        single.on_observation(0.0, True, obs, 0.9)
+        est = tcp @ MOUNT @ f.current(0.0, tcp).t_cam_hole
+        avg_err.append(np.linalg.norm(est[:3, 3] - HOLE_IN_BASE[:3, 3]))
+        one = tcp @ MOUNT @ single.current(0.0, tcp).t_cam_hole
+        one_err.append(np.linalg.norm(one[:3, 3] - HOLE_IN_BASE[:3, 3]))
+    # Once full, the mean weighs each new frame 1/10 (exponentially): the noise's RMS falls to
+    # sqrt(0.1/1.9), about 0.23 of a single frame's.
+    assert np.sqrt(np.mean(np.square(avg_err[20:]))) < 0.45 * np.sqrt(np.mean(np.square(one_err)))
+    # A hole 5 cm away, confirmed by three frames: the estimate is the new hole at once, not a
+    # mean with the old one.
+    moved = HOLE_IN_BASE.copy()
+    moved[:3, 3] += (0.0, 0.05, 0.0)
+    for _ in range(3):
+        f.on_observation(0.0, True, invert(tcp @ MOUNT) @ moved, 0.9)
+    est = tcp @ MOUNT @ f.current(0.0, tcp).t_cam_hole
+    assert np.allclose(est, moved, atol=1e-9)
+
+
+def test_camera_fusion_is_not_averaged() -> None:
+    c = Fusion("camera", MOUNT, 0.2, 0.5, 0.02, 3.0, average_frames=10)
+    first, second = seen_from(tcp_at(0.0)), seen_from(tcp_at(0.01))
+    c.on_observation(0.0, True, first, 0.9)
+    c.on_observation(0.01, True, second, 0.9)
+    assert np.array_equal(c.current(0.01, tcp_at(0.01)).t_cam_hole, second)
