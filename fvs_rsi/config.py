@@ -261,9 +261,10 @@ class VisionConfig(_Model):
     radius_tolerance: Annotated[float, _bounds("(relative)", 0.0, 0.99, above=True)] = 0.3
     max_jump_m: Annotated[float, _bounds("m", 1e-4, 0.5)] = 0.02
     max_jump_deg: Annotated[float, _bounds("deg", 0.01, 90.0)] = 3.0
-    # fusion = "base": the hole estimate is the mean of the last this many accepted frames (the
-    # hole does not move in BASE; per-frame noise falls as 1/sqrt(N)); 1 = the newest frame only.
-    average_frames: Annotated[int, Field(ge=1, le=100)] = 10
+    # fusion = "base": the hole estimate is a running mean over this many accepted frames (the
+    # hole does not move in BASE; the noise falls, control/fusion.py); 1 = the newest frame only.
+    # 3: a real 3 mm shift while inserting still aborts in time (5 did not, with 2 mm allowed).
+    average_frames: Annotated[int, Field(ge=1, le=100)] = 3
     synthetic: SyntheticVisionConfig = SyntheticVisionConfig()
 
     @model_validator(mode="after")

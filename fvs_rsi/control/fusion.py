@@ -24,8 +24,11 @@ Averaging ("base" only, ``average_frames`` N > 1): the hole does not move in BAS
 estimate is the running mean of the accepted observations (up to N, then each new one weighs
 1/N: exponential; position linear, rotation geodesic), not the newest alone. A D435's per-frame
 centre noise at 0.6 m with mixed pixels and rim dropouts, 0.4-0.8 mm RMS, falls by about
-sqrt(1/(2N)), under the insertion's 0.5 mm alignment band. A confirmed jump starts the mean
-afresh (a new hole, or the old estimate wrong); camera fusion is not averaged (its frame moves).
+sqrt(1/(2N - 1)), so that the insertion's 0.5 mm alignment band can hold for its 0.5 s. The
+cost is lag: a real shift of the hole shows fully only after a few N frames (N = 5 let a 3 mm
+shift while inserting go unaborted, tests/service/test_insertion_core.py; 3 does not). A
+confirmed jump starts the mean afresh (a new hole, or the old estimate wrong); camera fusion is
+not averaged (its frame moves).
 """
 
 from __future__ import annotations
