@@ -9,7 +9,7 @@ from sim.d435 import REALISTIC, DepthArtifacts, SyntheticD435, SyntheticFrame
 from sim.scene import Hole, Scene
 
 CAMERA_DOWN = (0.0, 1.0, 0.0)
-D435_ARTIFACTS = REALISTIC  # set explicitly: the defaults leave flying pixels etc. off
+D435_ARTIFACTS = REALISTIC  # the defaults, named: the tests say what they render with
 
 
 def wall_ahead(

@@ -331,12 +331,12 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
 
 # The same bounds on realistic frames (flying pixels, rim dropouts; no patches), at the far end of
 # the range where the hole is 7-9 px across and the 2-px mixed band on each side of its rim
-# moves it most. The defaults leave these artifacts off until this passes.
+# moves it most.
 @pytest.mark.xfail(
     strict=True,
     reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 18 of 20 found (2 "
-    "rim_mostly_hidden); the confident finds are within the bound since the small rim's centre "
-    "comes from the hole's area (test_far_range_realistic_never_confidently_wrong)",
+    "rim_mostly_hidden); the confident finds are within the bound (1.87 mm at 1.0 m, 1.50 mm "
+    "at 1.2 m: test_far_range_realistic_never_confidently_wrong)",
 )
 def test_far_range_realistic_found_and_never_confidently_wrong():
     arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
