@@ -52,6 +52,8 @@ from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
 from fvs_rsi.vision.intrinsics import Intrinsics
+from fvs_rsi.vision.inverse_depth import inverse_depth
+from fvs_rsi.vision.masks import fill_holes
 from fvs_rsi.vision.rim_circle import (
     RIM_BINS,
     circle_residuals,
@@ -347,14 +349,7 @@ class _Run:
     # -- conversions ------------------------------------------------------------------------------
     def _inverse_depth(self, raw: np.ndarray) -> np.ndarray:
         """1/z in 1/m for a block of the input, 0 where there is no (usable) depth."""
-        if np.issubdtype(raw.dtype, np.integer):
-            z = raw.astype(np.float32) * np.float32(self.units_m)
-        else:
-            z = np.nan_to_num(raw.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
-        ok = (z >= self.p.min_range_m) & (z <= self.p.max_range_m)
-        w = np.zeros_like(z)
-        np.divide(np.float32(1.0), z, out=w, where=ok)
-        return w
+        return inverse_depth(raw, self.units_m, self.p.min_range_m, self.p.max_range_m)
 
     def _tol2(self, wp: np.ndarray) -> np.ndarray:
         wp2 = wp * wp
@@ -572,7 +567,7 @@ class _Run:
         if hits.size == 0:
             return None
         # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
-        region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
+        region = fill_holes(lab_f == np.bincount(hits).argmax())
         inner = interior(region, w_roi, tol2_plain)
         edge_u, edge_v, unseen, side = rim_edges(region, inner, ~no_depth, off_wall)
         if np.count_nonzero(side >= 0) < self.p.min_rim_points:
@@ -728,9 +723,16 @@ class _Run:
 
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors spanning the plane with this normal (the rim is fitted in them)."""
-    e1 = np.cross(normal, [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 = _cross(normal, (0.0, 1.0, 0.0) if abs(normal[1]) < 0.9 else (1.0, 0.0, 0.0))
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(normal, e1)
+    return e1, _cross(normal, e1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray | tuple[float, float, float]) -> np.ndarray:
+    """a × b of two 3-vectors: np.cross's arithmetic without its per-call overhead."""
+    return np.array(
+        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    )
 
 
 def _bore_side(

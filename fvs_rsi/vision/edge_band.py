@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvs_rsi.vision.masks import box3_sum
+
 
 def vote_wall(wall: np.ndarray, valid: np.ndarray, wall_votes: int = 2) -> np.ndarray:
     """Wall after the 3x3 vote. A pixel with depth is wall when its neighbourhood (itself
@@ -44,22 +46,13 @@ def vote_wall(wall: np.ndarray, valid: np.ndarray, wall_votes: int = 2) -> np.nd
     one on the wall side is off the wall nearly always. A wall-like pixel is then the stronger
     evidence; counted double (4) the rim's outward bias at half of the band mixed falls from
     about 1.5 px to under 0.5 px (see the module's docstring for the cost)."""
-    # In half votes: +wall_votes wall, −2 not wall, −1 no depth.
-    d = (
-        wall_votes * wall.astype(np.int8)
-        - 2 * (valid & ~wall).astype(np.int8)
-        - (~valid).astype(np.int8)
-    )
-    votes = _box3(d)
-    walls = _box3(wall.astype(np.int8))
+    # In half votes: +wall_votes wall, −2 not wall, −1 no depth (a pixel's code: wall + 2·valid;
+    # a wall pixel without depth, which callers do not pass, counts wall_votes − 1 as before).
+    code = wall.view(np.int8) + 2 * valid.view(np.int8)
+    d = np.take(np.array([-1, wall_votes - 1, -2, wall_votes], dtype=np.int8), code)
+    votes = box3_sum(d)
+    walls = box3_sum(wall.view(np.int8))
     return np.where(valid, (votes > 0) | ((votes == 0) & wall), walls >= _SPECKLE_WALLS)
 
 
 _SPECKLE_WALLS = 6
-
-
-def _box3(a: np.ndarray) -> np.ndarray:
-    """3x3 sums (edge pixels repeated beyond the border)."""
-    p = np.pad(a, 1, mode="edge")
-    rows = p[:-2] + p[1:-1] + p[2:]
-    return rows[:, :-2] + rows[:, 1:-1] + rows[:, 2:]

@@ -130,31 +130,40 @@ def irls_circle(
     5-parameter start) only the radius and the band δ are fitted, the centre and the bore
     held (refine_across_band)."""
     params = np.array(start, dtype=float)
-    cols = [0, 1, 2] + ([3] if far_dir is not None else [])
     band = side if side is not None and len(params) > 4 else None
+    # The fitted columns of the Jacobian: (cx, cy, r[, s]), or (r, δ) across the band.
     if band is not None:
         cols = [2, 4]
-    k = len(cols)
+        # d res/dr = −1, d res/dδ = −side: the same every iteration.
+        jac = np.column_stack((np.full(len(q), -1.0), -band.astype(np.float64)))
+    else:
+        cols = [0, 1, 2] + ([3] if far_dir is not None else [])
+        jac = np.empty((len(q), len(cols)))
+        jac[:, 2] = -1.0
+    ridge = 1e-12 * np.eye(len(cols))
     for _ in range(_IRLS_ITERATIONS):
         dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
-        d = np.maximum(np.hypot(dx, dy), 1e-12)
-        ux, uy = dx / d, dy / d
-        jac = np.zeros((len(q), len(params)))
-        jac[:, 0], jac[:, 1], jac[:, 2] = -ux, -uy, -1.0
+        dist = np.hypot(dx, dy)
+        d = np.maximum(dist, 1e-12)
+        # The residual as circle_residuals computes it, from the same differences.
+        res = dist - params[2]
         if band is not None:
-            jac[:, 4] = -band
+            res = res - band * params[4]
         if far_dir is not None:
-            cos_far = ux * far_dir[0] + uy * far_dir[1]
-            on = cos_far > 0.0
-            # d cos/dc = −(f − cos·u)/d
-            jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
-            jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
-            jac[:, 3] = np.maximum(cos_far, 0.0)
-        res = circle_residuals(q, params, far_dir, side)
+            res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / d, 0)
+        if band is None:
+            ux, uy = dx / d, dy / d
+            jac[:, 0], jac[:, 1] = -ux, -uy
+            if far_dir is not None:
+                cos_far = ux * far_dir[0] + uy * far_dir[1]
+                on = cos_far > 0.0
+                # d cos/dc = −(f − cos·u)/d
+                jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
+                jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
+                jac[:, 3] = np.maximum(cos_far, 0.0)
         weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
-        jac = jac[:, cols]
         jw = jac * weight[:, None]
-        step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
+        step = np.linalg.solve(jw.T @ jac + ridge, -(jw.T @ res))
         before = params.copy()
         params[cols] += step
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left

@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from fvs_rsi.vision.masks import fill_holes
+
 # An interior pixel with depth agrees (within the wall's tolerance, in inverse depth) with at
 # least this many of its 8 neighbours: the surface behind, or a bore, is smooth; a mixed pixel's
 # depth is drawn anew for each pixel and agrees with a neighbour only by chance.
@@ -50,7 +52,7 @@ def interior(region: np.ndarray, w: np.ndarray, tol2: np.ndarray) -> np.ndarray:
         return core
     sizes = np.bincount(labels.ravel(), minlength=count + 1)
     sizes[0] = 0
-    return ndimage.binary_fill_holes(labels == int(np.argmax(sizes)))
+    return fill_holes(labels == int(np.argmax(sizes)))
 
 
 def rim_edges(

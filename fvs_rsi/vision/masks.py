@@ -1,0 +1,48 @@
+"""Fast exact image primitives for the detector's masks (pure, numpy + scipy.ndimage).
+
+Why a module of its own: the detector runs these on every frame and every candidate, on images
+of a few thousand to a hundred thousand pixels, where numpy's per-call overhead and scipy's
+general-purpose iterations dominate. Each function here gives *exactly* the result of the
+straightforward formulation it replaces (integer sums, boolean sets), only with fewer passes
+over the image:
+
+- box3_sum: 3x3 sums with the edge pixels repeated beyond the border (np.pad(mode="edge") and
+  nine adds), padded into one preallocated array;
+- fill_holes: scipy.ndimage.binary_fill_holes (background not 4-connected to the image border
+  becomes foreground) by one labelling pass instead of an iterated dilation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+
+def box3_sum(a: np.ndarray) -> np.ndarray:
+    """3x3 sums of a 2-D integer array, edge pixels repeated beyond the border (the dtype of
+    ``a``: the caller keeps the sums within it)."""
+    h, w = a.shape
+    p = np.empty((h + 2, w + 2), dtype=a.dtype)
+    p[1:-1, 1:-1] = a
+    p[0, 1:-1] = a[0]
+    p[-1, 1:-1] = a[-1]
+    p[:, 0] = p[:, 1]
+    p[:, -1] = p[:, -2]
+    rows = p[:-2] + p[1:-1]
+    rows += p[2:]
+    out = rows[:, :-2] + rows[:, 1:-1]
+    out += rows[:, 2:]
+    return out
+
+
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``mask`` with every background region that does not reach the image border (4-connected)
+    filled: what scipy.ndimage.binary_fill_holes gives, in one labelling pass."""
+    labels, count = ndimage.label(~mask)
+    if count == 0:
+        return mask.copy()
+    outside = np.zeros(count + 1, dtype=bool)
+    for edge in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
+        outside[edge] = True
+    outside[0] = False
+    return ~outside[labels]

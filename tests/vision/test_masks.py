@@ -1,0 +1,40 @@
+"""The fast mask primitives give exactly what their plain formulations give (random masks,
+shapes down to one pixel, a disc with islands and a hole touching the border)."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from fvs_rsi.vision.masks import box3_sum, fill_holes
+
+SHAPES = ((1, 1), (1, 7), (6, 1), (2, 2), (37, 53), (120, 212))
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_box3_sum_is_the_edge_padded_3x3_sum(shape: tuple[int, int]) -> None:
+    rng = np.random.default_rng(1)
+    a = rng.integers(-2, 5, shape).astype(np.int8)
+    p = np.pad(a, 1, mode="edge").astype(np.int64)
+    want = sum(p[i : i + shape[0], j : j + shape[1]] for i in range(3) for j in range(3))
+    got = box3_sum(a)
+    assert got.dtype == np.int8 and got.shape == a.shape
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("share", [0.2, 0.6, 0.95])
+def test_fill_holes_is_scipys(shape: tuple[int, int], share: float) -> None:
+    rng = np.random.default_rng(2)
+    mask = rng.random(shape) < share
+    np.testing.assert_array_equal(fill_holes(mask), ndimage.binary_fill_holes(mask))
+
+
+def test_fill_holes_fills_islands_not_what_reaches_the_border() -> None:
+    v, u = np.mgrid[:60, :80]
+    disc = (v - 30) ** 2 + (u - 40) ** 2 < 20**2
+    ring = disc & ~((v - 30) ** 2 + (u - 40) ** 2 < 8**2)  # a hole inside: filled
+    notch = ring & ~((u > 35) & (u < 38) & (v < 30))  # cut open to the border: stays open
+    assert fill_holes(ring)[30, 40] and fill_holes(ring).sum() == disc.sum()
+    assert not fill_holes(notch)[30, 40]
+    np.testing.assert_array_equal(fill_holes(notch), ndimage.binary_fill_holes(notch))
+    assert not fill_holes(np.zeros((4, 4), bool)).any() and fill_holes(np.ones((4, 4), bool)).all()
