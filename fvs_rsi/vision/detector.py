@@ -352,8 +352,12 @@ class _Run:
         return inverse_depth(raw, self.units_m, self.p.min_range_m, self.p.max_range_m)
 
     def _tol2(self, wp: np.ndarray) -> np.ndarray:
-        wp2 = wp * wp
-        return self.tol_a + self.tol_b * (wp2 * wp2)
+        # tol_a + tol_b·w⁴, in place on one fresh array (the same products in the same order).
+        t = wp * wp
+        t *= t
+        t *= self.tol_b
+        t += self.tol_a
+        return t
 
     # -- step 1: planes ---------------------------------------------------------------------------
     def planes(self) -> Iterator[_Plane]:
@@ -439,7 +443,9 @@ class _Run:
         coefs = np.linalg.solve(a[good], wv[tri[good]][..., None])[..., 0]  # (k', 3)
         # Score on a random subset of the remaining points (the refit uses all of them).
         sub = idx if idx.size <= 1500 else idx[self.rng.choice(idx.size, 1500, replace=False)]
-        resid2 = (pts[sub] @ coefs.T - wv[sub, None]) ** 2
+        resid2 = pts[sub] @ coefs.T  # (points, hypotheses): in place, no more temporaries
+        resid2 -= wv[sub, None]
+        np.square(resid2, out=resid2)
         score = np.count_nonzero(resid2 < tol2[sub, None], axis=0)
         return coefs[int(np.argmax(score))]
 
@@ -459,9 +465,10 @@ class _Run:
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
         tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
-        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
-        in_front = diff * diff >= tol2
-        in_front &= diff > 0.0
+        near = diff * diff < tol2
+        wall = vote_wall(near & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
+        in_front = ~near  # off the plane (diff² >= tol²: both finite) ...
+        in_front &= diff > 0.0  # ... and nearer than it
         labels, count = ndimage.label(~wall)
         if count == 0:
             return [], [], False

@@ -11,6 +11,8 @@ shadow, nothing behind): there the edge only bounds the rim from outside.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 RIM_BINS = 24  # angular bins for the seen fraction of the rim
@@ -142,26 +144,31 @@ def irls_circle(
         jac[:, 2] = -1.0
     ridge = 1e-12 * np.eye(len(cols))
     for _ in range(_IRLS_ITERATIONS):
-        dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
+        # Whole-array operations on (n, 2) where they can be: the rims hold about a hundred
+        # points, so each numpy call's overhead costs more than its arithmetic.
+        dxy = q - params[:2]
+        dx, dy = dxy[:, 0], dxy[:, 1]
         dist = np.hypot(dx, dy)
         d = np.maximum(dist, 1e-12)
         # The residual as circle_residuals computes it, from the same differences.
         res = dist - params[2]
         if band is not None:
-            res = res - band * params[4]
+            res -= band * params[4]
         if far_dir is not None:
             res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / d, 0)
         if band is None:
-            ux, uy = dx / d, dy / d
-            jac[:, 0], jac[:, 1] = -ux, -uy
+            u = dxy / d[:, None]
+            np.negative(u, out=jac[:, :2])
             if far_dir is not None:
-                cos_far = ux * far_dir[0] + uy * far_dir[1]
-                on = cos_far > 0.0
+                cos_far = u[:, 0] * far_dir[0] + u[:, 1] * far_dir[1]
                 # d cos/dc = −(f − cos·u)/d
-                jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
-                jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
+                pull = (params[3] * (cos_far > 0.0))[:, None]
+                jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d[:, None]
                 jac[:, 3] = np.maximum(cos_far, 0.0)
-        weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
+        weight = np.abs(res)
+        np.maximum(weight, 1e-15, out=weight)
+        np.divide(scale, weight, out=weight)
+        weight = prior * np.minimum(1.0, weight)
         jw = jac * weight[:, None]
         step = np.linalg.solve(jw.T @ jac + ridge, -(jw.T @ res))
         before = params.copy()
@@ -173,7 +180,9 @@ def irls_circle(
             params[4] = max(params[4], 0.0)  # the wall's boundary lies outside the interior's
         # Converged when the parameters stop moving (after the bound: at the bound the step
         # asked for s stays the same every iteration, and the parameters do not move).
-        if not np.all(np.isfinite(params)) or float(np.abs(params - before).max()) < 1e-4 * scale:
+        # (A non-finite parameter makes the change non-finite: it stops the iteration too.)
+        change = float(np.abs(params - before).max())
+        if not math.isfinite(change) or change < 1e-4 * scale:
             break
     return params
 
