@@ -61,6 +61,7 @@ from fvs_rsi.vision.rim_circle import (
     robust_circle,
 )
 from fvs_rsi.vision.rim_sides import interior, rim_edges
+from fvs_rsi.vision.small_solve import solve_small
 from fvs_rsi.vision.tracking import tracking_roi
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
@@ -645,7 +646,7 @@ class _Run:
         inl = np.ones(vy.size, dtype=bool)
         for _ in range(2):
             ai = a[inl]
-            coef = np.linalg.solve(ai.T @ ai, ai.T @ wv[inl])  # normal equations: 3x3
+            coef = solve_small(ai.T @ ai, ai.T @ wv[inl])  # normal equations: 3x3
             resid = a @ coef - wv
             inl = resid**2 < (self._tol2(np.abs(a @ coef)) * scale2).astype(np.float64)
             if np.count_nonzero(inl) < 20:

@@ -59,7 +59,8 @@ def region_circle(
         d = q - c[:2]
         rho = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
         pull = bore_m * np.maximum((d @ far) / rho, 0.0)  # s·max(0, cos(θ − θ_far))
-        cov = 1.0 / (1.0 + np.exp(-np.clip((c[2] - pull - rho) / f, -30.0, 30.0)))
+        # np.clip's bounds as two ufuncs (the same values, less overhead per iteration).
+        cov = 1.0 / (1.0 + np.exp(-np.minimum(np.maximum((c[2] - pull - rho) / f, -30.0), 30.0)))
         g = cov * (1.0 - cov) / f  # d cov / d (r_eff − ρ)
         jac = np.column_stack((g * d[:, 0] / rho, g * d[:, 1] / rho, g))
         step = np.linalg.lstsq(jac, y - cov, rcond=None)[0]

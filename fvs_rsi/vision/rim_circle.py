@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from fvs_rsi.vision.small_solve import solve_small
+
 RIM_BINS = 24  # angular bins for the seen fraction of the rim
 RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim
 _MIN_RANSAC_SHARE = 0.5  # below this share on the best RANSAC circle a candidate is dropped early
@@ -147,30 +149,29 @@ def irls_circle(
         # Whole-array operations on (n, 2) where they can be: the rims hold about a hundred
         # points, so each numpy call's overhead costs more than its arithmetic.
         dxy = q - params[:2]
-        dx, dy = dxy[:, 0], dxy[:, 1]
-        dist = np.hypot(dx, dy)
+        dist = np.hypot(dxy[:, 0], dxy[:, 1])
         d = np.maximum(dist, 1e-12)
-        # The residual as circle_residuals computes it, from the same differences.
-        res = dist - params[2]
+        u = dxy / d[:, None]
+        res = dist - params[2]  # the rim model's residual (circle_residuals)
         if band is not None:
             res -= band * params[4]
         if far_dir is not None:
-            res += params[3] * np.maximum((dx * far_dir[0] + dy * far_dir[1]) / d, 0)
+            cos_far = u @ far_dir
+            cos_on = np.maximum(cos_far, 0.0)
+            res += params[3] * cos_on
         if band is None:
-            u = dxy / d[:, None]
             np.negative(u, out=jac[:, :2])
             if far_dir is not None:
-                cos_far = u[:, 0] * far_dir[0] + u[:, 1] * far_dir[1]
                 # d cos/dc = −(f − cos·u)/d
                 pull = (params[3] * (cos_far > 0.0))[:, None]
                 jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d[:, None]
-                jac[:, 3] = np.maximum(cos_far, 0.0)
+                jac[:, 3] = cos_on
         weight = np.abs(res)
         np.maximum(weight, 1e-15, out=weight)
         np.divide(scale, weight, out=weight)
         weight = prior * np.minimum(1.0, weight)
         jw = jac * weight[:, None]
-        step = np.linalg.solve(jw.T @ jac + ridge, -(jw.T @ res))
+        step = solve_small(jw.T @ jac + ridge, -(jw.T @ res))
         before = params.copy()
         params[cols] += step
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
