@@ -57,6 +57,7 @@ from fvs_rsi.vision.masks import fill_holes
 from fvs_rsi.vision.rim_circle import (
     RIM_BINS,
     circle_residuals,
+    distinct_count,
     refine_across_band,
     robust_circle,
 )
@@ -644,11 +645,13 @@ class _Run:
         wv = self.ws[win][vy, vx].astype(np.float64)
         a = np.column_stack((xn, yn, np.ones_like(xn)))
         inl = np.ones(vy.size, dtype=bool)
-        for _ in range(2):
-            ai = a[inl]
-            coef = solve_small(ai.T @ ai, ai.T @ wv[inl])  # normal equations: 3x3
-            resid = a @ coef - wv
-            inl = resid**2 < (self._tol2(np.abs(a @ coef)) * scale2).astype(np.float64)
+        for refit in (False, True):
+            # The first fit takes every point (no copy), the second the first's inliers.
+            ai, wi = (a[inl], wv[inl]) if refit else (a, wv)
+            coef = solve_small(ai.T @ ai, ai.T @ wi)  # normal equations: 3x3
+            wa = a @ coef
+            resid = wa - wv
+            inl = resid**2 < self._tol2(np.abs(wa)) * scale2
             if np.count_nonzero(inl) < 20:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
@@ -702,8 +705,8 @@ class _Run:
         resid = circle_residuals(q[inl], circle, far_dir, side[inl])
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
-        bins = np.unique(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
-        rim_fraction = bins.size / RIM_BINS
+        bins = distinct_count(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
+        rim_fraction = bins / RIM_BINS
         n_in = int(np.count_nonzero(inl))
         # An edge point with no depth on its hole side, outside the circle, is where a dropout
         # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already

@@ -90,13 +90,14 @@ def stereo_shadow(
     behind[:, 1:] &= deep[:, :-1]
     cols = np.broadcast_to(np.arange(w), (h, w))
     last = np.maximum.accumulate(np.where(behind, cols, -1), axis=1)
-    rows = np.broadcast_to(np.arange(h)[:, None], (h, w))
-    w_behind = w_roi[rows, np.maximum(last, 0)]
+    start = np.maximum(last, 0)
+    w_behind = np.take_along_axis(w_roi, start, axis=1)  # each row's own columns
     width_px = fb_px_m * (w_wall - w_behind) + _SHADOW_MARGIN_PX
     # A strip that is there: at least a third of it without depth (the rest mixed pixels, at
     # most half of a band); a frame without the shadow (another camera) has none.
     none = np.cumsum(w_roi == 0.0, axis=1)
     end = np.minimum(last + width_px.astype(int), w - 1)
-    start = np.maximum(last, 0)
-    dark = none[rows, end] - none[rows, start] >= np.maximum(width_px / 3.0, 1.0)
+    dark = np.take_along_axis(none, end, axis=1) - np.take_along_axis(
+        none, start, axis=1
+    ) >= np.maximum(width_px / 3.0, 1.0)
     return (last >= 0) & ~deep & (cols - last <= width_px) & dark

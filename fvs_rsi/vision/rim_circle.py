@@ -86,9 +86,9 @@ def robust_circle(
     # Only where the seen part alone spans most of the rim: an arc leaves the centre free to
     # slide towards its open side.
     ang = np.arctan2(q[:, 1] - cys[best], q[:, 0] - cxs[best])
-    seen_bins = np.unique(((ang[~unseen] + np.pi) / (2 * np.pi) * RIM_BINS).astype(int))
+    seen_bins = distinct_count(((ang[~unseen] + np.pi) / (2 * np.pi) * RIM_BINS).astype(int))
     prior = np.ones(n)
-    if seen_bins.size >= _SEEN_SPAN * RIM_BINS:
+    if seen_bins >= _SEEN_SPAN * RIM_BINS:
         prior[unseen] = _UNSEEN_WEIGHT
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
@@ -99,6 +99,16 @@ def robust_circle(
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
         return None, none
     return (float(params[0]), float(params[1]), float(params[2]), float(params[3])), inl
+
+
+def distinct_count(values: np.ndarray) -> int:
+    """How many distinct values (np.unique(values).size), by counting: the angular bins of a
+    rim are small non-negative integers, and a sort costs more than a count."""
+    if values.size == 0:
+        return 0
+    if values.min() < 0:  # not bins (a non-finite angle): as np.unique counts them
+        return int(np.unique(values).size)
+    return int(np.count_nonzero(np.bincount(values)))
 
 
 def circle_residuals(
