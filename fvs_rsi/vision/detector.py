@@ -53,7 +53,7 @@ from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
 from fvs_rsi.vision.intrinsics import Intrinsics
 from fvs_rsi.vision.inverse_depth import inverse_depth
-from fvs_rsi.vision.masks import fill_holes
+from fvs_rsi.vision.masks import fill_holes, label4
 from fvs_rsi.vision.rim_circle import (
     RIM_BINS,
     circle_residuals,
@@ -471,7 +471,7 @@ class _Run:
         wall = vote_wall(near & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
         in_front = ~near  # off the plane (diff² >= tol²: both finite) ...
         in_front &= diff > 0.0  # ... and nearer than it
-        labels, count = ndimage.label(~wall)
+        labels, count = label4(~wall)
         if count == 0:
             return [], [], False
         sizes = np.bincount(labels.ravel(), minlength=count + 1)
@@ -564,7 +564,7 @@ class _Run:
         # The vote fixes mixed pixels, but must not undo the stricter limit for the bore: a
         # pixel a little deeper than the wall stays not-wall (that is the rim's first bore).
         wall_f = vote_wall(wall_f, ~no_depth, self.p.wall_votes) & ~(near_wall & ~wall_f)
-        lab_f, n_f = ndimage.label(~wall_f)
+        lab_f, n_f = label4(~wall_f)
         if n_f == 0:
             return None
         # The full-resolution region that the half-resolution candidate falls on.

@@ -9,7 +9,8 @@ over the image:
 - box3_sum: 3x3 sums with the edge pixels repeated beyond the border (np.pad(mode="edge") and
   nine adds), padded into one preallocated array;
 - fill_holes: scipy.ndimage.binary_fill_holes (background not 4-connected to the image border
-  becomes foreground) by one labelling pass instead of an iterated dilation.
+  becomes foreground) by one labelling pass instead of an iterated dilation;
+- label4: scipy.ndimage.label with its default (4-connected) structure built once, not per call.
 """
 
 from __future__ import annotations
@@ -35,10 +36,20 @@ def box3_sum(a: np.ndarray) -> np.ndarray:
     return out
 
 
+# scipy.ndimage.label's default structure in 2-D (generate_binary_structure(2, 1)): 4-neighbours.
+_CROSS = np.array([[False, True, False], [True, True, True], [False, True, False]])
+
+
+def label4(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """4-connected regions of a 2-D mask: (labels 1..count, 0 outside), as ndimage.label."""
+    labels, count = ndimage.label(mask, structure=_CROSS)
+    return labels, int(count)
+
+
 def fill_holes(mask: np.ndarray) -> np.ndarray:
     """``mask`` with every background region that does not reach the image border (4-connected)
     filled: what scipy.ndimage.binary_fill_holes gives, in one labelling pass."""
-    labels, count = ndimage.label(~mask)
+    labels, count = label4(~mask)
     if count == 0:
         return mask.copy()
     outside = np.zeros(count + 1, dtype=bool)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from fvs_rsi.vision.masks import fill_holes
+from fvs_rsi.vision.masks import fill_holes, label4
 
 # An interior pixel with depth agrees (within the wall's tolerance, in inverse depth) with at
 # least this many of its 8 neighbours: the surface behind, or a bore, is smooth; a mixed pixel's
@@ -47,7 +47,7 @@ def interior(region: np.ndarray, w: np.ndarray, tol2: np.ndarray) -> np.ndarray:
             d = w[dst] - w[src]
             agree[dst] += (has[src] & (d * d < tol2[dst])).astype(np.int8)
     core = region & has & (agree >= _MIN_AGREEING)
-    labels, count = ndimage.label(core)
+    labels, count = label4(core)
     if count == 0:
         return core
     sizes = np.bincount(labels.ravel(), minlength=count + 1)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from fvs_rsi.vision.masks import box3_sum, fill_holes
+from fvs_rsi.vision.masks import box3_sum, fill_holes, label4
 
 SHAPES = ((1, 1), (1, 7), (6, 1), (2, 2), (37, 53), (120, 212))
 
@@ -38,3 +38,12 @@ def test_fill_holes_fills_islands_not_what_reaches_the_border() -> None:
     assert not fill_holes(notch)[30, 40]
     np.testing.assert_array_equal(fill_holes(notch), ndimage.binary_fill_holes(notch))
     assert not fill_holes(np.zeros((4, 4), bool)).any() and fill_holes(np.ones((4, 4), bool)).all()
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_label4_is_ndimage_label(shape: tuple[int, int]) -> None:
+    mask = np.random.default_rng(3).random(shape) < 0.55
+    labels, count = label4(mask)
+    want, want_count = ndimage.label(mask)
+    assert count == want_count and isinstance(count, int)
+    np.testing.assert_array_equal(labels, want)
