@@ -1,0 +1,71 @@
+"""Tracking (vision/tracking.py and detect_hole's region of interest): a frame searched around the
+previous pose gives the hole the full-frame search gives on the same frame.
+
+The two are not bit-identical: in the region the wall's RANSAC sees only the region, and the local
+plane around the hole is cut at the region's edge. They must agree to well within the accuracy
+the issue asks for (0.5 mm / 0.3° at the working distance), and the region's image coordinates
+must come back to the full image's (a wrong offset would put the hole many mm off).
+"""
+
+import numpy as np
+import pytest
+
+from fvs_rsi.pose import angle_between_deg
+from fvs_rsi.vision.detector import detect_hole
+from fvs_rsi.vision.intrinsics import D435_848X480
+from fvs_rsi.vision.tracking import tracking_roi
+from sim.scene import Hole
+from tests.vision.scenes import CAMERA_DOWN, shot, wall_ahead
+
+
+def detect(frame, **kwargs):
+    return detect_hole(frame.depth, frame.intrinsics, CAMERA_DOWN, **kwargs)
+
+
+@pytest.mark.parametrize(
+    ("dist_m", "x_m", "y_m", "b_deg", "c_deg"),
+    [(0.45, 0.03, -0.02, 8.0, -5.0), (0.6, -0.06, 0.03, -12.0, 6.0), (0.9, 0.1, 0.05, 4.0, 15.0)],
+)
+def test_tracked_and_full_frame_agree_on_the_same_frames(dist_m, x_m, y_m, b_deg, c_deg):
+    scene = wall_ahead(dist_m, holes=(Hole(x_m, y_m, 0.02),), b_deg=b_deg, c_deg=c_deg)
+    centre_mm, axis_deg, radius_mm = [], [], []
+    for seed in range(6):
+        frame = shot(scene, seed=seed)  # the realistic artifacts
+        full = detect(frame)
+        assert full.found and full.selection == "only"
+        # The previous frame's pose: the hole a few mm away from where it is now.
+        previous = full.t_cam_hole.copy()
+        previous[:3, 3] += (0.004, -0.003, 0.005)
+        assert tracking_roi(previous, D435_848X480, 0.15) is not None
+        tracked = detect(frame, previous=previous)
+        assert tracked.found
+        if tracked.selection != "tracked":
+            # Not found with confidence in the region: the full frame's answer, exactly.
+            assert tracked.selection == "only"
+            np.testing.assert_array_equal(tracked.t_cam_hole, full.t_cam_hole)
+            continue
+        assert tracked.candidates == full.candidates
+        centre_mm.append(np.linalg.norm(tracked.t_cam_hole[:3, 3] - full.t_cam_hole[:3, 3]) * 1e3)
+        axis_deg.append(angle_between_deg(tracked.t_cam_hole[:3, 2], full.t_cam_hole[:3, 2]))
+        radius_mm.append(abs(tracked.radius_m - full.radius_m) * 1e3)
+        # The frame's x axis (from the reference direction) is the same one.
+        assert angle_between_deg(tracked.t_cam_hole[:3, 0], full.t_cam_hole[:3, 0]) < 0.5
+    assert len(centre_mm) >= 4
+    # Measured (0.45 / 0.6 / 0.9 m): centre apart 0.02 / 0.07 / 0.19 mm median, 0.56 mm at most;
+    # axes 0.1° at most; radii 0.32 mm median at 0.9 m (a rim of 10 px), 0.41 at most.
+    assert np.median(centre_mm) < 0.3 and max(centre_mm) < 1.0
+    assert np.median(axis_deg) < 0.1 and max(axis_deg) < 0.3
+    assert np.median(radius_mm) < 0.5 and max(radius_mm) < 0.8
+
+
+def test_a_frame_without_the_previous_hole_nearby_is_searched_in_full():
+    # The previous pose is 0.2 m off: the region holds no hole, the full frame finds the same
+    # hole as a search without a previous pose, exactly.
+    frame = shot(wall_ahead(0.6, holes=(Hole(-0.05, 0.02, 0.02),)), seed=3)
+    full = detect(frame)
+    previous = full.t_cam_hole.copy()
+    previous[:3, 3] += (0.2, 0.1, 0.0)
+    tracked = detect(frame, previous=previous)
+    assert tracked.found and tracked.selection == "only"
+    np.testing.assert_array_equal(tracked.t_cam_hole, full.t_cam_hole)
+    assert tracked.radius_m == full.radius_m and tracked.quality == full.quality
