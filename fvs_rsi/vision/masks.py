@@ -10,7 +10,10 @@ over the image:
   nine adds), padded into one preallocated array;
 - fill_holes: scipy.ndimage.binary_fill_holes (background not 4-connected to the image border
   becomes foreground) by one labelling pass instead of an iterated dilation;
-- label4: scipy.ndimage.label with its default (4-connected) structure built once, not per call.
+- label4: scipy.ndimage.label with its default (4-connected) structure built once, not per call;
+- dilate_square: ndimage.maximum_filter(size=2·reach+1) of a boolean mask, as shifted ORs (its
+  default border mode, reflect, only repeats values already in the window: the window is simply
+  cut at the border, which the zero padding here gives).
 """
 
 from __future__ import annotations
@@ -57,3 +60,20 @@ def fill_holes(mask: np.ndarray) -> np.ndarray:
         outside[edge] = True
     outside[0] = False
     return ~outside[labels]
+
+
+def dilate_square(mask: np.ndarray, reach: int) -> np.ndarray:
+    """Pixels within ``reach`` pixels (a square, Chebyshev distance) of a pixel of ``mask``."""
+    h, w = mask.shape
+    n = 2 * reach + 1
+    p = np.zeros((h + 2 * reach, w), dtype=bool)
+    p[reach : reach + h] = mask
+    rows = p[0:h].copy()
+    for k in range(1, n):
+        rows |= p[k : k + h]
+    p = np.zeros((h, w + 2 * reach), dtype=bool)
+    p[:, reach : reach + w] = rows
+    out = p[:, 0:w].copy()
+    for k in range(1, n):
+        out |= p[:, k : k + w]
+    return out

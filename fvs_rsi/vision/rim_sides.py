@@ -19,9 +19,8 @@ Edge points come in three kinds (``side``):
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
-from fvs_rsi.vision.masks import fill_holes, label4
+from fvs_rsi.vision.masks import dilate_square, fill_holes, label4
 
 # An interior pixel with depth agrees (within the wall's tolerance, in inverse depth) with at
 # least this many of its 8 neighbours: the surface behind, or a bore, is smooth; a mixed pixel's
@@ -35,17 +34,24 @@ def interior(region: np.ndarray, w: np.ndarray, tol2: np.ndarray) -> np.ndarray:
     depth that agrees with its neighbours (a surface), as one filled blob (mixed pixels
     enclosed by it are interior too). ``w``: inverse depth (0 = none), ``tol2``: the squared
     tolerance in w per pixel."""
-    has = w > 0.0
-    agree = np.zeros(w.shape, dtype=np.int8)
     h, wd = w.shape
-    for dv in (-1, 0, 1):
-        for du in (-1, 0, 1):
-            if dv == 0 and du == 0:
+    # Padded by a pixel without depth (it agrees with nothing), so each neighbour is one view.
+    padded = np.zeros((h + 2, wd + 2), dtype=w.dtype)
+    padded[1:-1, 1:-1] = w
+    has_padded = padded > 0.0
+    has = has_padded[1:-1, 1:-1]
+    agree = np.zeros(w.shape, dtype=np.int8)
+    d = np.empty_like(w)
+    agrees = np.empty(w.shape, dtype=bool)
+    for dv in (0, 1, 2):
+        for du in (0, 1, 2):
+            if dv == 1 and du == 1:
                 continue
-            src = (slice(max(dv, 0), h + min(dv, 0)), slice(max(du, 0), wd + min(du, 0)))
-            dst = (slice(max(-dv, 0), h + min(-dv, 0)), slice(max(-du, 0), wd + min(-du, 0)))
-            d = w[dst] - w[src]
-            agree[dst] += (has[src] & (d * d < tol2[dst])).astype(np.int8)
+            np.subtract(w, padded[dv : dv + h, du : du + wd], out=d)
+            np.multiply(d, d, out=d)
+            np.less(d, tol2, out=agrees)
+            agrees &= has_padded[dv : dv + h, du : du + wd]
+            agree += agrees
     core = region & has & (agree >= _MIN_AGREEING)
     labels, count = label4(core)
     if count == 0:
@@ -66,7 +72,7 @@ def rim_edges(
     mixed = region & has_depth & ~inner
     # The band the rim's mixed pixels lie in: within a few pixels of the wall. Mixed pixels
     # farther in are those of an edge inside the hole (the stereo shadow on the surface behind).
-    near_wall = ndimage.maximum_filter((~region).view(np.uint8), size=2 * _MIXED_REACH_PX + 1) > 0
+    near_wall = dilate_square(~region, _MIXED_REACH_PX)
     wall_u, wall_v, hole_px, _ = _pairs(region)
     unseen = ~off_wall[hole_px]
     side_wall = np.where(mixed[hole_px], 1, 0).astype(np.int8)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from fvs_rsi.vision.masks import box3_sum, fill_holes, label4
+from fvs_rsi.vision.masks import box3_sum, dilate_square, fill_holes, label4
 
 SHAPES = ((1, 1), (1, 7), (6, 1), (2, 2), (37, 53), (120, 212))
 
@@ -47,3 +47,12 @@ def test_label4_is_ndimage_label(shape: tuple[int, int]) -> None:
     want, want_count = ndimage.label(mask)
     assert count == want_count and isinstance(count, int)
     np.testing.assert_array_equal(labels, want)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("reach", [1, 3])
+def test_dilate_square_is_the_maximum_filter(shape: tuple[int, int], reach: int) -> None:
+    mask = np.random.default_rng(4).random(shape) < 0.07
+    mask.flat[0] = True  # a pixel at the corner: the window cut by the border
+    want = ndimage.maximum_filter(mask.view(np.uint8), size=2 * reach + 1) > 0
+    np.testing.assert_array_equal(dilate_square(mask, reach), want)
