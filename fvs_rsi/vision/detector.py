@@ -62,7 +62,7 @@ from fvs_rsi.vision.rim_circle import (
     robust_circle,
 )
 from fvs_rsi.vision.rim_sides import interior, rim_edges
-from fvs_rsi.vision.small_solve import solve_small
+from fvs_rsi.vision.small_solve import lstsq_small, solve_small
 from fvs_rsi.vision.tracking import tracking_roi
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
@@ -386,7 +386,7 @@ class _Run:
                 inl = remaining & ((pts @ coef - wv) ** 2 < tol2)
                 if np.count_nonzero(inl) < 3:
                     break
-                coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
+                coef = lstsq_small(pts[inl], wv[inl])
             if np.count_nonzero(inl) < 3 or not np.all(np.isfinite(coef)):
                 return
             # The noise model (σ_d = 0.08 px) is what a D435 gives on a well-textured wall at
@@ -399,7 +399,7 @@ class _Run:
             scale = float(np.clip(1.4826 * np.median(z), 1.0, _MAX_NOISE_SCALE))
             inl = remaining & (resid**2 < tol2 * scale**2)
             if np.count_nonzero(inl) >= 3:
-                coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
+                coef = lstsq_small(pts[inl], wv[inl])
             support = int(np.count_nonzero(inl))
             if support < min_support or not np.all(np.isfinite(coef)):
                 return

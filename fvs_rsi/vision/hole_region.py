@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvs_rsi.vision.small_solve import lstsq_small
+
 _ITERATIONS = 12
 _REACH_PX = 4.0  # pixels within this many footprints of the rim vote
 # The shadow strip reaches this far past its computed width: its end falls inside a pixel
@@ -63,7 +65,7 @@ def region_circle(
         cov = 1.0 / (1.0 + np.exp(-np.minimum(np.maximum((c[2] - pull - rho) / f, -30.0), 30.0)))
         g = cov * (1.0 - cov) / f  # d cov / d (r_eff − ρ)
         jac = np.column_stack((g * d[:, 0] / rho, g * d[:, 1] / rho, g))
-        step = np.linalg.lstsq(jac, y - cov, rcond=None)[0]
+        step = lstsq_small(jac, y - cov)
         # A step beyond a footprint: the votes do not pin a disc near the rim fit's; go slowly.
         step *= min(1.0, f / max(float(np.linalg.norm(step)), 1e-12))
         c += step
