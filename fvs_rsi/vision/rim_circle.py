@@ -160,8 +160,8 @@ def irls_circle(
         # points, so each numpy call's overhead costs more than its arithmetic.
         dxy = q - params[:2]
         dist = np.hypot(dxy[:, 0], dxy[:, 1])
-        d = np.maximum(dist, 1e-12)
-        u = dxy / d[:, None]
+        d = np.maximum(dist, 1e-12)[:, None]
+        u = dxy / d
         res = dist - params[2]  # the rim model's residual (circle_residuals)
         if band is not None:
             res -= band * params[4]
@@ -174,14 +174,14 @@ def irls_circle(
             if far_dir is not None:
                 # d cos/dc = −(f − cos·u)/d
                 pull = (params[3] * (cos_far > 0.0))[:, None]
-                jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d[:, None]
+                jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d
                 jac[:, 3] = cos_on
         weight = np.abs(res)
         np.maximum(weight, 1e-15, out=weight)
         np.divide(scale, weight, out=weight)
         weight = prior * np.minimum(1.0, weight)
-        jw = jac * weight[:, None]
-        step = solve_small(jw.T @ jac + ridge, -(jw.T @ res))
+        jw_t = (jac * weight[:, None]).T
+        step = solve_small(jw_t @ jac + ridge, -(jw_t @ res))
         before = params.copy()
         params[cols] += step
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
