@@ -21,6 +21,11 @@ radius): any find is false. Then the time per 848x480 frame, full frame and trac
 
     python benchmarks/bench_vision.py            # the short run (about a minute)
     python benchmarks/bench_vision.py --full     # the whole matrix (long)
+    python benchmarks/bench_vision.py --repeat 3 # each detection timed 3 times, the least kept
+
+``--repeat``: on a shared machine a detection is now and then slowed by the other processes (its
+thread CPU time too: caches, the other hyperthread); detect_hole is deterministic, so the least of
+a few runs of the same frame is its own cost. The tables are the same whatever the repeat.
 """
 
 from __future__ import annotations
@@ -28,13 +33,15 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
 from fvs_rsi.config import VisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, invert
-from fvs_rsi.vision.detector import DetectorParams, detect_hole
+from fvs_rsi.vision.detector import DetectorParams, HoleDetection, detect_hole
 from sim.d435 import REALISTIC, DepthArtifacts, SyntheticD435
 from sim.scene import BASE_DOWN, Hole, Scene, Sphere, single_hole_scene
 
@@ -111,18 +118,33 @@ def view(rng: np.random.Generator, dist_m: float, tilt_deg: float) -> np.ndarray
     return camera_pose(T_WORLD_HOLE, dist_m, lateral, tilt, rng.uniform(-20, 20))
 
 
+REPEAT = 1  # --repeat: each detection timed this many times, the least kept
+
+
+def timed(detect: Callable[[], HoleDetection]) -> tuple[HoleDetection, float, float]:
+    """The detection and its least wall and thread CPU time (ms) over REPEAT runs."""
+    wall_ms = cpu_ms = math.inf
+    for _ in range(REPEAT):
+        t0, c0 = time.perf_counter(), time.thread_time()
+        det = detect()
+        cpu_ms = min(cpu_ms, (time.thread_time() - c0) * 1e3)
+        wall_ms = min(wall_ms, (time.perf_counter() - t0) * 1e3)
+    return det, wall_ms, cpu_ms
+
+
 def measure(
     cam: SyntheticD435, scene: Scene, t_world_cam: np.ndarray, params: DetectorParams
 ) -> dict:
     frame = cam.render(scene, t_world_cam)
     ref = invert(t_world_cam)[:3, :3] @ np.array(BASE_DOWN)
-    t0, c0 = time.perf_counter(), time.thread_time()
-    det = detect_hole(
-        frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m, params=params
+    det, wall_ms, cpu_ms = timed(
+        lambda: detect_hole(
+            frame.depth, frame.intrinsics, ref, depth_units_m=frame.depth_units_m, params=params
+        )
     )
     out = {
-        "time_ms": (time.perf_counter() - t0) * 1e3,
-        "cpu_ms": (time.thread_time() - c0) * 1e3,
+        "time_ms": wall_ms,
+        "cpu_ms": cpu_ms,
         "used": det.found and det.score >= MIN_QUALITY,
         "visible": frame.hole_visible,
         "reason": det.reason,
@@ -262,15 +284,13 @@ def tracked(frames: int, seed: int) -> tuple[list[float], list[float], int]:
         frame = cam.render(scene, pose)
         ref = invert(pose)[:3, :3] @ np.array(BASE_DOWN)
         args = (frame.depth, frame.intrinsics, ref)
-        t0 = time.thread_time()
-        det = detect_hole(*args, params=params)
-        t1 = time.thread_time()
+        det, _, cpu_ms = timed(partial(detect_hole, *args, params=params))
+        full_ms.append(cpu_ms)
         if previous is not None:
-            det_t = detect_hole(*args, params=params, previous=previous)
-            track_ms.append((time.thread_time() - t1) * 1e3)
+            det_t, _, cpu_ms = timed(partial(detect_hole, *args, params=params, previous=previous))
+            track_ms.append(cpu_ms)
             found += det_t.found and det_t.selection == "tracked"
             det = det_t if det_t.found else det
-        full_ms.append((t1 - t0) * 1e3)
         previous = det.t_cam_hole if det.found and det.score >= MIN_QUALITY else None
     return full_ms, track_ms, found
 
@@ -279,7 +299,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="the whole matrix (long)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="time each detection N times, keep the least"
+    )
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat must be at least 1")
+    global REPEAT
+    REPEAT = args.repeat
     plan = FULL if args.full else SHORT
     t0 = time.perf_counter()
     times, cpu = matrix(plan, args.seed)
