@@ -58,7 +58,9 @@ def robust_circle(
     if not np.any(ok):
         return None, none
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
-    signed = np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs
+    # (points, hypotheses) arrays of a few hundred kB: in place where the values allow it.
+    signed = np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys)
+    signed -= rs
     counts = np.count_nonzero(np.abs(signed) < thr, axis=0)
     # The hypothesis is chosen by its seen support first, and by how close the points lie
     # (MSAC: each counts 1 − (res/thr)², so a circle a pixel off, its points still within the
@@ -67,10 +69,11 @@ def robust_circle(
     # outside), so a dropout's outer edge, a few px outside the rim, does not carry a circle
     # through it.
     outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)[:, None]
-    support = (
-        np.where((signed > -thr) & (signed < outer), 1.0 - (signed / thr) ** 2, 0.0)
-        * np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
-    )
+    closeness = signed / thr
+    np.square(closeness, out=closeness)
+    np.subtract(1.0, closeness, out=closeness)
+    support = np.where((signed > -thr) & (signed < outer), closeness, 0.0)
+    support *= np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
     best = int(np.argmax(support.sum(axis=0)))
     if counts[best] < _MIN_RANSAC_SHARE * n:
         return None, none  # no circle carries most of these edge points: not a round hole
