@@ -53,13 +53,17 @@ from fvs_rsi.vision.edge_band import vote_wall
 from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
 from fvs_rsi.vision.intrinsics import Intrinsics
+from fvs_rsi.vision.inverse_depth import inverse_depth
+from fvs_rsi.vision.masks import fill_holes, label4
 from fvs_rsi.vision.rim_circle import (
     RIM_BINS,
     circle_residuals,
+    distinct_count,
     refine_across_band,
     robust_circle,
 )
 from fvs_rsi.vision.rim_sides import interior, rim_edges
+from fvs_rsi.vision.small_solve import lstsq_small, solve_small
 from fvs_rsi.vision.tracking import tracking_roi
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
@@ -346,18 +350,15 @@ class _Run:
     # -- conversions ------------------------------------------------------------------------------
     def _inverse_depth(self, raw: np.ndarray) -> np.ndarray:
         """1/z in 1/m for a block of the input, 0 where there is no (usable) depth."""
-        if np.issubdtype(raw.dtype, np.integer):
-            z = raw.astype(np.float32) * np.float32(self.units_m)
-        else:
-            z = np.nan_to_num(raw.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
-        ok = (z >= self.p.min_range_m) & (z <= self.p.max_range_m)
-        w = np.zeros_like(z)
-        np.divide(np.float32(1.0), z, out=w, where=ok)
-        return w
+        return inverse_depth(raw, self.units_m, self.p.min_range_m, self.p.max_range_m)
 
     def _tol2(self, wp: np.ndarray) -> np.ndarray:
-        wp2 = wp * wp
-        return self.tol_a + self.tol_b * (wp2 * wp2)
+        # tol_a + tol_b·w⁴, in place on one fresh array (the same products in the same order).
+        t = wp * wp
+        t *= t
+        t *= self.tol_b
+        t += self.tol_a
+        return t
 
     # -- step 1: planes ---------------------------------------------------------------------------
     def planes(self) -> Iterator[_Plane]:
@@ -384,7 +385,7 @@ class _Run:
                 inl = remaining & ((pts @ coef - wv) ** 2 < tol2)
                 if np.count_nonzero(inl) < 3:
                     break
-                coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
+                coef = lstsq_small(pts[inl], wv[inl])
             if np.count_nonzero(inl) < 3 or not np.all(np.isfinite(coef)):
                 return
             # The noise model (σ_d = 0.08 px) is what a D435 gives on a well-textured wall at
@@ -397,7 +398,7 @@ class _Run:
             scale = float(np.clip(1.4826 * np.median(z), 1.0, _MAX_NOISE_SCALE))
             inl = remaining & (resid**2 < tol2 * scale**2)
             if np.count_nonzero(inl) >= 3:
-                coef = np.linalg.lstsq(pts[inl], wv[inl], rcond=None)[0]
+                coef = lstsq_small(pts[inl], wv[inl])
             support = int(np.count_nonzero(inl))
             if support < min_support or not np.all(np.isfinite(coef)):
                 return
@@ -443,7 +444,9 @@ class _Run:
         coefs = np.linalg.solve(a[good], wv[tri[good]][..., None])[..., 0]  # (k', 3)
         # Score on a random subset of the remaining points (the refit uses all of them).
         sub = idx if idx.size <= 1500 else idx[self.rng.choice(idx.size, 1500, replace=False)]
-        resid2 = (pts[sub] @ coefs.T - wv[sub, None]) ** 2
+        resid2 = pts[sub] @ coefs.T  # (points, hypotheses): in place, no more temporaries
+        resid2 -= wv[sub, None]
+        np.square(resid2, out=resid2)
         score = np.count_nonzero(resid2 < tol2[sub, None], axis=0)
         return coefs[int(np.argmax(score))]
 
@@ -463,10 +466,11 @@ class _Run:
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
         tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
-        wall = vote_wall((diff * diff < tol2) & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
-        in_front = diff * diff >= tol2
-        in_front &= diff > 0.0
-        labels, count = ndimage.label(~wall)
+        near = diff * diff < tol2
+        wall = vote_wall(near & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
+        in_front = ~near  # off the plane (diff² >= tol²: both finite) ...
+        in_front &= diff > 0.0  # ... and nearer than it
+        labels, count = label4(~wall)
         if count == 0:
             return [], [], False
         sizes = np.bincount(labels.ravel(), minlength=count + 1)
@@ -559,7 +563,7 @@ class _Run:
         # The vote fixes mixed pixels, but must not undo the stricter limit for the bore: a
         # pixel a little deeper than the wall stays not-wall (that is the rim's first bore).
         wall_f = vote_wall(wall_f, ~no_depth, self.p.wall_votes) & ~(near_wall & ~wall_f)
-        lab_f, n_f = ndimage.label(~wall_f)
+        lab_f, n_f = label4(~wall_f)
         if n_f == 0:
             return None
         # The full-resolution region that the half-resolution candidate falls on.
@@ -571,7 +575,7 @@ class _Run:
         if hits.size == 0:
             return None
         # Wall-like mixed pixels inside the hole leave islands in the region: they are not rim.
-        region = ndimage.binary_fill_holes(lab_f == np.bincount(hits).argmax())
+        region = fill_holes(lab_f == np.bincount(hits).argmax())
         inner = interior(region, w_roi, tol2_plain)
         edge_u, edge_v, unseen, side = rim_edges(region, inner, ~no_depth, off_wall)
         if np.count_nonzero(side >= 0) < self.p.min_rim_points:
@@ -637,11 +641,13 @@ class _Run:
         wv = self.ws[win][vy, vx].astype(np.float64)
         a = np.column_stack((xn, yn, np.ones_like(xn)))
         inl = np.ones(vy.size, dtype=bool)
-        for _ in range(2):
-            ai = a[inl]
-            coef = np.linalg.solve(ai.T @ ai, ai.T @ wv[inl])  # normal equations: 3x3
-            resid = a @ coef - wv
-            inl = resid**2 < (self._tol2(np.abs(a @ coef)) * scale2).astype(np.float64)
+        for refit in (False, True):
+            # The first fit takes every point (no copy), the second the first's inliers.
+            ai, wi = (a[inl], wv[inl]) if refit else (a, wv)
+            coef = solve_small(ai.T @ ai, ai.T @ wi)  # normal equations: 3x3
+            wa = a @ coef
+            resid = wa - wv
+            inl = resid**2 < self._tol2(np.abs(wa)) * scale2
             if np.count_nonzero(inl) < 20:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
@@ -695,8 +701,8 @@ class _Run:
         resid = circle_residuals(q[inl], circle, far_dir, side[inl])
         rms_m = float(np.sqrt(np.mean(resid**2)))
         ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
-        bins = np.unique(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
-        rim_fraction = bins.size / RIM_BINS
+        bins = distinct_count(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
+        rim_fraction = bins / RIM_BINS
         n_in = int(np.count_nonzero(inl))
         # An edge point with no depth on its hole side, outside the circle, is where a dropout
         # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
@@ -728,9 +734,16 @@ class _Run:
 
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors spanning the plane with this normal (the rim is fitted in them)."""
-    e1 = np.cross(normal, [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 = _cross(normal, (0.0, 1.0, 0.0) if abs(normal[1]) < 0.9 else (1.0, 0.0, 0.0))
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(normal, e1)
+    return e1, _cross(normal, e1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray | tuple[float, float, float]) -> np.ndarray:
+    """a × b of two 3-vectors: np.cross's arithmetic without its per-call overhead."""
+    return np.array(
+        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    )
 
 
 def _bore_side(

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fvs_rsi.vision.small_solve import lstsq_small
+
 _ITERATIONS = 12
 _REACH_PX = 4.0  # pixels within this many footprints of the rim vote
 # The shadow strip reaches this far past its computed width: its end falls inside a pixel
@@ -59,10 +61,11 @@ def region_circle(
         d = q - c[:2]
         rho = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
         pull = bore_m * np.maximum((d @ far) / rho, 0.0)  # s·max(0, cos(θ − θ_far))
-        cov = 1.0 / (1.0 + np.exp(-np.clip((c[2] - pull - rho) / f, -30.0, 30.0)))
+        # np.clip's bounds as two ufuncs (the same values, less overhead per iteration).
+        cov = 1.0 / (1.0 + np.exp(-np.minimum(np.maximum((c[2] - pull - rho) / f, -30.0), 30.0)))
         g = cov * (1.0 - cov) / f  # d cov / d (r_eff − ρ)
         jac = np.column_stack((g * d[:, 0] / rho, g * d[:, 1] / rho, g))
-        step = np.linalg.lstsq(jac, y - cov, rcond=None)[0]
+        step = lstsq_small(jac, y - cov)
         # A step beyond a footprint: the votes do not pin a disc near the rim fit's; go slowly.
         step *= min(1.0, f / max(float(np.linalg.norm(step)), 1e-12))
         c += step
@@ -89,13 +92,14 @@ def stereo_shadow(
     behind[:, 1:] &= deep[:, :-1]
     cols = np.broadcast_to(np.arange(w), (h, w))
     last = np.maximum.accumulate(np.where(behind, cols, -1), axis=1)
-    rows = np.broadcast_to(np.arange(h)[:, None], (h, w))
-    w_behind = w_roi[rows, np.maximum(last, 0)]
+    start = np.maximum(last, 0)
+    w_behind = np.take_along_axis(w_roi, start, axis=1)  # each row's own columns
     width_px = fb_px_m * (w_wall - w_behind) + _SHADOW_MARGIN_PX
     # A strip that is there: at least a third of it without depth (the rest mixed pixels, at
     # most half of a band); a frame without the shadow (another camera) has none.
     none = np.cumsum(w_roi == 0.0, axis=1)
     end = np.minimum(last + width_px.astype(int), w - 1)
-    start = np.maximum(last, 0)
-    dark = none[rows, end] - none[rows, start] >= np.maximum(width_px / 3.0, 1.0)
+    dark = np.take_along_axis(none, end, axis=1) - np.take_along_axis(
+        none, start, axis=1
+    ) >= np.maximum(width_px / 3.0, 1.0)
     return (last >= 0) & ~deep & (cols - last <= width_px) & dark

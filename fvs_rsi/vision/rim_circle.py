@@ -11,7 +11,11 @@ shadow, nothing behind): there the edge only bounds the rim from outside.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from fvs_rsi.vision.small_solve import solve_small
 
 RIM_BINS = 24  # angular bins for the seen fraction of the rim
 RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim
@@ -54,7 +58,9 @@ def robust_circle(
     if not np.any(ok):
         return None, none
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
-    signed = np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys) - rs
+    # (points, hypotheses) arrays of a few hundred kB: in place where the values allow it.
+    signed = np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys)
+    signed -= rs
     counts = np.count_nonzero(np.abs(signed) < thr, axis=0)
     # The hypothesis is chosen by its seen support first, and by how close the points lie
     # (MSAC: each counts 1 − (res/thr)², so a circle a pixel off, its points still within the
@@ -63,10 +69,11 @@ def robust_circle(
     # outside), so a dropout's outer edge, a few px outside the rim, does not carry a circle
     # through it.
     outer = np.where(unseen, _UNSEEN_OUTER_PX * footprint, thr)[:, None]
-    support = (
-        np.where((signed > -thr) & (signed < outer), 1.0 - (signed / thr) ** 2, 0.0)
-        * np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
-    )
+    closeness = signed / thr
+    np.square(closeness, out=closeness)
+    np.subtract(1.0, closeness, out=closeness)
+    support = np.where((signed > -thr) & (signed < outer), closeness, 0.0)
+    support *= np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
     best = int(np.argmax(support.sum(axis=0)))
     if counts[best] < _MIN_RANSAC_SHARE * n:
         return None, none  # no circle carries most of these edge points: not a round hole
@@ -82,9 +89,9 @@ def robust_circle(
     # Only where the seen part alone spans most of the rim: an arc leaves the centre free to
     # slide towards its open side.
     ang = np.arctan2(q[:, 1] - cys[best], q[:, 0] - cxs[best])
-    seen_bins = np.unique(((ang[~unseen] + np.pi) / (2 * np.pi) * RIM_BINS).astype(int))
+    seen_bins = distinct_count(((ang[~unseen] + np.pi) / (2 * np.pi) * RIM_BINS).astype(int))
     prior = np.ones(n)
-    if seen_bins.size >= _SEEN_SPAN * RIM_BINS:
+    if seen_bins >= _SEEN_SPAN * RIM_BINS:
         prior[unseen] = _UNSEEN_WEIGHT
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
@@ -95,6 +102,16 @@ def robust_circle(
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
         return None, none
     return (float(params[0]), float(params[1]), float(params[2]), float(params[3])), inl
+
+
+def distinct_count(values: np.ndarray) -> int:
+    """How many distinct values (np.unique(values).size), by counting: the angular bins of a
+    rim are small non-negative integers, and a sort costs more than a count."""
+    if values.size == 0:
+        return 0
+    if values.min() < 0:  # not bins (a non-finite angle): as np.unique counts them
+        return int(np.unique(values).size)
+    return int(np.count_nonzero(np.bincount(values)))
 
 
 def circle_residuals(
@@ -130,31 +147,44 @@ def irls_circle(
     5-parameter start) only the radius and the band δ are fitted, the centre and the bore
     held (refine_across_band)."""
     params = np.array(start, dtype=float)
-    cols = [0, 1, 2] + ([3] if far_dir is not None else [])
     band = side if side is not None and len(params) > 4 else None
+    # The fitted columns of the Jacobian: (cx, cy, r[, s]), or (r, δ) across the band.
     if band is not None:
         cols = [2, 4]
-    k = len(cols)
+        # d res/dr = −1, d res/dδ = −side: the same every iteration.
+        jac = np.column_stack((np.full(len(q), -1.0), -band.astype(np.float64)))
+    else:
+        cols = [0, 1, 2] + ([3] if far_dir is not None else [])
+        jac = np.empty((len(q), len(cols)))
+        jac[:, 2] = -1.0
+    ridge = 1e-12 * np.eye(len(cols))
     for _ in range(_IRLS_ITERATIONS):
-        dx, dy = q[:, 0] - params[0], q[:, 1] - params[1]
-        d = np.maximum(np.hypot(dx, dy), 1e-12)
-        ux, uy = dx / d, dy / d
-        jac = np.zeros((len(q), len(params)))
-        jac[:, 0], jac[:, 1], jac[:, 2] = -ux, -uy, -1.0
+        # Whole-array operations on (n, 2) where they can be: the rims hold about a hundred
+        # points, so each numpy call's overhead costs more than its arithmetic.
+        dxy = q - params[:2]
+        dist = np.hypot(dxy[:, 0], dxy[:, 1])
+        d = np.maximum(dist, 1e-12)[:, None]
+        u = dxy / d
+        res = dist - params[2]  # the rim model's residual (circle_residuals)
         if band is not None:
-            jac[:, 4] = -band
+            res -= band * params[4]
         if far_dir is not None:
-            cos_far = ux * far_dir[0] + uy * far_dir[1]
-            on = cos_far > 0.0
-            # d cos/dc = −(f − cos·u)/d
-            jac[:, 0] -= params[3] * on * (far_dir[0] - cos_far * ux) / d
-            jac[:, 1] -= params[3] * on * (far_dir[1] - cos_far * uy) / d
-            jac[:, 3] = np.maximum(cos_far, 0.0)
-        res = circle_residuals(q, params, far_dir, side)
-        weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
-        jac = jac[:, cols]
-        jw = jac * weight[:, None]
-        step = np.linalg.solve(jw.T @ jac + 1e-12 * np.eye(k), -(jw.T @ res))
+            cos_far = u @ far_dir
+            cos_on = np.maximum(cos_far, 0.0)
+            res += params[3] * cos_on
+        if band is None:
+            np.negative(u, out=jac[:, :2])
+            if far_dir is not None:
+                # d cos/dc = −(f − cos·u)/d
+                pull = (params[3] * (cos_far > 0.0))[:, None]
+                jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d
+                jac[:, 3] = cos_on
+        weight = np.abs(res)
+        np.maximum(weight, 1e-15, out=weight)
+        np.divide(scale, weight, out=weight)
+        weight = prior * np.minimum(1.0, weight)
+        jw_t = (jac * weight[:, None]).T
+        step = solve_small(jw_t @ jac + ridge, -(jw_t @ res))
         before = params.copy()
         params[cols] += step
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
@@ -164,7 +194,9 @@ def irls_circle(
             params[4] = max(params[4], 0.0)  # the wall's boundary lies outside the interior's
         # Converged when the parameters stop moving (after the bound: at the bound the step
         # asked for s stays the same every iteration, and the parameters do not move).
-        if not np.all(np.isfinite(params)) or float(np.abs(params - before).max()) < 1e-4 * scale:
+        # (A non-finite parameter makes the change non-finite: it stops the iteration too.)
+        change = float(np.abs(params - before).max())
+        if not math.isfinite(change) or change < 1e-4 * scale:
             break
     return params
 
