@@ -233,6 +233,7 @@ class Service:
         log.info("timing dump", file=str(self.timing_dump), packets=self.timing.packets, late=late)
 
     async def _supervise_until_stopped(self) -> None:
+        loop = asyncio.get_running_loop()
         last_restart_s = -WORKER_RESTART_BACKOFF_S
         while not self._stop.is_set():
             with contextlib.suppress(TimeoutError):
@@ -246,9 +247,13 @@ class Service:
                 # The supervisor is already ramping down (the pose goes stale); bring the
                 # camera back so the servo can resume.
                 log.warning("vision worker died; restarting it", restarts=self.worker_restarts)
-                self.vision.restart()
+                # Off the loop's thread: spawning waits for the new interpreter whenever the
+                # worker's arguments outgrow the pipe (4-12 ms at best, 0.67 s measured with an
+                # 8 MB camera description; tests/service/test_worker_stall.py), and the robot
+                # is answered all the while.
                 self.worker_restarts += 1
                 last_restart_s = now_s
+                await loop.run_in_executor(None, self.vision.restart)
             await self._after_next_answer()
             with self._timed("flush"):
                 if self.telemetry is not None:
