@@ -48,6 +48,8 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 import uvloop
+from host_freeze import HostFreezeProbe
+from host_freeze import summary as freeze_summary
 
 from fvs_rsi.logs import configure_logging
 from fvs_rsi.realtime import realtime_priority
@@ -168,13 +170,33 @@ def _read_summary(out: Path) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
-def run_client_blocking(cmd: list[str], out: Path) -> dict:
+def _probe(seconds: float, on: bool) -> HostFreezeProbe | None:
+    """The host-freeze probe over the client's run (--host-probe), else None."""
+    return HostFreezeProbe(seconds) if on else None
+
+
+def _with_freezes(summary: dict, probe: HostFreezeProbe | None) -> dict:
+    if probe is not None:
+        summary["host_freezes"] = freeze_summary(probe.result())
+    return summary
+
+
+def run_client_blocking(cmd: list[str], out: Path, probe: bool = False) -> dict:
+    watch = _probe(_client_seconds(cmd), probe)
     with (out / "client.log").open("wb") as log:
         subprocess.run(cmd, check=False, stdout=log, stderr=log)
-    return _read_summary(out)
+    return _with_freezes(_read_summary(out), watch)
 
 
-def echo_run(client: str, seconds: float, out: Path, priority: int) -> dict:
+def _client_seconds(cmd: list[str]) -> float:
+    """The --seconds a client command runs for."""
+    for i, arg in enumerate(cmd):
+        if arg == "--seconds":
+            return float(cmd[i + 1])
+    raise ValueError("client command without --seconds")
+
+
+def echo_run(client: str, seconds: float, out: Path, priority: int, probe: bool) -> dict:
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
     proc = ctx.Process(target=_echo_server, args=(child, priority), daemon=True)
@@ -183,13 +205,15 @@ def echo_run(client: str, seconds: float, out: Path, priority: int) -> dict:
         port = parent.recv()
         start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
         cmd = client_command(client, port, seconds, out, start, priority + 10 if priority else 0)
-        return run_client_blocking(cmd, out)
+        return run_client_blocking(cmd, out, probe)
     finally:
         proc.terminate()
         proc.join()
 
 
-def rsipi_run(client: str, seconds: float, out: Path, priority: int, scratch: Path) -> dict:
+def rsipi_run(
+    client: str, seconds: float, out: Path, priority: int, scratch: Path, probe: bool
+) -> dict:
     port = _free_udp_port()
     cfg = out / "RSI_EthernetConfig.xml"
     cfg.write_text(_RSIPI_CONFIG.format(port=port))
@@ -213,7 +237,7 @@ def rsipi_run(client: str, seconds: float, out: Path, priority: int, scratch: Pa
         time.sleep(3.0)
         start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
         cmd = client_command(client, port, seconds, out, start, priority + 10 if priority else 0)
-        return run_client_blocking(cmd, out)
+        return run_client_blocking(cmd, out, probe)
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(server.pid, signal.SIGTERM)
@@ -225,7 +249,9 @@ def rsipi_run(client: str, seconds: float, out: Path, priority: int, scratch: Pa
         log.close()
 
 
-async def _service_session(client: str, fps: int | None, seconds: float, out: Path, prio: int):
+async def _service_session(
+    client: str, fps: int | None, seconds: float, out: Path, prio: int, probe: bool
+):
     settings = demo_settings(fps=fps, realtime_priority=prio)
     service = make_service(settings, None, with_vision=fps is not None)
     task = await serve_in_background(service)
@@ -236,20 +262,23 @@ async def _service_session(client: str, fps: int | None, seconds: float, out: Pa
         cmd = client_command(
             client, service.local_addr[1], seconds, out, start, prio + 10 if prio else 0
         )
+        watch = _probe(seconds, probe)
         with (out / "client.log").open("wb") as log:
             proc = await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
             await proc.wait()
     finally:
         service.stop()
         await task
-    summary = _read_summary(out)
+    summary = _with_freezes(_read_summary(out), watch)
     summary["service_answer_us"] = service.totals()["answer_us"]
     return summary
 
 
-def service_run(client: str, server: str, seconds: float, out: Path, priority: int) -> dict:
+def service_run(
+    client: str, server: str, seconds: float, out: Path, priority: int, probe: bool
+) -> dict:
     fps = None if server == "none" else int(server)
-    return uvloop.run(_service_session(client, fps, seconds, out, priority))
+    return uvloop.run(_service_session(client, fps, seconds, out, priority, probe))
 
 
 def _label(server: str) -> str:
@@ -258,7 +287,8 @@ def _label(server: str) -> str:
     )
 
 
-def _row(name: str, emu: dict, echo: dict | None) -> str:
+def _row(name: str, emu: dict, refs: dict[str, dict]) -> str:
+    """One server's figures; beside the echo's and RSIPI's of the same client (``refs``)."""
     r = emu.get("rtt_us") or {}
     if not r or r.get("p99") is None:
         return f"{name:<16} no answers (see client.log)"
@@ -267,9 +297,16 @@ def _row(name: str, emu: dict, echo: dict | None) -> str:
         f"  run {emu.get('max_consecutive_late', '-'):>3}  p50 {r['p50']:>7.1f}"
         f"  p99 {r['p99']:>7.1f}  p99.9 {r['p999']:>7.1f}  max {r['max']:>8.1f} us"
     )
-    if echo and name != "echo" and (echo.get("rtt_us") or {}).get("p99"):
-        e = echo["rtt_us"]
-        text += f"  p99/echo {r['p99'] / e['p99']:.2f}  p50-echo {r['p50'] - e['p50']:+.0f} us"
+    echo = (refs.get("echo") or {}).get("rtt_us") or {}
+    if name != "echo" and echo.get("p99"):
+        text += f"  p99/echo {r['p99'] / echo['p99']:.2f}"
+        text += f"  p50-echo {r['p50'] - echo['p50']:+.0f} us"
+    rsipi = (refs.get("rsipi") or {}).get("rtt_us") or {}
+    if name not in ("echo", "rsipi") and rsipi.get("p99"):
+        text += f"  p99/rsipi {r['p99'] / rsipi['p99']:.2f}"
+    if "host_freezes" in emu:
+        f = emu["host_freezes"]
+        text += f"  host freezes {f['count']} (longest {f['longest_ms']:.1f} ms)"
     return text
 
 
@@ -277,14 +314,20 @@ def _median(runs: list[dict]) -> dict:
     ok = [r for r in runs if (r.get("rtt_us") or {}).get("p99") is not None]
     if not ok:
         return {}
-    return {
+    med = {
         "cycles": int(statistics.median(r["cycles"] for r in ok)),
         "late": statistics.median(r["late"] for r in ok),
-        "max_consecutive_late": max(r.get("max_consecutive_late", 0) for r in ok),
+        "max_consecutive_late": statistics.median(r.get("max_consecutive_late", 0) for r in ok),
         "rtt_us": {
             k: statistics.median(r["rtt_us"][k] for r in ok) for k in ("p50", "p99", "p999", "max")
         },
     }
+    if all("host_freezes" in r for r in ok):
+        med["host_freezes"] = {
+            k: statistics.median(r["host_freezes"][k] for r in ok)
+            for k in ("count", "longest_ms", "total_ms")
+        }
+    return med
 
 
 def main() -> int:
@@ -300,6 +343,11 @@ def main() -> int:
     parser.add_argument("--servers", default=",".join(SERVERS), help=f"of {','.join(SERVERS)}")
     parser.add_argument("--clients", default=",".join(CLIENTS), help=f"of {','.join(CLIENTS)}")
     parser.add_argument("--scratch", type=Path, help="where rsipi is installed (default: a temp)")
+    parser.add_argument(
+        "--host-probe",
+        action="store_true",
+        help="also count the VM's own freezes in each run (host_freeze.py: FIFO 60, per CPU)",
+    )
     args = parser.parse_args()
     servers = [s for s in args.servers.split(",") if s]
     clients = [c for c in args.clients.split(",") if c]
@@ -315,30 +363,32 @@ def main() -> int:
                 print(f"rsipi column skipped: {why}", flush=True)
                 servers.remove("rsipi")
         results: dict[tuple[str, str], list[dict]] = {}
+        prio, probe = args.realtime_priority, args.host_probe
         for run in range(args.runs):
             for client in clients:
-                echo_now: dict | None = None
+                refs: dict[str, dict] = {}  # the echo's and RSIPI's figures of this run
                 for server in servers:
                     out = Path(tmp) / f"{run}-{client}-{server}"
                     out.mkdir()
                     if server == "echo":
-                        emu = echo_run(client, args.seconds, out, args.realtime_priority)
-                        echo_now = emu
+                        emu = echo_run(client, args.seconds, out, prio, probe)
                     elif server == "rsipi":
-                        emu = rsipi_run(client, args.seconds, out, args.realtime_priority, scratch)
+                        emu = rsipi_run(client, args.seconds, out, prio, scratch, probe)
                     else:
-                        emu = service_run(client, server, args.seconds, out, args.realtime_priority)
+                        emu = service_run(client, server, args.seconds, out, prio, probe)
+                    if server in ("echo", "rsipi"):
+                        refs[server] = emu
                     results.setdefault((client, server), []).append(emu)
                     print(
-                        f"run {run + 1} {client:<11} {_row(_label(server), emu, echo_now)}",
+                        f"run {run + 1} {client:<11} {_row(_label(server), emu, refs)}",
                         flush=True,
                     )
     print(f"\nmedians of {args.runs} run(s), {args.seconds:g} s each (late/run: of the cycles):")
     for client in clients:
         print(f"measured by the {client}:")
-        echo_med = _median(results.get((client, "echo"), []))
+        meds = {server: _median(results[(client, server)]) for server in servers}
         for server in servers:
-            print("  " + _row(_label(server), _median(results[(client, server)]), echo_med))
+            print("  " + _row(_label(server), meds[server], meds))
     print(f"(load average while measuring: {os.getloadavg()[0]:.2f})")
     return 0
 
