@@ -1,8 +1,9 @@
 """Where each answer's time went: per-packet timestamps in a preallocated ring, dumped on exit.
 
 ``serve --timing-dump FILE`` keeps, for the last ``capacity`` packets, the moments (perf_counter,
-ns) the packet was taken from the socket, the vision handoff read, the core's answer computed,
-the answer sent and the listeners (telemetry) done; and, in a second ring, the spans of
+ns) the packet was taken from the socket and admitted (its source checked), the core's answer
+computed, the answer sent, and the work after it (TCP pose to the camera worker, its newest
+observation in, the listeners: telemetry) done; and, in a second ring, the spans of
 whatever else ran on the event loop's thread that could hold a packet up: garbage collections
 (gc.callbacks), the once-a-second summary, telemetry flushes. A packet taken late (``gap_us``,
 the time since the one before, well over the 4 ms cycle) is attributed to the spans that

@@ -1,10 +1,12 @@
 """The asyncio edge: a DatagramProtocol that does each packet's whole work inline.
 
-No task, queue or await per packet (as aioquic's adapter does it): ``datagram_received`` reads
-the newest vision observation from the shared-memory handoff, calls the pure core with the
-receive time, sends the answer to the packet's source address, and only then hands the TCP pose
-to the camera worker and notes how long the answer took. Datagrams from a source other than the
-session's robot (service.binding) are dropped before any of that.
+No task, queue or await per packet (as aioquic's adapter does it): ``datagram_received`` calls
+the pure core with the receive time, sends the answer to the packet's source address, and only
+then hands the TCP pose to the camera worker, takes the newest vision observation from the
+shared-memory handoff into the core (for the next cycle: the frame is fused by its capture time,
+so 4 ms later changes nothing but its age, while taking it in costs ~0.2 ms of the answer when a
+frame is new, measured with --timing-dump) and notes how long the answer took. Datagrams from a
+source other than the session's robot (service.binding) are dropped before any of that.
 """
 
 from __future__ import annotations
@@ -109,14 +111,9 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
             return
         vision = self.vision
         timing = self._timing
-        if vision is not None:
-            obs = vision.poll()
-            if obs is not None:
-                self.vision_frames += 1
-                self.core.on_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)
         core = self.core
         hard_stops = core.counters.hard_stops
-        t_polled_ns = time.perf_counter_ns() if timing is not None else 0
+        t_admitted_ns = time.perf_counter_ns() if timing is not None else 0
         try:
             reply = core.on_datagram(data, now_s)
         except Exception as exc:  # an internal error: the one stop that does not ramp
@@ -136,12 +133,17 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         self.answer_times_ns.append(t_sent_ns - t0_ns)
         self.robot_addr = addr
         self.last_packet_s = now_s
-        if vision is not None and reply.t_base_tcp is not None:
-            vision.publish_tcp_pose(now_s, reply.t_base_tcp)
+        if vision is not None:
+            if reply.t_base_tcp is not None:
+                vision.publish_tcp_pose(now_s, reply.t_base_tcp)
+            obs = vision.poll()
+            if obs is not None:
+                self.vision_frames += 1
+                core.on_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)
         for listener in self._listeners:
             listener(now_s, reply)
         if timing is not None:
-            timing.note(t0_ns, t_polled_ns, t_computed_ns, t_sent_ns, time.perf_counter_ns())
+            timing.note(t0_ns, t_admitted_ns, t_computed_ns, t_sent_ns, time.perf_counter_ns())
         waiter = self.answer_waiter
         if waiter is not None and not waiter.done():
             waiter.set_result(None)
