@@ -181,19 +181,10 @@ def _with_freezes(summary: dict, probe: HostFreezeProbe | None) -> dict:
     return summary
 
 
-def run_client_blocking(cmd: list[str], out: Path, probe: bool = False) -> dict:
-    watch = _probe(_client_seconds(cmd), probe)
+def run_client_blocking(cmd: list[str], out: Path, watch: HostFreezeProbe | None) -> dict:
     with (out / "client.log").open("wb") as log:
         subprocess.run(cmd, check=False, stdout=log, stderr=log)
     return _with_freezes(_read_summary(out), watch)
-
-
-def _client_seconds(cmd: list[str]) -> float:
-    """The --seconds a client command runs for."""
-    for i, arg in enumerate(cmd):
-        if arg == "--seconds":
-            return float(cmd[i + 1])
-    raise ValueError("client command without --seconds")
 
 
 def echo_run(client: str, seconds: float, out: Path, priority: int, probe: bool) -> dict:
@@ -205,7 +196,7 @@ def echo_run(client: str, seconds: float, out: Path, priority: int, probe: bool)
         port = parent.recv()
         start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
         cmd = client_command(client, port, seconds, out, start, priority + 10 if priority else 0)
-        return run_client_blocking(cmd, out, probe)
+        return run_client_blocking(cmd, out, _probe(seconds, probe))
     finally:
         proc.terminate()
         proc.join()
@@ -237,7 +228,7 @@ def rsipi_run(
         time.sleep(3.0)
         start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
         cmd = client_command(client, port, seconds, out, start, priority + 10 if priority else 0)
-        return run_client_blocking(cmd, out, probe)
+        return run_client_blocking(cmd, out, _probe(seconds, probe))
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(server.pid, signal.SIGTERM)
