@@ -17,16 +17,18 @@ Clients, each against every server:
   project (so a bug in the shared protocol or timing code cannot hide in both).
 
 Per server and client: late answers (not there by the robot's next send), the longest run of
-consecutive late ones, the answer round trip p50/p99/p99.9/max, and the ratios to the echo's
-p99 and the difference to its p50 measured by the same client in the same run. By default the
-servers run at SCHED_FIFO 10 and the clients at 20 where permitted (root), as a cell would run
-it; --realtime-priority 0 measures the default scheduler.
+consecutive late ones, the answer round trip p50/p99/p99.9/max, and the ratio to the echo's
+p99, the difference to its p50 and the ratio to RSIPI's p99, measured by the same client in the
+same run; then the medians over the runs. ``--host-probe``: also how often and how long the VM
+itself stopped during each loop (host_freeze.py), the echo's share of late answers included.
+By default the servers run at SCHED_FIFO 10 and the clients at 20 where permitted (root), as a
+cell would run it; --realtime-priority 0 measures the default scheduler.
 
     python benchmarks/bench_service.py [--seconds 60] [--runs 3] [--realtime-priority 10]
-        [--servers echo,rsipi,none,30,90] [--clients emulator,independent]
+        [--servers echo,rsipi,none,30,90] [--clients emulator,independent] [--host-probe]
 
-The full default is 3 × 10 one-minute loops (about 35 min); ``--seconds 5 --runs 1`` takes
-about 2 minutes.
+The full default is 3 × 10 one-minute loops (about 35 min); ``--seconds 20 --runs 3`` about
+12 min; ``--seconds 5 --runs 1`` about 2 minutes.
 """
 
 from __future__ import annotations
@@ -225,7 +227,7 @@ def rsipi_run(
     try:
         # It binds in its network process after the start signal, and says nothing on stdout
         # when it has (a line printed after start() never came through a pipe here).
-        time.sleep(3.0)
+        _wait_until_bound(port, 10.0)
         start = ",".join(f"{v:g}" for v in paper_scenario.FLANGE_START_MM_DEG)
         cmd = client_command(client, port, seconds, out, start, priority + 10 if priority else 0)
         return run_client_blocking(cmd, out, _probe(seconds, probe))
@@ -238,6 +240,22 @@ def rsipi_run(
             os.killpg(server.pid, signal.SIGKILL)
             server.wait()
         log.close()
+
+
+def _wait_until_bound(port: int, timeout_s: float) -> None:
+    """Until a UDP socket is bound to ``port`` (read from /proc/net/udp, so the check never
+    takes the port itself), at most ``timeout_s``; 3 s where there is no /proc."""
+    table = Path("/proc/net/udp")
+    if not table.is_file():
+        time.sleep(3.0)
+        return
+    wanted = f":{port:04X}"
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        lines = table.read_text().splitlines()[1:]
+        if any(line.split()[1].endswith(wanted) for line in lines if len(line.split()) > 1):
+            return
+        time.sleep(0.05)
 
 
 async def _service_session(

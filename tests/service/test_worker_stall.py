@@ -9,6 +9,7 @@ import os
 import signal
 import socket
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,8 +40,10 @@ class BulkyCameraFactory(SyntheticSourceFactory):
     table: np.ndarray = field(default_factory=lambda: np.zeros(1 << 20))  # 8 MB
 
 
-async def _answer_gaps(service: Service, seconds: float, during) -> list[float]:
-    """Send a packet every 4 ms for ``seconds`` (``during(t_s)`` called between them); the
+async def _answer_gaps(
+    service: Service, seconds: float, at_s: float, action: Callable[[], None] | None
+) -> list[float]:
+    """Send a packet every 4 ms for ``seconds``, calling ``action()`` once ``at_s`` into it; the
     times between consecutive answers, s (the first from the start, the last to the end)."""
     assert service.local_addr is not None
     loop = asyncio.get_running_loop()
@@ -66,7 +69,9 @@ async def _answer_gaps(service: Service, seconds: float, during) -> list[float]:
         while time.monotonic() - start < seconds:
             sock.send(rob_packet(4 * (k + 1), t))
             k += 1
-            during(time.monotonic() - start)
+            if action is not None and time.monotonic() - start >= at_s:
+                action()
+                action = None
             await asyncio.sleep(CYCLE_S)
     finally:
         loop.remove_reader(sock.fileno())
@@ -82,21 +87,18 @@ async def test_a_worker_stopped_mid_write_does_not_hold_up_the_answers() -> None
     task = await serve_in_background(service)
     try:
         handoff = vision._handoff
-        stopped = False
 
-        def stop_mid_write(t_s: float) -> None:
-            nonlocal stopped
-            if t_s > 0.5 and not stopped:
-                # The worker descheduled for good in the middle of writing an observation: its
-                # slot's counter left odd (as write() leaves it between its first and last store).
-                assert vision.pid is not None
-                os.kill(vision.pid, signal.SIGSTOP)
-                (count,) = _LOCK.unpack_from(handoff._buf, _OBS_AT)
-                _LOCK.pack_into(handoff._buf, _OBS_AT, count | 1)
-                stopped = True
+        def stop_mid_write() -> None:
+            # The worker descheduled for good in the middle of writing an observation: its
+            # slot's counter left odd (as write() leaves it between its first and last store).
+            assert vision.pid is not None
+            os.kill(vision.pid, signal.SIGSTOP)
+            (count,) = _LOCK.unpack_from(handoff._buf, _OBS_AT)
+            _LOCK.pack_into(handoff._buf, _OBS_AT, count | 1)
 
-        gaps = await _answer_gaps(service, 1.5, stop_mid_write)
-        assert stopped and vision.poll() is None  # nothing half-written is read...
+        gaps = await _answer_gaps(service, 1.5, 0.5, stop_mid_write)
+        assert _LOCK.unpack_from(handoff._buf, _OBS_AT)[0] & 1
+        assert vision.poll() is None  # nothing half-written is read...
         assert max(gaps) < MAX_GAP_S, max(gaps)  # ...and nothing waits for it
     finally:
         if vision.pid is not None:
@@ -116,17 +118,10 @@ async def test_restarting_a_dead_worker_does_not_hold_up_the_answers() -> None:
     service = Service(settings, vision=vision)
     task = await serve_in_background(service)
     try:
-        killed = False
-
-        def kill_once(t_s: float) -> None:
-            nonlocal killed
-            if t_s > 0.3 and not killed:
-                assert vision.pid is not None
-                os.kill(vision.pid, signal.SIGKILL)
-                killed = True
-
+        pid = vision.pid
+        assert pid is not None
         # The supervisor looks at the worker once a second (SUMMARY_PERIOD_S).
-        gaps = await _answer_gaps(service, 3.0, kill_once)
+        gaps = await _answer_gaps(service, 3.0, 0.3, lambda: os.kill(pid, signal.SIGKILL))
         assert service.worker_restarts == 1
         assert max(gaps) < MAX_GAP_S, max(gaps)
         for _ in range(100):  # and it is back (spawning it may take seconds under load)
