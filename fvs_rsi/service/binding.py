@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ipaddress
 from collections.abc import Iterable
+from functools import lru_cache
 
 from fvs_rsi.robot_address import parse_robot
 
@@ -84,7 +85,12 @@ class RobotBinding:
         return True
 
 
+@lru_cache(maxsize=256)
 def _normalised(ip: str) -> str:
+    """The canonical text of ``ip`` (zone cut off). Cached: it runs up to three times a packet,
+    and ipaddress's parser made admit + claim cost 7.6 µs hot, 42 µs after a 4 ms sleep (0.4 /
+    7.2 µs cached; benchmarks/bench_binding.py); a flood from many sources only churns the
+    bounded cache."""
     try:
         return str(ipaddress.ip_address(ip.split("%", 1)[0]))
     except ValueError:
