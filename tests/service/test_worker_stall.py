@@ -29,6 +29,7 @@ from tests.helpers import CYCLE_S, rob_packet
 # freezes, measured here up to ~12 ms, fit well inside it); a restart on the event loop with
 # the factory below blocks it for the spawned interpreter's whole start-up (≥ 100 ms here).
 MAX_GAP_S = 0.06
+MAX_TEST_S = 20.0  # a spawn under load may take seconds
 
 
 @dataclass(frozen=True)
@@ -41,10 +42,14 @@ class BulkyCameraFactory(SyntheticSourceFactory):
 
 
 async def _answer_gaps(
-    service: Service, seconds: float, at_s: float, action: Callable[[], None] | None
+    service: Service,
+    at_s: float,
+    action: Callable[[], None] | None,
+    done: Callable[[float], bool],
 ) -> list[float]:
-    """Send a packet every 4 ms for ``seconds``, calling ``action()`` once ``at_s`` into it; the
-    times between consecutive answers, s (the first from the start, the last to the end)."""
+    """Send a packet every 4 ms, calling ``action()`` once ``at_s`` into it, until ``done(t_s)``
+    (at most MAX_TEST_S); the times between consecutive answers, s (the first from the start,
+    the last to the end)."""
     assert service.local_addr is not None
     loop = asyncio.get_running_loop()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -66,7 +71,7 @@ async def _answer_gaps(
     start = time.monotonic()
     try:
         k = 0
-        while time.monotonic() - start < seconds:
+        while not done(time.monotonic() - start) and time.monotonic() - start < MAX_TEST_S:
             sock.send(rob_packet(4 * (k + 1), t))
             k += 1
             if action is not None and time.monotonic() - start >= at_s:
@@ -96,7 +101,7 @@ async def test_a_worker_stopped_mid_write_does_not_hold_up_the_answers() -> None
             (count,) = _LOCK.unpack_from(handoff._buf, _OBS_AT)
             _LOCK.pack_into(handoff._buf, _OBS_AT, count | 1)
 
-        gaps = await _answer_gaps(service, 1.5, 0.5, stop_mid_write)
+        gaps = await _answer_gaps(service, 0.5, stop_mid_write, lambda t_s: t_s >= 1.5)
         assert _LOCK.unpack_from(handoff._buf, _OBS_AT)[0] & 1
         assert vision.poll() is None  # nothing half-written is read...
         assert max(gaps) < MAX_GAP_S, max(gaps)  # ...and nothing waits for it
@@ -120,15 +125,16 @@ async def test_restarting_a_dead_worker_does_not_hold_up_the_answers() -> None:
     try:
         pid = vision.pid
         assert pid is not None
-        # The supervisor looks at the worker once a second (SUMMARY_PERIOD_S).
-        gaps = await _answer_gaps(service, 3.0, 0.3, lambda: os.kill(pid, signal.SIGKILL))
-        assert service.worker_restarts == 1
+        # The supervisor looks at the worker once a second (SUMMARY_PERIOD_S); answered all
+        # the while until the new worker is up.
+        gaps = await _answer_gaps(
+            service,
+            0.3,
+            lambda: os.kill(pid, signal.SIGKILL),
+            lambda t_s: t_s > 0.5 and service.worker_restarts == 1 and vision.alive,
+        )
+        assert service.worker_restarts == 1 and vision.alive and vision.pid != pid
         assert max(gaps) < MAX_GAP_S, max(gaps)
-        for _ in range(100):  # and it is back (spawning it may take seconds under load)
-            if vision.alive:
-                break
-            await asyncio.sleep(0.1)
-        assert vision.alive
     finally:
         service.stop()
         await task
