@@ -63,6 +63,9 @@ def config_error(path: Path | str | None) -> str:
         ("[safety]\ndecel = true\n", "safety.decel", "valid number (got True"),
         ('[safety]\nstop_cycles = "10"\n', "safety.stop_cycles", "valid integer (got '10'"),
         ("[rsi]\nport = 49152.0\n", "rsi.port", "valid integer"),
+        ("[vision]\naverage_frames = 0\n", "vision.average_frames", "greater than or equal to 1"),
+        ("[vision]\naverage_frames = 101\n", "vision.average_frames", "less than or equal to 100"),
+        ('[vision]\naverage_frames = "3"\n', "vision.average_frames", "valid integer (got '3'"),
         ("[vision]\nnoise = 1\n", "vision.noise", "unknown key"),
         ("[vision.synthetic]\nnoise = 1\n", "vision.synthetic.noise", "valid boolean"),
         # ... and plausible, with the unit in the message
