@@ -21,7 +21,16 @@ from sim.d435 import IDEAL, DepthArtifacts, SyntheticD435
 from sim.scene import Hole, Sphere
 from tests.vision.scenes import CAMERA_DOWN, D435_ARTIFACTS, shot, wall_ahead
 
-NO_PATCHES = DepthArtifacts(invalid_patches_per_frame=0.0)
+# The noise model these tests were written for: stereo noise and shadow, no invalid patches, and
+# none of the realistic edge artifacts. Those became the defaults (issue #11), which silently
+# turned these tests' input realistic; the realistic frames are tested on their own below
+# (D435_ARTIFACTS, and the strict xfail for the far, off-axis misses a random draw here found).
+NO_PATCHES = DepthArtifacts(
+    flying_pixel_share=(0.0, 0.0),
+    rim_dropout_max=0.0,
+    invalid_patches_per_frame=0.0,
+    close_speckle_max=0.0,
+)
 MIN_QUALITY = VisionConfig().min_quality
 
 
