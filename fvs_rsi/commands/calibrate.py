@@ -1,7 +1,7 @@
 """Hand–eye calibration from the hole itself: solve [camera.mount] from views of the hole.
 
 Like ``scan --through-rsi``: a robot moves the camera over RSI, with the servo's limited steps,
-through N poses around the hole (distances 0.45–0.9 m, tilts up to ±15° about two axes); at each
+through N poses around the hole (distances 0.45–0.9 m, tilts up to ±25° about two axes); at each
 it waits until the robot is still, takes several frames and records the RIst and the detected
 hole centre and axis. The mount (6 DOF) and the hole in BASE are then solved together by robust
 least squares. By default the robot is the bundled KR 120 emulator in a calibration cell (the

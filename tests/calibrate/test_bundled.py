@@ -6,10 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from fvs_rsi.calibrate import bundled as cell
 from fvs_rsi.calibrate.poses import calibration_viewpoints
-from fvs_rsi.pose import invert, matrix_to_pose
+from fvs_rsi.pose import invert, make_transform, matrix_to_pose, rot_z_deg
+from sim.scan_cell import SyntheticViewpointCamera
 
 
 def config(tmp_path: Path) -> Path:
@@ -39,3 +41,15 @@ def test_the_config_is_placed_in_the_bundled_cell(tmp_path: Path) -> None:
     assert s.control.beta_p == s.control.beta_r == cell.BUNDLED_BETA
     assert s.scan.settle_m <= cell.BUNDLED_SETTLE_M
     assert s.vision.synthetic.mount is not None and s.vision.synthetic.mount.a == 5.0
+
+
+@pytest.mark.parametrize("count", [15, 40])
+def test_every_pose_keeps_the_whole_rim_in_view(tmp_path: Path, count: int) -> None:
+    # The tilts reach 25° (the t_z observability, calibrate/poses.py): at 0.45 m that puts the
+    # hole 0.21 m off the image centre; its rim, with the detector's margin, must stay inside.
+    s = cell.calibration_settings(config(tmp_path))
+    camera = SyntheticViewpointCamera(s.vision)
+    roll = make_transform(rot_z_deg(cell.START_ROLL_DEG), (0.0, 0.0, 0.0))
+    for i, vp in enumerate(calibration_viewpoints(count)):
+        frame = camera(cell.true_hole(s) @ vp.t_hole_cam() @ roll, 1, seed=i)[0]
+        assert frame.hole_visible, f"pose {i} ({vp}): the rim is not fully in view"

@@ -14,7 +14,7 @@ def test_poses_stay_in_the_ranges_and_come_nearest_first(count: int) -> None:
     assert len(vps) == count
     d = [vp.d_m for vp in vps]
     assert d == sorted(d) and min(d) >= 0.45 and max(d) <= 0.9
-    assert all(vp.l_m == 0.0 and vp.tilt_deg() <= 15.0 + 1e-9 for vp in vps)
+    assert all(vp.l_m == 0.0 and vp.tilt_deg() <= 25.0 + 1e-9 for vp in vps)
 
 
 def test_fifteen_poses_spread_over_distance_and_both_tilt_axes() -> None:
@@ -23,7 +23,7 @@ def test_fifteen_poses_spread_over_distance_and_both_tilt_axes() -> None:
     phi = np.array([vp.phi_deg for vp in vps])
     assert max(vp.d_m for vp in vps) - min(vp.d_m for vp in vps) > 0.35
     for angles in (theta, phi):
-        assert angles.min() < -10.0 and angles.max() > 10.0
+        assert angles.min() < -15.0 and angles.max() > 15.0
     assert abs(np.corrcoef(theta, phi)[0, 1]) < 0.3  # two independent axes, not one line
 
 

@@ -26,8 +26,9 @@ def test_bundled_calibration_recovers_the_true_mount(tmp_path: Path) -> None:
         f"[vision.synthetic]\nmount = {{ x = {x}, y = {y}, z = {z}, a = {a}, b = {b}, c = {c} }}\n"
     )
     out = tmp_path / "out"
-    # The command's default 15 poses (3 frames each, not 5, for time): with 10 the error was
-    # 0.75-1.004 mm over 10 runs, a coin toss at the 1 mm bound; with 15, 0.65-0.70 mm.
+    # The command's default 15 poses (3 frames each, not 5, for time). With tilts up to 15° the
+    # error was 0.65-0.99 mm on realistic frames, a coin toss at the 1 mm bound under load; with
+    # the 25° poses, 0.30-0.62 mm over 5 runs at load 5-7 (calibrate/poses.py says why).
     args = [*QUIET, "calibrate", "--config", str(cfg), "--out", str(out), "--poses", "15"]
     assert main([*args, "--frames", "3"]) == 0
     s = json.loads((out / "summary.json").read_text())
