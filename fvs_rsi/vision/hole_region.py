@@ -24,6 +24,8 @@ the rim fit's do on a small rim.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fvs_rsi.vision.small_solve import lstsq_small
@@ -51,25 +53,47 @@ def region_circle(
     (the votes alone barely tell s from a shift and a smaller radius)."""
     rho0 = np.hypot(q[:, 0], q[:, 1])
     near = np.abs(rho0 - radius_m) < _REACH_PX * footprint_m
-    q, y = q[near], deep[near].astype(np.float64)
+    q, y = q.compress(near, axis=0), deep[near].astype(np.float64)
     if q.shape[0] < 20 or y.min() == y.max():
         return None
-    far = np.zeros(2) if far_dir is None else np.asarray(far_dir, dtype=np.float64)
+    # A bore that pulls the rim in nowhere (head-on, or s = 0) adds exactly 0: left out.
+    far = None if far_dir is None or bore_m == 0.0 else np.asarray(far_dir, dtype=np.float64)
     c = np.array([0.0, 0.0, radius_m])
     f = footprint_m
+    # The Jacobian column by column in place, in LAPACK's (column) order: no copies per step.
+    jac = np.empty((q.shape[0], 3), order="F")
     for _ in range(_ITERATIONS):
         d = q - c[:2]
         rho = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
-        pull = bore_m * np.maximum((d @ far) / rho, 0.0)  # s·max(0, cos(θ − θ_far))
-        # np.clip's bounds as two ufuncs (the same values, less overhead per iteration).
-        cov = 1.0 / (1.0 + np.exp(-np.minimum(np.maximum((c[2] - pull - rho) / f, -30.0), 30.0)))
-        g = cov * (1.0 - cov) / f  # d cov / d (r_eff − ρ)
-        jac = np.column_stack((g * d[:, 0] / rho, g * d[:, 1] / rho, g))
+        if far is None:
+            arg = c[2] - rho
+        else:
+            pull = bore_m * np.maximum((d @ far) / rho, 0.0)  # s·max(0, cos(θ − θ_far))
+            arg = (c[2] - pull) - rho
+        # The coverage σ(clip(arg/f, ±30)), in place (np.clip's bounds as two ufuncs).
+        cov = arg
+        cov /= f
+        np.maximum(cov, -30.0, out=cov)
+        np.minimum(cov, 30.0, out=cov)
+        np.negative(cov, out=cov)
+        np.exp(cov, out=cov)
+        cov += 1.0
+        np.divide(1.0, cov, out=cov)
+        g = jac[:, 2]
+        np.subtract(1.0, cov, out=g)
+        g *= cov
+        g /= f  # d cov / d (r_eff − ρ)
+        for col in (0, 1):
+            np.multiply(g, d[:, col], out=jac[:, col])
+            jac[:, col] /= rho
         step = lstsq_small(jac, y - cov)
         # A step beyond a footprint: the votes do not pin a disc near the rim fit's; go slowly.
-        step *= min(1.0, f / max(float(np.linalg.norm(step)), 1e-12))
+        length = math.sqrt(step.dot(step))  # np.linalg.norm(step), the same arithmetic
+        if length > f:
+            step *= f / max(length, 1e-12)
+            length = math.sqrt(step.dot(step))
         c += step
-        if float(np.linalg.norm(step)) < 0.01 * f:
+        if length < 0.01 * f:
             break
     return float(c[0]), float(c[1]), float(c[2])
 

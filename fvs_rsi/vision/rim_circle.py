@@ -59,9 +59,16 @@ def robust_circle(
         return None, none
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
     # (points, hypotheses) arrays of a few hundred kB: in place where the values allow it.
-    signed = np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys)
+    # |p − c| as sqrt(dx² + dy²), not np.hypot (two to three times slower on these arrays):
+    # the two differ in the last bit at most, so the chosen hypothesis is the same unless two
+    # supports tie to within that (the circles themselves, and what follows, are unchanged).
+    signed = q[:, 0, None] - cxs
+    signed *= signed
+    dy = q[:, 1, None] - cys
+    dy *= dy
+    signed += dy
+    np.sqrt(signed, out=signed)
     signed -= rs
-    counts = np.count_nonzero(np.abs(signed) < thr, axis=0)
     # The hypothesis is chosen by its seen support first, and by how close the points lie
     # (MSAC: each counts 1 − (res/thr)², so a circle a pixel off, its points still within the
     # threshold, loses to the one through them). An unseen point only bounds the rim from
@@ -75,7 +82,7 @@ def robust_circle(
     support = np.where((signed > -thr) & (signed < outer), closeness, 0.0)
     support *= np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
     best = int(np.argmax(support.sum(axis=0)))
-    if counts[best] < _MIN_RANSAC_SHARE * n:
+    if np.count_nonzero(np.abs(signed[:, best]) < thr) < _MIN_RANSAC_SHARE * n:
         return None, none  # no circle carries most of these edge points: not a round hole
     params = np.array([cxs[best], cys[best], rs[best], 0.0])
     # An unseen edge point (no depth on its hole side) only bounds the rim from outside: where a
@@ -146,59 +153,80 @@ def irls_circle(
     quadratically. Without a far direction the bore term s stays 0. With ``side`` (and a
     5-parameter start) only the radius and the band δ are fitted, the centre and the bore
     held (refine_across_band)."""
-    params = np.array(start, dtype=float)
-    band = side if side is not None and len(params) > 4 else None
+    start = [float(v) for v in start]
+    band = side is not None and len(start) > 4
+    cx, cy, r, s = start[:4]
+    delta = start[4] if len(start) > 4 else 0.0
+    n = len(q)
+    # The rims hold about a hundred points: each numpy call's overhead costs more than its
+    # arithmetic. So the parameters are Python floats (the same IEEE sums as in an array),
+    # arrays are written in place, and a term that is exactly 0 is not computed.
     # The fitted columns of the Jacobian: (cx, cy, r[, s]), or (r, δ) across the band.
-    if band is not None:
-        cols = [2, 4]
+    if band:
         # d res/dr = −1, d res/dδ = −side: the same every iteration.
-        jac = np.column_stack((np.full(len(q), -1.0), -band.astype(np.float64)))
+        band_f = side.astype(np.float64)
+        jac = np.column_stack((np.full(n, -1.0), -band_f))
     else:
-        cols = [0, 1, 2] + ([3] if far_dir is not None else [])
-        jac = np.empty((len(q), len(cols)))
+        jac = np.empty((n, 4 if far_dir is not None else 3))
         jac[:, 2] = -1.0
-    ridge = 1e-12 * np.eye(len(cols))
+    ridge = 1e-12 * np.eye(jac.shape[1])
+    # A prior of ones leaves the Huber weight as it is (x·1 = x).
+    prior_w = None if prior.min() == 1.0 and prior.max() == 1.0 else prior
+    dxy = np.empty((n, 2))
+    centre = np.empty(2)
+    weight = np.empty(n)
     for _ in range(_IRLS_ITERATIONS):
-        # Whole-array operations on (n, 2) where they can be: the rims hold about a hundred
-        # points, so each numpy call's overhead costs more than its arithmetic.
-        dxy = q - params[:2]
+        centre[0], centre[1] = cx, cy
+        np.subtract(q, centre, out=dxy)
         dist = np.hypot(dxy[:, 0], dxy[:, 1])
         d = np.maximum(dist, 1e-12)[:, None]
         u = dxy / d
-        res = dist - params[2]  # the rim model's residual (circle_residuals)
-        if band is not None:
-            res -= band * params[4]
+        res = dist - r  # the rim model's residual (circle_residuals)
+        if band:
+            res -= band_f * delta
         if far_dir is not None:
             cos_far = u @ far_dir
             cos_on = np.maximum(cos_far, 0.0)
-            res += params[3] * cos_on
-        if band is None:
+            res += s * cos_on
+        if not band:
             np.negative(u, out=jac[:, :2])
             if far_dir is not None:
-                # d cos/dc = −(f − cos·u)/d
-                pull = (params[3] * (cos_far > 0.0))[:, None]
-                jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d
+                if s != 0.0:  # with s = 0 the pull's term is 0: −u − 0 is −u
+                    # d cos/dc = −(f − cos·u)/d
+                    pull = (s * (cos_far > 0.0))[:, None]
+                    jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d
                 jac[:, 3] = cos_on
-        weight = np.abs(res)
+        np.abs(res, out=weight)
         np.maximum(weight, 1e-15, out=weight)
         np.divide(scale, weight, out=weight)
-        weight = prior * np.minimum(1.0, weight)
+        np.minimum(weight, 1.0, out=weight)
+        if prior_w is not None:
+            weight *= prior_w
         jw_t = (jac * weight[:, None]).T
-        step = solve_small(jw_t @ jac + ridge, -(jw_t @ res))
-        before = params.copy()
-        params[cols] += step
+        step = solve_small(jw_t @ jac + ridge, -(jw_t @ res)).tolist()
+        before = (cx, cy, r, s, delta)
+        if band:
+            r += step[0]
+            delta = max(delta + step[1], 0.0)  # the wall's boundary lies outside the interior's
+        else:
+            cx += step[0]
+            cy += step[1]
+            r += step[2]
+            if far_dir is not None:
+                s += step[3]
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
         # free, s trades against the centre when part of the rim is unseen.
-        params[3] = min(max(params[3], 0.0), bore_max_m)
-        if band is not None:
-            params[4] = max(params[4], 0.0)  # the wall's boundary lies outside the interior's
+        s = min(max(s, 0.0), bore_max_m)
         # Converged when the parameters stop moving (after the bound: at the bound the step
-        # asked for s stays the same every iteration, and the parameters do not move).
-        # (A non-finite parameter makes the change non-finite: it stops the iteration too.)
-        change = float(np.abs(params - before).max())
-        if not math.isfinite(change) or change < 1e-4 * scale:
+        # asked for s stays the same every iteration, and the parameters do not move), or
+        # when one is not finite.
+        change = max(
+            abs(cx - before[0]), abs(cy - before[1]), abs(r - before[2]),
+            abs(s - before[3]), abs(delta - before[4]),
+        )  # fmt: skip
+        if change < 1e-4 * scale or not all(map(math.isfinite, (cx, cy, r, s, delta))):
             break
-    return params
+    return np.array((cx, cy, r, s, delta)[: len(start)])
 
 
 def refine_across_band(
