@@ -65,6 +65,7 @@ from fvs_rsi.vision.rim_circle import (
 from fvs_rsi.vision.rim_sides import interior, rim_edges
 from fvs_rsi.vision.small_solve import lstsq_small, solve_small
 from fvs_rsi.vision.tracking import tracking_roi
+from fvs_rsi.vision.vec3 import cross3, norm3
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
 REASONS: tuple[str, ...] = (
@@ -652,7 +653,7 @@ class _Run:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
         # n·p − d = (w_plane − w)/(w·|coef|).
-        dist = resid[inl] / (wv[inl] * np.linalg.norm(coef))
+        dist = resid[inl] / (wv[inl] * norm3(coef))
         return coef, int(np.count_nonzero(inl)), float(np.sqrt(np.mean(dist**2)))
 
     def _fit_circle(
@@ -665,7 +666,7 @@ class _Run:
         unseen: np.ndarray,
         side: np.ndarray,
     ) -> _Candidate:
-        norm = float(np.linalg.norm(coef))
+        norm = norm3(coef)
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
         rays = np.column_stack(
             (
@@ -681,7 +682,7 @@ class _Run:
         # Pixel footprint on the wall at the candidate, widened by the viewing obliquity.
         mid = points.mean(axis=0)
         depth_along_n = float(normal @ mid)
-        cos_view = abs(depth_along_n) / float(np.linalg.norm(mid))
+        cos_view = abs(depth_along_n) / norm3(mid)
         footprint = float(mid[2]) / self.intr.fx / max(cos_view, 0.5)
         far_dir, tan_view = _bore_side(normal, mid, e1, e2)
         # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
@@ -734,16 +735,9 @@ class _Run:
 
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors spanning the plane with this normal (the rim is fitted in them)."""
-    e1 = _cross(normal, (0.0, 1.0, 0.0) if abs(normal[1]) < 0.9 else (1.0, 0.0, 0.0))
-    e1 /= np.linalg.norm(e1)
-    return e1, _cross(normal, e1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray | tuple[float, float, float]) -> np.ndarray:
-    """a × b of two 3-vectors: np.cross's arithmetic without its per-call overhead."""
-    return np.array(
-        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-    )
+    e1 = cross3(normal, (0.0, 1.0, 0.0) if abs(normal[1]) < 0.9 else (1.0, 0.0, 0.0))
+    e1 /= norm3(e1)
+    return e1, cross3(normal, e1)
 
 
 def _bore_side(
@@ -757,8 +751,9 @@ def _bore_side(
     depth_along_n = float(normal @ mid)
     lateral = mid - depth_along_n * normal
     far = np.array([lateral @ e1, lateral @ e2])
-    tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
-    return (far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None), tan_view
+    far_len = norm3(far)
+    tan_view = far_len / max(depth_along_n, 1e-9)
+    return (far / far_len if tan_view > _MIN_BORE_TAN else None), tan_view
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:

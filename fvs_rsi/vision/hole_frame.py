@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from fvs_rsi.errors import FvsRsiError
+from fvs_rsi.vision.vec3 import cross3, norm3
 
 # Below this length of the reference direction's in-plane part (sine of its angle to the axis,
 # about 3°) the projection is dominated by noise and the x axis is not defined.
@@ -27,20 +28,20 @@ def hole_frame(
 ) -> np.ndarray:
     """4x4 pose of the hole frame in the frame the three vectors are given in."""
     z = np.asarray(axis_into_wall, dtype=float)
-    z = z / np.linalg.norm(z)
+    z = z / norm3(z)
     ref = np.asarray(reference_dir, dtype=float)
-    norm_ref = np.linalg.norm(ref)
+    norm_ref = norm3(ref)
     if not np.isfinite(norm_ref) or norm_ref == 0.0:
         raise ValueError("reference direction must be a finite non-zero vector")
     ref = ref / norm_ref
     x = ref - (ref @ z) * z
-    in_plane = np.linalg.norm(x)
+    in_plane = norm3(x)
     if in_plane < MIN_REFERENCE_IN_PLANE:
         raise ReferenceParallelError("reference direction is parallel to the hole axis")
     x /= in_plane
     t = np.eye(4)
     t[:3, 0] = x
-    t[:3, 1] = np.cross(z, x)
+    t[:3, 1] = cross3(z, x)
     t[:3, 2] = z
     t[:3, 3] = centre
     return t

@@ -172,29 +172,37 @@ def irls_circle(
     ridge = 1e-12 * np.eye(jac.shape[1])
     # A prior of ones leaves the Huber weight as it is (x·1 = x).
     prior_w = None if prior.min() == 1.0 and prior.max() == 1.0 else prior
-    dxy = np.empty((n, 2))
-    centre = np.empty(2)
+    # Columns as 1-D arrays where they can be (numpy's (n, 2) broadcasts cost several times
+    # more); u stays (n, 2) for the product with the far direction (BLAS's arithmetic).
+    qx, qy = q[:, 0].copy(), q[:, 1].copy()
+    u = np.empty((n, 2))
+    ux, uy = u[:, 0], u[:, 1]
     weight = np.empty(n)
-    for _ in range(_IRLS_ITERATIONS):
-        centre[0], centre[1] = cx, cy
-        np.subtract(q, centre, out=dxy)
-        dist = np.hypot(dxy[:, 0], dxy[:, 1])
-        d = np.maximum(dist, 1e-12)[:, None]
-        u = dxy / d
+    for iteration in range(_IRLS_ITERATIONS):
+        if iteration == 0 or not band:  # across the band the centre is held: the same values
+            dx = qx - cx
+            dy = qy - cy
+            dist = np.hypot(dx, dy)
+            d = np.maximum(dist, 1e-12)
+            np.divide(dx, d, out=ux)
+            np.divide(dy, d, out=uy)
+            if far_dir is not None:
+                cos_far = u @ far_dir
+                cos_on = np.maximum(cos_far, 0.0)
         res = dist - r  # the rim model's residual (circle_residuals)
         if band:
             res -= band_f * delta
         if far_dir is not None:
-            cos_far = u @ far_dir
-            cos_on = np.maximum(cos_far, 0.0)
             res += s * cos_on
         if not band:
-            np.negative(u, out=jac[:, :2])
+            np.negative(ux, out=jac[:, 0])
+            np.negative(uy, out=jac[:, 1])
             if far_dir is not None:
                 if s != 0.0:  # with s = 0 the pull's term is 0: −u − 0 is −u
                     # d cos/dc = −(f − cos·u)/d
-                    pull = (s * (cos_far > 0.0))[:, None]
-                    jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d
+                    pull = s * (cos_far > 0.0)
+                    jac[:, 0] -= pull * (far_dir[0] - cos_far * ux) / d
+                    jac[:, 1] -= pull * (far_dir[1] - cos_far * uy) / d
                 jac[:, 3] = cos_on
         np.abs(res, out=weight)
         np.maximum(weight, 1e-15, out=weight)
