@@ -386,7 +386,7 @@ class _Run:
                 inl = remaining & ((pts @ coef - wv) ** 2 < tol2)
                 if np.count_nonzero(inl) < 3:
                     break
-                coef = lstsq_small(pts[inl], wv[inl])
+                coef = lstsq_small(pts.compress(inl, axis=0), wv[inl])
             if np.count_nonzero(inl) < 3 or not np.all(np.isfinite(coef)):
                 return
             # The noise model (σ_d = 0.08 px) is what a D435 gives on a well-textured wall at
@@ -396,10 +396,10 @@ class _Run:
             resid = pts @ coef - wv
             near = remaining & (resid**2 < 9.0 * tol2)
             z = np.abs(resid[near]) / np.sqrt(tol2[near] / self.p.inlier_sigmas**2)
-            scale = float(np.clip(1.4826 * np.median(z), 1.0, _MAX_NOISE_SCALE))
+            scale = float(min(max(1.4826 * np.median(z), 1.0), _MAX_NOISE_SCALE))
             inl = remaining & (resid**2 < tol2 * scale**2)
             if np.count_nonzero(inl) >= 3:
-                coef = lstsq_small(pts[inl], wv[inl])
+                coef = lstsq_small(pts.compress(inl, axis=0), wv[inl])
             support = int(np.count_nonzero(inl))
             if support < min_support or not np.all(np.isfinite(coef)):
                 return
@@ -429,8 +429,9 @@ class _Run:
         tri = np.empty((k, 3), dtype=np.int64)
         tri[:, 0] = anchor
         for j in (1, 2):
-            py = np.clip(gy[anchor] + self.rng.integers(-6, 7, k), 0, h - 1)
-            px = np.clip(gx[anchor] + self.rng.integers(-6, 7, k), 0, w - 1)
+            # (np.clip's bounds as two ufuncs: the same integers, less overhead)
+            py = np.minimum(np.maximum(gy[anchor] + self.rng.integers(-6, 7, k), 0), h - 1)
+            px = np.minimum(np.maximum(gx[anchor] + self.rng.integers(-6, 7, k), 0), w - 1)
             tri[:, j] = cell[py, px]
         ok = np.all(tri >= 0, axis=1)
         ok[ok] &= remaining[tri[ok]].all(axis=1)
@@ -644,7 +645,7 @@ class _Run:
         inl = np.ones(vy.size, dtype=bool)
         for refit in (False, True):
             # The first fit takes every point (no copy), the second the first's inliers.
-            ai, wi = (a[inl], wv[inl]) if refit else (a, wv)
+            ai, wi = (a.compress(inl, axis=0), wv[inl]) if refit else (a, wv)
             coef = solve_small(ai.T @ ai, ai.T @ wi)  # normal equations: 3x3
             wa = a @ coef
             resid = wa - wv
@@ -678,7 +679,8 @@ class _Run:
         points = rays / (rays @ coef)[:, None]  # each rim ray meets the local plane
         foot = normal / norm
         e1, e2 = _plane_axes(normal)
-        q = np.column_stack(((points - foot) @ e1, (points - foot) @ e2))
+        rel = points - foot
+        q = np.column_stack((rel @ e1, rel @ e2))
         # Pixel footprint on the wall at the candidate, widened by the viewing obliquity.
         mid = points.mean(axis=0)
         depth_along_n = float(normal @ mid)
@@ -690,7 +692,8 @@ class _Run:
         # The wall's edge points find the rim; the interior's (against mixed pixels, inside the
         # rim by as much as the wall's lie outside it) then take the band's bias out of it.
         wall = side >= 0
-        q_inner, q, unseen, side = q[~wall], q[wall], unseen[wall], side[wall]
+        q_inner, q = q.compress(~wall, axis=0), q.compress(wall, axis=0)
+        unseen, side = unseen[wall], side[wall]
         start, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
         if start is None:
@@ -699,9 +702,10 @@ class _Run:
             q, unseen, side, inl, q_inner, start, far_dir, footprint, bore_max_m
         )
         cx, cy, radius, bore_m, _ = circle
-        resid = circle_residuals(q[inl], circle, far_dir, side[inl])
+        q_inl = q.compress(inl, axis=0)  # (boolean row indexing costs several times more)
+        resid = circle_residuals(q_inl, circle, far_dir, side[inl])
         rms_m = float(np.sqrt(np.mean(resid**2)))
-        ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
+        ang = np.arctan2(q_inl[:, 1] - cy, q_inl[:, 0] - cx)
         bins = distinct_count(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
         rim_fraction = bins / RIM_BINS
         n_in = int(np.count_nonzero(inl))

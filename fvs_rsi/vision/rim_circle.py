@@ -103,7 +103,8 @@ def robust_circle(
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
             return None, none
-        params = irls_circle(q[inl], params, far_dir, footprint, prior[inl], bore_max_m)
+        q_in = q.compress(inl, axis=0)  # (boolean row indexing costs several times more)
+        params = irls_circle(q_in, params, far_dir, footprint, prior[inl], bore_max_m)
         res = circle_residuals(q, params, far_dir)
         inl = (res > -thr) & (res < outer)
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
@@ -273,7 +274,7 @@ def refine_across_band(
         lo, hi = -thr, thr
         if min(np.count_nonzero(wall_inl & (side > 0)), np.count_nonzero(inner)) < _MIN_SIDE_POINTS:
             return (*start, 0.0), inl
-        pts = np.concatenate((q[wall_inl], q_inner[inner]))
+        pts = np.concatenate((q.compress(wall_inl, axis=0), q_inner.compress(inner, axis=0)))
         sides = np.concatenate((side[wall_inl], np.full(np.count_nonzero(inner), -1, np.int8)))
         params = irls_circle(pts, params, far_dir, footprint, np.ones(len(pts)), bore_max_m, sides)
         if not np.all(np.isfinite(params)) or params[2] <= 0.0:
