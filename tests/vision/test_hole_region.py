@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
+from fvs_rsi.vision.small_solve import lstsq_small
 
 
 def _grid(half: int = 14) -> np.ndarray:
@@ -60,3 +61,43 @@ def test_stereo_shadow_is_the_strip_right_of_what_is_behind():
     # No shadow where the strip has depth (a camera without it): the wall is not made hole.
     seen = np.where(w_roi == 0.0, 1.0, w_roi)
     assert not stereo_shadow(seen == 0.5, seen, w_wall, 4.0).any()
+
+
+def _region_straightforward(q, deep, radius_m, footprint_m, far_dir, bore_m):
+    """region_circle as first written: what the faster one must give bit for bit."""
+    rho0 = np.hypot(q[:, 0], q[:, 1])
+    near = np.abs(rho0 - radius_m) < 4.0 * footprint_m
+    q, y = q[near], deep[near].astype(np.float64)
+    if q.shape[0] < 20 or y.min() == y.max():
+        return None
+    far = np.zeros(2) if far_dir is None else np.asarray(far_dir, dtype=np.float64)
+    c = np.array([0.0, 0.0, radius_m])
+    f = footprint_m
+    for _ in range(12):
+        d = q - c[:2]
+        rho = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+        pull = bore_m * np.maximum((d @ far) / rho, 0.0)
+        cov = 1.0 / (1.0 + np.exp(-np.clip((c[2] - pull - rho) / f, -30.0, 30.0)))
+        g = cov * (1.0 - cov) / f
+        jac = np.column_stack((g * d[:, 0] / rho, g * d[:, 1] / rho, g))
+        step = lstsq_small(jac, y - cov)
+        step *= min(1.0, f / max(float(np.linalg.norm(step)), 1e-12))
+        c += step
+        if float(np.linalg.norm(step)) < 0.01 * f:
+            break
+    return float(c[0]), float(c[1]), float(c[2])
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_region_circle_is_bit_for_bit_the_straightforward_fit(seed):
+    # Noisy votes of a disc off the rim fit's centre (steps beyond a footprint at first), head-on
+    # and with a bore (its pull 0 too), in metres as the detector passes them.
+    rng = np.random.default_rng(seed)
+    c0 = rng.uniform(-2.0, 2.0, 2)
+    q = _grid(18) * 0.001
+    pull = 0.0015 * np.maximum(np.cos(np.arctan2(q[:, 1], q[:, 0]) - seed), 0.0)
+    deep = (np.hypot(*(q - c0 * 0.001).T) < 0.0084 - pull) ^ (rng.uniform(size=len(q)) < 0.05)
+    far = np.array([np.cos(seed), np.sin(seed)])
+    for far_dir, bore_m in ((None, 0.0), (far, 0.0015), (far, 0.0)):
+        args = (q, deep, 0.0084, 0.001, far_dir, bore_m)
+        assert region_circle(*args) == _region_straightforward(*args)

@@ -1,6 +1,9 @@
-import numpy as np
+import math
 
-from fvs_rsi.vision.rim_circle import refine_across_band, robust_circle
+import numpy as np
+import pytest
+
+from fvs_rsi.vision.rim_circle import irls_circle, refine_across_band, robust_circle
 
 
 def rim(
@@ -80,3 +83,71 @@ def test_refine_across_band_puts_the_rim_between_the_wall_and_the_interior():
     # Without an interior (nothing behind: no depth inside) the start stays, band 0.
     same, _ = refine_across_band(wall, unseen, side, inl, np.zeros((0, 2)), start, None, 0.001, 0.0)
     assert same == (*start, 0.0)
+
+
+def _irls_straightforward(q, start, far_dir, scale, prior, bore_max_m, side=None):
+    """irls_circle as first written (whole arrays, the parameters in one array): what the
+    faster one must give bit for bit."""
+    params = np.array(start, dtype=float)
+    band = side if side is not None and len(params) > 4 else None
+    if band is not None:
+        cols = [2, 4]
+        jac = np.column_stack((np.full(len(q), -1.0), -band.astype(np.float64)))
+    else:
+        cols = [0, 1, 2] + ([3] if far_dir is not None else [])
+        jac = np.empty((len(q), len(cols)))
+        jac[:, 2] = -1.0
+    ridge = 1e-12 * np.eye(len(cols))
+    for _ in range(12):
+        dxy = q - params[:2]
+        dist = np.hypot(dxy[:, 0], dxy[:, 1])
+        d = np.maximum(dist, 1e-12)[:, None]
+        u = dxy / d
+        res = dist - params[2]
+        if band is not None:
+            res -= band * params[4]
+        if far_dir is not None:
+            cos_far = u @ far_dir
+            cos_on = np.maximum(cos_far, 0.0)
+            res += params[3] * cos_on
+        if band is None:
+            jac[:, :2] = -u
+            if far_dir is not None:
+                pull = (params[3] * (cos_far > 0.0))[:, None]
+                jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d
+                jac[:, 3] = cos_on
+        weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
+        jw_t = (jac * weight[:, None]).T
+        step = np.linalg.solve(jw_t @ jac + ridge, -(jw_t @ res))
+        before = params.copy()
+        params[cols] += step
+        params[3] = min(max(params[3], 0.0), bore_max_m)
+        if band is not None:
+            params[4] = max(params[4], 0.0)
+        change = float(np.abs(params - before).max())
+        if not math.isfinite(change) or change < 1e-4 * scale:
+            break
+    return params
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_irls_circle_is_bit_for_bit_the_straightforward_fit(seed):
+    # Rims of 10-300 points with noise, ragged outliers and a bore pulling one side in, fitted
+    # head-on and oblique, with and without a prior, from a start a little off; and across the
+    # band (radius and δ only, sides ±1 and 0).
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(10, 300))
+    ang = rng.uniform(-np.pi, np.pi, n)
+    far = np.array([math.cos(seed), math.sin(seed)])
+    bore = 0.002 * rng.uniform() * np.maximum(np.cos(ang - seed), 0.0)
+    r = 0.02 + rng.normal(0.0, 0.0003, n) - bore
+    r[rng.uniform(size=n) < 0.1] -= 0.004
+    q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
+    prior = np.where(rng.uniform(size=n) < 0.3, 0.2, 1.0) if seed % 2 else np.ones(n)
+    start = (0.0012, -0.0018, 0.0195, 0.0005 * (seed % 3))
+    for far_dir in (None, far):
+        args = (q, start, far_dir, 0.001, prior, 0.003)
+        assert np.array_equal(irls_circle(*args), _irls_straightforward(*args))
+        side = rng.integers(-1, 2, n).astype(np.int8)
+        band = (q, (*start, 0.001), far_dir, 0.001, np.ones(n), 0.003, side)
+        assert np.array_equal(irls_circle(*band), _irls_straightforward(*band))
