@@ -611,8 +611,17 @@ class _Run:
         deep = valid & (diff < 0.0) & (diff * diff >= tol2)
         shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m)
         vy, vx = np.nonzero(valid | shadow)  # other pixels without depth do not vote
-        rays = np.column_stack((self.xn[u0 + vx], self.yn[v0 + vy], np.ones(vx.size)))
-        rel = rays.astype(np.float64) / (rays @ coef)[:, None] - cand.centre_cam
+        # Each pixel's ray onto the local plane, relative to the rim fit's centre: column by
+        # column (an (n, 3) broadcast costs twice as much), the same values.
+        rays = np.empty((vx.size, 3))
+        rays[:, 0] = self.xn[u0 + vx]
+        rays[:, 1] = self.yn[v0 + vy]
+        rays[:, 2] = 1.0
+        w_rays = rays @ coef
+        rel = np.empty_like(rays)
+        for k in range(3):
+            np.divide(rays[:, k], w_rays, out=rel[:, k])
+            rel[:, k] -= cand.centre_cam[k]
         e1, e2 = _plane_axes(cand.normal)
         far_dir, _ = _bore_side(cand.normal, cand.centre_cam, e1, e2)
         footprint = float(cand.centre_cam[2]) / self.intr.fx
