@@ -117,13 +117,15 @@ def stereo_shadow(
     cols = np.broadcast_to(np.arange(w), (h, w))
     last = np.maximum.accumulate(np.where(behind, cols, -1), axis=1)
     start = np.maximum(last, 0)
-    w_behind = np.take_along_axis(w_roi, start, axis=1)  # each row's own columns
+    # Each row's own columns (np.take_along_axis, as one flat gather: less overhead).
+    rows = np.arange(0, h * w, w)[:, None]
+    start_flat = start + rows
+    w_behind = np.take(w_roi, start_flat)
     width_px = fb_px_m * (w_wall - w_behind) + _SHADOW_MARGIN_PX
     # A strip that is there: at least a third of it without depth (the rest mixed pixels, at
     # most half of a band); a frame without the shadow (another camera) has none.
     none = np.cumsum(w_roi == 0.0, axis=1)
     end = np.minimum(last + width_px.astype(int), w - 1)
-    dark = np.take_along_axis(none, end, axis=1) - np.take_along_axis(
-        none, start, axis=1
-    ) >= np.maximum(width_px / 3.0, 1.0)
+    end %= w  # a column before the first counts from the row's end, as in a[row, end]
+    dark = np.take(none, end + rows) - np.take(none, start_flat) >= np.maximum(width_px / 3.0, 1.0)
     return (last >= 0) & ~deep & (cols - last <= width_px) & dark

@@ -26,6 +26,10 @@ _UNSEEN_WEIGHT = 0.2  # ... and weighs this much where the seen points span _SEE
 _SEEN_SPAN = 0.75
 _MIN_SIDE_POINTS = 6  # δ is fitted only with this many points on each side of the band
 _INNER_SEARCH_PX = 4.0  # how far inside the wall fit the interior's boundary is first looked for
+# The IRLS's normal equations get this ridge (a rim seen as a short arc leaves them near-singular).
+_RIDGE = {k: 1e-12 * np.eye(k) for k in (2, 3, 4)}
+for _ridge in _RIDGE.values():
+    _ridge.flags.writeable = False
 
 
 def robust_circle(
@@ -97,14 +101,15 @@ def robust_circle(
     # slide towards its open side.
     ang = np.arctan2(q[:, 1] - cys[best], q[:, 0] - cxs[best])
     seen_bins = distinct_count(((ang[~unseen] + np.pi) / (2 * np.pi) * RIM_BINS).astype(int))
-    prior = np.ones(n)
+    prior = None  # (all ones)
     if seen_bins >= _SEEN_SPAN * RIM_BINS:
-        prior[unseen] = _UNSEEN_WEIGHT
+        prior = np.where(unseen, _UNSEEN_WEIGHT, 1.0)
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
             return None, none
         q_in = q.compress(inl, axis=0)  # (boolean row indexing costs several times more)
-        params = irls_circle(q_in, params, far_dir, footprint, prior[inl], bore_max_m)
+        prior_in = None if prior is None else prior[inl]
+        params = irls_circle(q_in, params, far_dir, footprint, prior_in, bore_max_m)
         res = circle_residuals(q, params, far_dir)
         inl = (res > -thr) & (res < outer)
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
@@ -145,7 +150,7 @@ def irls_circle(
     start: np.ndarray,
     far_dir: np.ndarray | None,
     scale: float,
-    prior: np.ndarray,
+    prior: np.ndarray | None,
     bore_max_m: float,
     side: np.ndarray | None = None,
 ) -> np.ndarray:
@@ -153,7 +158,7 @@ def irls_circle(
     than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
     quadratically. Without a far direction the bore term s stays 0. With ``side`` (and a
     5-parameter start) only the radius and the band δ are fitted, the centre and the bore
-    held (refine_across_band)."""
+    held (refine_across_band). ``prior``: each point's weight, None for all ones."""
     start = [float(v) for v in start]
     band = side is not None and len(start) > 4
     cx, cy, r, s = start[:4]
@@ -170,9 +175,7 @@ def irls_circle(
     else:
         jac = np.empty((n, 4 if far_dir is not None else 3))
         jac[:, 2] = -1.0
-    ridge = 1e-12 * np.eye(jac.shape[1])
-    # A prior of ones leaves the Huber weight as it is (x·1 = x).
-    prior_w = None if prior.min() == 1.0 and prior.max() == 1.0 else prior
+    ridge = _RIDGE[jac.shape[1]]
     # Columns as 1-D arrays where they can be (numpy's (n, 2) broadcasts cost several times
     # more); u stays (n, 2) for the product with the far direction (BLAS's arithmetic).
     qx, qy = q[:, 0].copy(), q[:, 1].copy()
@@ -209,8 +212,8 @@ def irls_circle(
         np.maximum(weight, 1e-15, out=weight)
         np.divide(scale, weight, out=weight)
         np.minimum(weight, 1.0, out=weight)
-        if prior_w is not None:
-            weight *= prior_w
+        if prior is not None:
+            weight *= prior
         jw_t = (jac * weight[:, None]).T
         step = solve_small(jw_t @ jac + ridge, -(jw_t @ res)).tolist()
         before = (cx, cy, r, s, delta)
@@ -276,7 +279,7 @@ def refine_across_band(
             return (*start, 0.0), inl
         pts = np.concatenate((q.compress(wall_inl, axis=0), q_inner.compress(inner, axis=0)))
         sides = np.concatenate((side[wall_inl], np.full(np.count_nonzero(inner), -1, np.int8)))
-        params = irls_circle(pts, params, far_dir, footprint, np.ones(len(pts)), bore_max_m, sides)
+        params = irls_circle(pts, params, far_dir, footprint, None, bore_max_m, sides)
         if not np.all(np.isfinite(params)) or params[2] <= 0.0:
             return (*start, 0.0), inl
         res = circle_residuals(q, params, far_dir, side)

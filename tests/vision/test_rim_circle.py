@@ -143,11 +143,15 @@ def test_irls_circle_is_bit_for_bit_the_straightforward_fit(seed):
     r = 0.02 + rng.normal(0.0, 0.0003, n) - bore
     r[rng.uniform(size=n) < 0.1] -= 0.004
     q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
-    prior = np.where(rng.uniform(size=n) < 0.3, 0.2, 1.0) if seed % 2 else np.ones(n)
+    prior = np.where(rng.uniform(size=n) < 0.3, 0.2, 1.0) if seed % 2 else None
+    ones = np.ones(n)
     start = (0.0012, -0.0018, 0.0195, 0.0005 * (seed % 3))
     for far_dir in (None, far):
-        args = (q, start, far_dir, 0.001, prior, 0.003)
-        assert np.array_equal(irls_circle(*args), _irls_straightforward(*args))
+        args = (q, start, far_dir, 0.001)
+        want = _irls_straightforward(*args, ones if prior is None else prior, 0.003)
+        assert np.array_equal(irls_circle(*args, prior, 0.003), want)
         side = rng.integers(-1, 2, n).astype(np.int8)
-        band = (q, (*start, 0.001), far_dir, 0.001, np.ones(n), 0.003, side)
-        assert np.array_equal(irls_circle(*band), _irls_straightforward(*band))
+        band = (q, (*start, 0.001), far_dir, 0.001)
+        want = _irls_straightforward(*band, ones, 0.003, side)
+        assert np.array_equal(irls_circle(*band, None, 0.003, side), want)
+        assert np.array_equal(irls_circle(*band, ones, 0.003, side), want)
