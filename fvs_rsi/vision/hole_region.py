@@ -62,13 +62,17 @@ def region_circle(
     f = footprint_m
     # The Jacobian column by column in place, in LAPACK's (column) order: no copies per step.
     jac = np.empty((q.shape[0], 3), order="F")
+    qx, qy = q[:, 0].copy(), q[:, 1].copy()  # 1-D: cheaper than the (n, 2) broadcast
     for _ in range(_ITERATIONS):
-        d = q - c[:2]
-        rho = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+        dx = qx - c[0]
+        dy = qy - c[1]
+        rho = np.maximum(np.hypot(dx, dy), 1e-9)
         if far is None:
             arg = c[2] - rho
         else:
-            pull = bore_m * np.maximum((d @ far) / rho, 0.0)  # s·max(0, cos(θ − θ_far))
+            # (n, 2) @ far as BLAS computes it (its rounding, not dx·f0 + dy·f1's)
+            cos_far = (q - c[:2]) @ far
+            pull = bore_m * np.maximum(cos_far / rho, 0.0)  # s·max(0, cos(θ − θ_far))
             arg = (c[2] - pull) - rho
         # The coverage σ(clip(arg/f, ±30)), in place (np.clip's bounds as two ufuncs).
         cov = arg
@@ -83,8 +87,8 @@ def region_circle(
         np.subtract(1.0, cov, out=g)
         g *= cov
         g /= f  # d cov / d (r_eff − ρ)
-        for col in (0, 1):
-            np.multiply(g, d[:, col], out=jac[:, col])
+        for col, dcol in ((0, dx), (1, dy)):
+            np.multiply(g, dcol, out=jac[:, col])
             jac[:, col] /= rho
         step = lstsq_small(jac, y - cov)
         # A step beyond a footprint: the votes do not pin a disc near the rim fit's; go slowly.
