@@ -159,16 +159,16 @@ def irls_circle(
     quadratically. Without a far direction the bore term s stays 0. With ``side`` (and a
     5-parameter start) only the radius and the band δ are fitted, the centre and the bore
     held (refine_across_band). ``prior``: each point's weight, None for all ones."""
-    start = [float(v) for v in start]
-    band = side is not None and len(start) > 4
-    cx, cy, r, s = start[:4]
-    delta = start[4] if len(start) > 4 else 0.0
+    p0 = [float(v) for v in start]
+    band = side is not None and len(p0) > 4
+    cx, cy, r, s = p0[:4]
+    delta = p0[4] if len(p0) > 4 else 0.0
     n = len(q)
     # The rims hold about a hundred points: each numpy call's overhead costs more than its
     # arithmetic. So the parameters are Python floats (the same IEEE sums as in an array),
     # arrays are written in place, and a term that is exactly 0 is not computed.
     # The fitted columns of the Jacobian: (cx, cy, r[, s]), or (r, δ) across the band.
-    if band:
+    if side is not None and band:
         # d res/dr = −1, d res/dδ = −side: the same every iteration.
         band_f = side.astype(np.float64)
         jac = np.column_stack((np.full(n, -1.0), -band_f))
@@ -238,7 +238,7 @@ def irls_circle(
         )  # fmt: skip
         if change < 1e-4 * scale or not all(map(math.isfinite, (cx, cy, r, s, delta))):
             break
-    return np.array((cx, cy, r, s, delta)[: len(start)])
+    return np.array((cx, cy, r, s, delta)[: len(p0)])
 
 
 def refine_across_band(
