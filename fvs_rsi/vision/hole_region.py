@@ -129,7 +129,8 @@ def stereo_shadow(
     # A strip that is there: at least a third of it without depth (the rest mixed pixels, at
     # most half of a band); a frame without the shadow (another camera) has none.
     none = np.cumsum(w_roi == 0.0, axis=1)
-    end = np.minimum(last + width_px.astype(int), w - 1)
-    end %= w  # a column before the first counts from the row's end, as in a[row, end]
+    # An end before the row's start (no surface behind yet in the row, or a negative width) is
+    # where the strip is not there whatever it reads: any column of the row will do.
+    end = np.minimum(np.maximum(last + width_px.astype(int), 0), w - 1)
     dark = np.take(none, end + rows) - np.take(none, start_flat) >= np.maximum(width_px / 3.0, 1.0)
     return (last >= 0) & ~deep & (cols - last <= width_px) & dark

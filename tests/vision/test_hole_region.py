@@ -104,32 +104,34 @@ def test_region_circle_is_bit_for_bit_the_straightforward_fit(seed):
 
 
 def _shadow_straightforward(deep, w_roi, w_wall, fb_px_m):
-    """stereo_shadow with np.take_along_axis, as first written."""
+    """stereo_shadow pixel by pixel: each row scanned for the last pixel of the surface behind
+    (a run of two deep pixels, or a deep one at the row's start), the strip's width from its
+    depth and the dark share counted."""
     h, w = deep.shape
-    behind = deep.copy()
-    behind[:, 1:] &= deep[:, :-1]
-    cols = np.broadcast_to(np.arange(w), (h, w))
-    last = np.maximum.accumulate(np.where(behind, cols, -1), axis=1)
-    start = np.maximum(last, 0)
-    w_behind = np.take_along_axis(w_roi, start, axis=1)
-    width_px = fb_px_m * (w_wall - w_behind) + 0.5
-    none = np.cumsum(w_roi == 0.0, axis=1)
-    end = np.minimum(last + width_px.astype(int), w - 1)
-    dark = np.take_along_axis(none, end, axis=1) - np.take_along_axis(
-        none, start, axis=1
-    ) >= np.maximum(width_px / 3.0, 1.0)
-    return (last >= 0) & ~deep & (cols - last <= width_px) & dark
+    out = np.zeros((h, w), dtype=bool)
+    for i in range(h):
+        none = np.cumsum(w_roi[i] == 0.0)
+        last = -1
+        for j in range(w):
+            if deep[i, j] and (j == 0 or deep[i, j - 1]):
+                last = j
+            start = max(last, 0)
+            width = fb_px_m * (w_wall[i, j] - w_roi[i, start]) + 0.5  # float32, as the arrays
+            end = min(last + int(width), w - 1)  # (negative: from the row's end, not used)
+            dark = none[end] - none[start] >= max(width / 3.0, 1.0)
+            out[i, j] = last >= 0 and not deep[i, j] and j - last <= width and dark
+    return out
 
 
 @pytest.mark.parametrize("seed", range(10))
 def test_stereo_shadow_is_the_straightforward_one(seed):
-    # Random walls (w 1-3 /m) with a hole's surface behind, dropouts, and rows whose first
-    # pixel lies in front of the wall (a negative strip width: columns counted from the end).
+    # Random walls (w 1-3 /m) with a hole's surface behind, dropouts, and some "deep" pixels in
+    # front of the wall (a negative strip width: its end a column before the row's start).
     rng = np.random.default_rng(seed)
     h, w = rng.integers(5, 60, 2)
     w_wall = np.full((h, w), rng.uniform(1.0, 3.0), dtype=np.float32)
     w_roi = w_wall * rng.uniform(0.5, 1.05, (h, w)).astype(np.float32)
     w_roi[rng.uniform(size=(h, w)) < 0.2] = 0.0
-    deep = (w_roi > 0.0) & (w_roi < 0.9 * w_wall)
+    deep = (w_roi > 0.0) & ((w_roi < 0.9 * w_wall) | (rng.uniform(size=(h, w)) < 0.1))
     args = (deep, w_roi, w_wall, float(rng.uniform(1.0, 25.0)))
     assert np.array_equal(stereo_shadow(*args), _shadow_straightforward(*args))
