@@ -65,6 +65,7 @@ from fvs_rsi.vision.rim_circle import (
 from fvs_rsi.vision.rim_sides import interior, rim_edges
 from fvs_rsi.vision.small_solve import lstsq_small, solve_small
 from fvs_rsi.vision.tracking import tracking_roi
+from fvs_rsi.vision.vec3 import cross3, norm3
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
 REASONS: tuple[str, ...] = (
@@ -385,7 +386,7 @@ class _Run:
                 inl = remaining & ((pts @ coef - wv) ** 2 < tol2)
                 if np.count_nonzero(inl) < 3:
                     break
-                coef = lstsq_small(pts[inl], wv[inl])
+                coef = lstsq_small(pts.compress(inl, axis=0), wv[inl])
             if np.count_nonzero(inl) < 3 or not np.all(np.isfinite(coef)):
                 return
             # The noise model (σ_d = 0.08 px) is what a D435 gives on a well-textured wall at
@@ -395,10 +396,10 @@ class _Run:
             resid = pts @ coef - wv
             near = remaining & (resid**2 < 9.0 * tol2)
             z = np.abs(resid[near]) / np.sqrt(tol2[near] / self.p.inlier_sigmas**2)
-            scale = float(np.clip(1.4826 * np.median(z), 1.0, _MAX_NOISE_SCALE))
+            scale = float(min(max(1.4826 * np.median(z), 1.0), _MAX_NOISE_SCALE))
             inl = remaining & (resid**2 < tol2 * scale**2)
             if np.count_nonzero(inl) >= 3:
-                coef = lstsq_small(pts[inl], wv[inl])
+                coef = lstsq_small(pts.compress(inl, axis=0), wv[inl])
             support = int(np.count_nonzero(inl))
             if support < min_support or not np.all(np.isfinite(coef)):
                 return
@@ -428,8 +429,9 @@ class _Run:
         tri = np.empty((k, 3), dtype=np.int64)
         tri[:, 0] = anchor
         for j in (1, 2):
-            py = np.clip(gy[anchor] + self.rng.integers(-6, 7, k), 0, h - 1)
-            px = np.clip(gx[anchor] + self.rng.integers(-6, 7, k), 0, w - 1)
+            # (np.clip's bounds as two ufuncs: the same integers, less overhead)
+            py = np.minimum(np.maximum(gy[anchor] + self.rng.integers(-6, 7, k), 0), h - 1)
+            px = np.minimum(np.maximum(gx[anchor] + self.rng.integers(-6, 7, k), 0), w - 1)
             tri[:, j] = cell[py, px]
         ok = np.all(tri >= 0, axis=1)
         ok[ok] &= remaining[tri[ok]].all(axis=1)
@@ -609,8 +611,17 @@ class _Run:
         deep = valid & (diff < 0.0) & (diff * diff >= tol2)
         shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m)
         vy, vx = np.nonzero(valid | shadow)  # other pixels without depth do not vote
-        rays = np.column_stack((self.xn[u0 + vx], self.yn[v0 + vy], np.ones(vx.size)))
-        rel = rays.astype(np.float64) / (rays @ coef)[:, None] - cand.centre_cam
+        # Each pixel's ray onto the local plane, relative to the rim fit's centre: column by
+        # column (an (n, 3) broadcast costs twice as much), the same values.
+        rays = np.empty((vx.size, 3))
+        rays[:, 0] = self.xn[u0 + vx]
+        rays[:, 1] = self.yn[v0 + vy]
+        rays[:, 2] = 1.0
+        w_rays = rays @ coef
+        rel = np.empty_like(rays)
+        for k in range(3):
+            np.divide(rays[:, k], w_rays, out=rel[:, k])
+            rel[:, k] -= cand.centre_cam[k]
         e1, e2 = _plane_axes(cand.normal)
         far_dir, _ = _bore_side(cand.normal, cand.centre_cam, e1, e2)
         footprint = float(cand.centre_cam[2]) / self.intr.fx
@@ -643,7 +654,7 @@ class _Run:
         inl = np.ones(vy.size, dtype=bool)
         for refit in (False, True):
             # The first fit takes every point (no copy), the second the first's inliers.
-            ai, wi = (a[inl], wv[inl]) if refit else (a, wv)
+            ai, wi = (a.compress(inl, axis=0), wv[inl]) if refit else (a, wv)
             coef = solve_small(ai.T @ ai, ai.T @ wi)  # normal equations: 3x3
             wa = a @ coef
             resid = wa - wv
@@ -652,7 +663,7 @@ class _Run:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
         # n·p − d = (w_plane − w)/(w·|coef|).
-        dist = resid[inl] / (wv[inl] * np.linalg.norm(coef))
+        dist = resid[inl] / (wv[inl] * norm3(coef))
         return coef, int(np.count_nonzero(inl)), float(np.sqrt(np.mean(dist**2)))
 
     def _fit_circle(
@@ -665,7 +676,7 @@ class _Run:
         unseen: np.ndarray,
         side: np.ndarray,
     ) -> _Candidate:
-        norm = float(np.linalg.norm(coef))
+        norm = norm3(coef)
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
         rays = np.column_stack(
             (
@@ -677,11 +688,12 @@ class _Run:
         points = rays / (rays @ coef)[:, None]  # each rim ray meets the local plane
         foot = normal / norm
         e1, e2 = _plane_axes(normal)
-        q = np.column_stack(((points - foot) @ e1, (points - foot) @ e2))
+        rel = points - foot
+        q = np.column_stack((rel @ e1, rel @ e2))
         # Pixel footprint on the wall at the candidate, widened by the viewing obliquity.
         mid = points.mean(axis=0)
         depth_along_n = float(normal @ mid)
-        cos_view = abs(depth_along_n) / float(np.linalg.norm(mid))
+        cos_view = abs(depth_along_n) / norm3(mid)
         footprint = float(mid[2]) / self.intr.fx / max(cos_view, 0.5)
         far_dir, tan_view = _bore_side(normal, mid, e1, e2)
         # The bore's inward pull s is at most what a wall of _MAX_WALL_M shows at this obliquity.
@@ -689,7 +701,8 @@ class _Run:
         # The wall's edge points find the rim; the interior's (against mixed pixels, inside the
         # rim by as much as the wall's lie outside it) then take the band's bias out of it.
         wall = side >= 0
-        q_inner, q, unseen, side = q[~wall], q[wall], unseen[wall], side[wall]
+        q_inner, q = q.compress(~wall, axis=0), q.compress(wall, axis=0)
+        unseen, side = unseen[wall], side[wall]
         start, inl = robust_circle(q, unseen, footprint, far_dir, bore_max_m, self.rng)
         empty = HoleQuality(0.0, plane_inliers, plane_rms_m, 0.0, math.inf, 0)
         if start is None:
@@ -698,9 +711,10 @@ class _Run:
             q, unseen, side, inl, q_inner, start, far_dir, footprint, bore_max_m
         )
         cx, cy, radius, bore_m, _ = circle
-        resid = circle_residuals(q[inl], circle, far_dir, side[inl])
+        q_inl = q.compress(inl, axis=0)  # (boolean row indexing costs several times more)
+        resid = circle_residuals(q_inl, circle, far_dir, side[inl])
         rms_m = float(np.sqrt(np.mean(resid**2)))
-        ang = np.arctan2(q[inl, 1] - cy, q[inl, 0] - cx)
+        ang = np.arctan2(q_inl[:, 1] - cy, q_inl[:, 0] - cx)
         bins = distinct_count(((ang + np.pi) / (2 * np.pi) * RIM_BINS).astype(int) % RIM_BINS)
         rim_fraction = bins / RIM_BINS
         n_in = int(np.count_nonzero(inl))
@@ -734,16 +748,9 @@ class _Run:
 
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors spanning the plane with this normal (the rim is fitted in them)."""
-    e1 = _cross(normal, (0.0, 1.0, 0.0) if abs(normal[1]) < 0.9 else (1.0, 0.0, 0.0))
-    e1 /= np.linalg.norm(e1)
-    return e1, _cross(normal, e1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray | tuple[float, float, float]) -> np.ndarray:
-    """a × b of two 3-vectors: np.cross's arithmetic without its per-call overhead."""
-    return np.array(
-        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-    )
+    e1 = cross3(normal, (0.0, 1.0, 0.0) if abs(normal[1]) < 0.9 else (1.0, 0.0, 0.0))
+    e1 /= norm3(e1)
+    return e1, cross3(normal, e1)
 
 
 def _bore_side(
@@ -757,8 +764,9 @@ def _bore_side(
     depth_along_n = float(normal @ mid)
     lateral = mid - depth_along_n * normal
     far = np.array([lateral @ e1, lateral @ e2])
-    tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
-    return (far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None), tan_view
+    far_len = norm3(far)
+    tan_view = far_len / max(depth_along_n, 1e-9)
+    return (far / far_len if tan_view > _MIN_BORE_TAN else None), tan_view
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:

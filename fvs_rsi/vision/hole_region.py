@@ -24,6 +24,8 @@ the rim fit's do on a small rim.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fvs_rsi.vision.small_solve import lstsq_small
@@ -51,25 +53,51 @@ def region_circle(
     (the votes alone barely tell s from a shift and a smaller radius)."""
     rho0 = np.hypot(q[:, 0], q[:, 1])
     near = np.abs(rho0 - radius_m) < _REACH_PX * footprint_m
-    q, y = q[near], deep[near].astype(np.float64)
+    q, y = q.compress(near, axis=0), deep[near].astype(np.float64)
     if q.shape[0] < 20 or y.min() == y.max():
         return None
-    far = np.zeros(2) if far_dir is None else np.asarray(far_dir, dtype=np.float64)
+    # A bore that pulls the rim in nowhere (head-on, or s = 0) adds exactly 0: left out.
+    far = None if far_dir is None or bore_m == 0.0 else np.asarray(far_dir, dtype=np.float64)
     c = np.array([0.0, 0.0, radius_m])
     f = footprint_m
+    # The Jacobian column by column in place, in LAPACK's (column) order: no copies per step.
+    jac = np.empty((q.shape[0], 3), order="F")
+    qx, qy = q[:, 0].copy(), q[:, 1].copy()  # 1-D: cheaper than the (n, 2) broadcast
     for _ in range(_ITERATIONS):
-        d = q - c[:2]
-        rho = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
-        pull = bore_m * np.maximum((d @ far) / rho, 0.0)  # s·max(0, cos(θ − θ_far))
-        # np.clip's bounds as two ufuncs (the same values, less overhead per iteration).
-        cov = 1.0 / (1.0 + np.exp(-np.minimum(np.maximum((c[2] - pull - rho) / f, -30.0), 30.0)))
-        g = cov * (1.0 - cov) / f  # d cov / d (r_eff − ρ)
-        jac = np.column_stack((g * d[:, 0] / rho, g * d[:, 1] / rho, g))
+        dx = qx - c[0]
+        dy = qy - c[1]
+        rho = np.maximum(np.hypot(dx, dy), 1e-9)
+        if far is None:
+            arg = c[2] - rho
+        else:
+            # (n, 2) @ far as BLAS computes it (its rounding, not dx·f0 + dy·f1's)
+            cos_far = (q - c[:2]) @ far
+            pull = bore_m * np.maximum(cos_far / rho, 0.0)  # s·max(0, cos(θ − θ_far))
+            arg = (c[2] - pull) - rho
+        # The coverage σ(clip(arg/f, ±30)), in place (np.clip's bounds as two ufuncs).
+        cov = arg
+        cov /= f
+        np.maximum(cov, -30.0, out=cov)
+        np.minimum(cov, 30.0, out=cov)
+        np.negative(cov, out=cov)
+        np.exp(cov, out=cov)
+        cov += 1.0
+        np.divide(1.0, cov, out=cov)
+        g = jac[:, 2]
+        np.subtract(1.0, cov, out=g)
+        g *= cov
+        g /= f  # d cov / d (r_eff − ρ)
+        for col, dcol in ((0, dx), (1, dy)):
+            np.multiply(g, dcol, out=jac[:, col])
+            jac[:, col] /= rho
         step = lstsq_small(jac, y - cov)
         # A step beyond a footprint: the votes do not pin a disc near the rim fit's; go slowly.
-        step *= min(1.0, f / max(float(np.linalg.norm(step)), 1e-12))
+        length = math.sqrt(step.dot(step))  # np.linalg.norm(step), the same arithmetic
+        if length > f:
+            step *= f / max(length, 1e-12)
+            length = math.sqrt(step.dot(step))
         c += step
-        if float(np.linalg.norm(step)) < 0.01 * f:
+        if length < 0.01 * f:
             break
     return float(c[0]), float(c[1]), float(c[2])
 
@@ -93,13 +121,16 @@ def stereo_shadow(
     cols = np.broadcast_to(np.arange(w), (h, w))
     last = np.maximum.accumulate(np.where(behind, cols, -1), axis=1)
     start = np.maximum(last, 0)
-    w_behind = np.take_along_axis(w_roi, start, axis=1)  # each row's own columns
+    # Each row's own columns (np.take_along_axis, as one flat gather: less overhead).
+    rows = np.arange(0, h * w, w)[:, None]
+    start_flat = start + rows
+    w_behind = np.take(w_roi, start_flat)
     width_px = fb_px_m * (w_wall - w_behind) + _SHADOW_MARGIN_PX
     # A strip that is there: at least a third of it without depth (the rest mixed pixels, at
     # most half of a band); a frame without the shadow (another camera) has none.
     none = np.cumsum(w_roi == 0.0, axis=1)
-    end = np.minimum(last + width_px.astype(int), w - 1)
-    dark = np.take_along_axis(none, end, axis=1) - np.take_along_axis(
-        none, start, axis=1
-    ) >= np.maximum(width_px / 3.0, 1.0)
+    # An end before the row's start (no surface behind yet in the row, or a negative width) is
+    # where the strip is not there whatever it reads: any column of the row will do.
+    end = np.minimum(np.maximum(last + width_px.astype(int), 0), w - 1)
+    dark = np.take(none, end + rows) - np.take(none, start_flat) >= np.maximum(width_px / 3.0, 1.0)
     return (last >= 0) & ~deep & (cols - last <= width_px) & dark

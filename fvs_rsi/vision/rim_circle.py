@@ -26,6 +26,10 @@ _UNSEEN_WEIGHT = 0.2  # ... and weighs this much where the seen points span _SEE
 _SEEN_SPAN = 0.75
 _MIN_SIDE_POINTS = 6  # δ is fitted only with this many points on each side of the band
 _INNER_SEARCH_PX = 4.0  # how far inside the wall fit the interior's boundary is first looked for
+# The IRLS's normal equations get this ridge (a rim seen as a short arc leaves them near-singular).
+_RIDGE = {k: 1e-12 * np.eye(k) for k in (2, 3, 4)}
+for _ridge in _RIDGE.values():
+    _ridge.flags.writeable = False
 
 
 def robust_circle(
@@ -59,9 +63,16 @@ def robust_circle(
         return None, none
     cxs, cys, rs = cxs[ok], cys[ok], np.sqrt(r2[ok])
     # (points, hypotheses) arrays of a few hundred kB: in place where the values allow it.
-    signed = np.hypot(q[:, 0, None] - cxs, q[:, 1, None] - cys)
+    # |p − c| as sqrt(dx² + dy²), not np.hypot (two to three times slower on these arrays):
+    # the two differ in the last bit at most, so the chosen hypothesis is the same unless two
+    # supports tie to within that (the circles themselves, and what follows, are unchanged).
+    signed = q[:, 0, None] - cxs
+    signed *= signed
+    dy = q[:, 1, None] - cys
+    dy *= dy
+    signed += dy
+    np.sqrt(signed, out=signed)
     signed -= rs
-    counts = np.count_nonzero(np.abs(signed) < thr, axis=0)
     # The hypothesis is chosen by its seen support first, and by how close the points lie
     # (MSAC: each counts 1 − (res/thr)², so a circle a pixel off, its points still within the
     # threshold, loses to the one through them). An unseen point only bounds the rim from
@@ -75,7 +86,7 @@ def robust_circle(
     support = np.where((signed > -thr) & (signed < outer), closeness, 0.0)
     support *= np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
     best = int(np.argmax(support.sum(axis=0)))
-    if counts[best] < _MIN_RANSAC_SHARE * n:
+    if np.count_nonzero(np.abs(signed[:, best]) < thr) < _MIN_RANSAC_SHARE * n:
         return None, none  # no circle carries most of these edge points: not a round hole
     params = np.array([cxs[best], cys[best], rs[best], 0.0])
     # An unseen edge point (no depth on its hole side) only bounds the rim from outside: where a
@@ -90,13 +101,15 @@ def robust_circle(
     # slide towards its open side.
     ang = np.arctan2(q[:, 1] - cys[best], q[:, 0] - cxs[best])
     seen_bins = distinct_count(((ang[~unseen] + np.pi) / (2 * np.pi) * RIM_BINS).astype(int))
-    prior = np.ones(n)
+    prior = None  # (all ones)
     if seen_bins >= _SEEN_SPAN * RIM_BINS:
-        prior[unseen] = _UNSEEN_WEIGHT
+        prior = np.where(unseen, _UNSEEN_WEIGHT, 1.0)
     for _ in range(2):
         if np.count_nonzero(inl) < 5:
             return None, none
-        params = irls_circle(q[inl], params, far_dir, footprint, prior[inl], bore_max_m)
+        q_in = q.compress(inl, axis=0)  # (boolean row indexing costs several times more)
+        prior_in = None if prior is None else prior[inl]
+        params = irls_circle(q_in, params, far_dir, footprint, prior_in, bore_max_m)
         res = circle_residuals(q, params, far_dir)
         inl = (res > -thr) & (res < outer)
     if np.count_nonzero(inl) < 5 or not np.all(np.isfinite(params)) or params[2] <= 0.0:
@@ -137,7 +150,7 @@ def irls_circle(
     start: np.ndarray,
     far_dir: np.ndarray | None,
     scale: float,
-    prior: np.ndarray,
+    prior: np.ndarray | None,
     bore_max_m: float,
     side: np.ndarray | None = None,
 ) -> np.ndarray:
@@ -145,60 +158,87 @@ def irls_circle(
     than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
     quadratically. Without a far direction the bore term s stays 0. With ``side`` (and a
     5-parameter start) only the radius and the band δ are fitted, the centre and the bore
-    held (refine_across_band)."""
-    params = np.array(start, dtype=float)
-    band = side if side is not None and len(params) > 4 else None
+    held (refine_across_band). ``prior``: each point's weight, None for all ones."""
+    p0 = [float(v) for v in start]
+    band = side is not None and len(p0) > 4
+    cx, cy, r, s = p0[:4]
+    delta = p0[4] if len(p0) > 4 else 0.0
+    n = len(q)
+    # The rims hold about a hundred points: each numpy call's overhead costs more than its
+    # arithmetic. So the parameters are Python floats (the same IEEE sums as in an array),
+    # arrays are written in place, and a term that is exactly 0 is not computed.
     # The fitted columns of the Jacobian: (cx, cy, r[, s]), or (r, δ) across the band.
-    if band is not None:
-        cols = [2, 4]
+    if side is not None and band:
         # d res/dr = −1, d res/dδ = −side: the same every iteration.
-        jac = np.column_stack((np.full(len(q), -1.0), -band.astype(np.float64)))
+        band_f = side.astype(np.float64)
+        jac = np.column_stack((np.full(n, -1.0), -band_f))
     else:
-        cols = [0, 1, 2] + ([3] if far_dir is not None else [])
-        jac = np.empty((len(q), len(cols)))
+        jac = np.empty((n, 4 if far_dir is not None else 3))
         jac[:, 2] = -1.0
-    ridge = 1e-12 * np.eye(len(cols))
-    for _ in range(_IRLS_ITERATIONS):
-        # Whole-array operations on (n, 2) where they can be: the rims hold about a hundred
-        # points, so each numpy call's overhead costs more than its arithmetic.
-        dxy = q - params[:2]
-        dist = np.hypot(dxy[:, 0], dxy[:, 1])
-        d = np.maximum(dist, 1e-12)[:, None]
-        u = dxy / d
-        res = dist - params[2]  # the rim model's residual (circle_residuals)
-        if band is not None:
-            res -= band * params[4]
-        if far_dir is not None:
-            cos_far = u @ far_dir
-            cos_on = np.maximum(cos_far, 0.0)
-            res += params[3] * cos_on
-        if band is None:
-            np.negative(u, out=jac[:, :2])
+    ridge = _RIDGE[jac.shape[1]]
+    # Columns as 1-D arrays where they can be (numpy's (n, 2) broadcasts cost several times
+    # more); u stays (n, 2) for the product with the far direction (BLAS's arithmetic).
+    qx, qy = q[:, 0].copy(), q[:, 1].copy()
+    u = np.empty((n, 2))
+    ux, uy = u[:, 0], u[:, 1]
+    weight = np.empty(n)
+    for iteration in range(_IRLS_ITERATIONS):
+        if iteration == 0 or not band:  # across the band the centre is held: the same values
+            dx = qx - cx
+            dy = qy - cy
+            dist = np.hypot(dx, dy)
+            d = np.maximum(dist, 1e-12)
+            np.divide(dx, d, out=ux)
+            np.divide(dy, d, out=uy)
             if far_dir is not None:
-                # d cos/dc = −(f − cos·u)/d
-                pull = (params[3] * (cos_far > 0.0))[:, None]
-                jac[:, :2] -= pull * (far_dir - cos_far[:, None] * u) / d
+                cos_far = u @ far_dir
+                cos_on = np.maximum(cos_far, 0.0)
+        res = dist - r  # the rim model's residual (circle_residuals)
+        if band:
+            res -= band_f * delta
+        if far_dir is not None:
+            res += s * cos_on
+        if not band:
+            np.negative(ux, out=jac[:, 0])
+            np.negative(uy, out=jac[:, 1])
+            if far_dir is not None:
+                if s != 0.0:  # with s = 0 the pull's term is 0: −u − 0 is −u
+                    # d cos/dc = −(f − cos·u)/d
+                    pull = s * (cos_far > 0.0)
+                    jac[:, 0] -= pull * (far_dir[0] - cos_far * ux) / d
+                    jac[:, 1] -= pull * (far_dir[1] - cos_far * uy) / d
                 jac[:, 3] = cos_on
-        weight = np.abs(res)
+        np.abs(res, out=weight)
         np.maximum(weight, 1e-15, out=weight)
         np.divide(scale, weight, out=weight)
-        weight = prior * np.minimum(1.0, weight)
+        np.minimum(weight, 1.0, out=weight)
+        if prior is not None:
+            weight *= prior
         jw_t = (jac * weight[:, None]).T
-        step = solve_small(jw_t @ jac + ridge, -(jw_t @ res))
-        before = params.copy()
-        params[cols] += step
+        step = solve_small(jw_t @ jac + ridge, -(jw_t @ res)).tolist()
+        before = (cx, cy, r, s, delta)
+        if band:
+            r += step[0]
+            delta = max(delta + step[1], 0.0)  # the wall's boundary lies outside the interior's
+        else:
+            cx += step[0]
+            cy += step[1]
+            r += step[2]
+            if far_dir is not None:
+                s += step[3]
         # The bore only pulls the rim in, and no more than the wall's thickness allows: left
         # free, s trades against the centre when part of the rim is unseen.
-        params[3] = min(max(params[3], 0.0), bore_max_m)
-        if band is not None:
-            params[4] = max(params[4], 0.0)  # the wall's boundary lies outside the interior's
+        s = min(max(s, 0.0), bore_max_m)
         # Converged when the parameters stop moving (after the bound: at the bound the step
-        # asked for s stays the same every iteration, and the parameters do not move).
-        # (A non-finite parameter makes the change non-finite: it stops the iteration too.)
-        change = float(np.abs(params - before).max())
-        if not math.isfinite(change) or change < 1e-4 * scale:
+        # asked for s stays the same every iteration, and the parameters do not move), or
+        # when one is not finite.
+        change = max(
+            abs(cx - before[0]), abs(cy - before[1]), abs(r - before[2]),
+            abs(s - before[3]), abs(delta - before[4]),
+        )  # fmt: skip
+        if change < 1e-4 * scale or not all(map(math.isfinite, (cx, cy, r, s, delta))):
             break
-    return params
+    return np.array((cx, cy, r, s, delta)[: len(p0)])
 
 
 def refine_across_band(
@@ -237,9 +277,9 @@ def refine_across_band(
         lo, hi = -thr, thr
         if min(np.count_nonzero(wall_inl & (side > 0)), np.count_nonzero(inner)) < _MIN_SIDE_POINTS:
             return (*start, 0.0), inl
-        pts = np.concatenate((q[wall_inl], q_inner[inner]))
+        pts = np.concatenate((q.compress(wall_inl, axis=0), q_inner.compress(inner, axis=0)))
         sides = np.concatenate((side[wall_inl], np.full(np.count_nonzero(inner), -1, np.int8)))
-        params = irls_circle(pts, params, far_dir, footprint, np.ones(len(pts)), bore_max_m, sides)
+        params = irls_circle(pts, params, far_dir, footprint, None, bore_max_m, sides)
         if not np.all(np.isfinite(params)) or params[2] <= 0.0:
             return (*start, 0.0), inl
         res = circle_residuals(q, params, far_dir, side)
