@@ -131,8 +131,26 @@ def transpose(a: Rot) -> Rot:
 
 
 def relative_angle_deg(a: Rot, b: Rot) -> float:
-    """The angle of aᵀ·b: how far b is turned from a (the same seen from any frame)."""
-    return angle_deg(mul(transpose(a), b))
+    """The angle of aᵀ·b: how far b is turned from a (the same seen from any frame).
+
+    ``angle_deg(mul(transpose(a), b))`` written out: the same products summed in the same order
+    (so the same float, tested), without building the transpose and the product."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
+    # (aᵀ·b)_ij = a_0i·b_0j + a_1i·b_1j + a_2i·b_2j
+    vx = (a02 * b01 + a12 * b11 + a22 * b21) - (a01 * b02 + a11 * b12 + a21 * b22)
+    vy = (a00 * b02 + a10 * b12 + a20 * b22) - (a02 * b00 + a12 * b10 + a22 * b20)
+    vz = (a01 * b00 + a11 * b10 + a21 * b20) - (a00 * b01 + a10 * b11 + a20 * b21)
+    sin_theta = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
+    trace = (
+        (a00 * b00 + a10 * b10 + a20 * b20)
+        + (a01 * b01 + a11 * b11 + a21 * b21)
+        + (a02 * b02 + a12 * b12 + a22 * b22)
+    )
+    cos_theta = 0.5 * (trace - 1.0)
+    if not math.isfinite(sin_theta + cos_theta):
+        return math.nan
+    return math.atan2(sin_theta, cos_theta) * _DEG_PER_RAD
 
 
 def rotate(r: Rot, v: Vec3) -> Vec3:

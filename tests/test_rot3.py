@@ -84,3 +84,19 @@ def test_a_non_finite_rotation_has_no_angle() -> None:
         r = (bad, *rot3.IDENTITY[1:])
         assert math.isnan(rot3.angle_deg(r))
         assert not rot3.angle_deg(r) <= 180.0
+
+
+@given(rotations, rotations, rotvecs)
+@settings(max_examples=500, deadline=None)
+def test_relative_angle_is_the_angle_of_the_product_to_the_bit(
+    a: rot3.Rot, b: rot3.Rot, w: rot3.Vec3
+) -> None:
+    # The written-out form must give the very float of angle_deg(aᵀ·b): the RIst gate and the
+    # new-hole gate compare it against their limits.
+    near = rot3.mul(a, rot3.from_rotvec(w[0] * 1e-5, w[1] * 1e-5, w[2] * 1e-5))
+    for other in (b, near, a):
+        assert rot3.relative_angle_deg(a, other) == rot3.angle_deg(
+            rot3.mul(rot3.transpose(a), other)
+        )
+    bad = (math.nan, *b[1:])
+    assert math.isnan(rot3.relative_angle_deg(a, bad))

@@ -47,13 +47,21 @@ FusionMode = Literal["base", "camera"]
 
 
 class PoseHistory:
-    """The last robot TCP poses with their times (seconds on the caller's clock)."""
+    """The last robot TCP poses with their times (seconds on the caller's clock).
+
+    Kept as floats (rot3.Pose, metres): the service adds one every 4 ms, and a 4x4 numpy array
+    per packet would cost more than the rest of the bookkeeping. ``at`` (once per camera frame)
+    builds the 4x4s it interpolates from these same floats."""
 
     def __init__(self, capacity: int = 256) -> None:
-        self._items: deque[tuple[float, np.ndarray]] = deque(maxlen=capacity)
+        self._items: deque[tuple[float, rot3.Pose]] = deque(maxlen=capacity)
 
     def add(self, time_s: float, t_base_tcp: np.ndarray) -> None:
-        self._items.append((time_s, t_base_tcp))
+        self._items.append((time_s, rot3.of_rows(np.asarray(t_base_tcp, dtype=float).tolist())))
+
+    def add_pose(self, time_s: float, pose: rot3.Pose) -> None:
+        """``add`` of a pose already in floats (rotation, position in metres)."""
+        self._items.append((time_s, pose))
 
     def clear(self) -> None:
         self._items.clear()
@@ -67,26 +75,44 @@ class PoseHistory:
         t_first, pose_first = items[0]
         t_last, pose_last = items[-1]
         if time_s >= t_last:
-            return pose_last if time_s - t_last <= tolerance_s else None
+            return _matrix(pose_last) if time_s - t_last <= tolerance_s else None
         if time_s <= t_first:
-            return pose_first if t_first - time_s <= tolerance_s else None
+            return _matrix(pose_first) if t_first - time_s <= tolerance_s else None
         # Newest first: capture times are a few tens of ms old, so this ends after a few steps.
         later_t, later_pose = t_last, pose_last
         for i in range(len(items) - 2, -1, -1):
             t_i, pose_i = items[i]
             if t_i <= time_s:
                 s = (time_s - t_i) / (later_t - t_i) if later_t > t_i else 0.0
-                return interpolate(pose_i, later_pose, s)
+                return interpolate(_matrix(pose_i), _matrix(later_pose), s)
             later_t, later_pose = t_i, pose_i
         return None
 
 
+def _matrix(pose: rot3.Pose) -> np.ndarray:
+    return np.array(rot3.transform_rows(*pose))
+
+
 @dataclass(frozen=True, slots=True)
 class FusedPose:
-    t_cam_hole: np.ndarray | None
+    """The hole pose for this cycle, as floats (rot3.Pose, metres); ``t_cam_hole`` builds the
+    4x4 on demand (the 4 ms path needs only the floats)."""
+
+    cam_hole: rot3.Pose | None  # T_cam_hole; None: no pose to steer on
     doubt: str | None  # why not to trust it this cycle; None = trusted
     age_s: float | None  # age of the newest accepted observation
-    cam_hole: rot3.Pose | None = None  # t_cam_hole as floats, when Fusion made it
+    # T_base_hole when fusion moved the estimate into BASE: the accepted estimate itself, the
+    # same object until the next accepted frame (cam_hole is this seen from the camera now).
+    base_hole: rot3.Pose | None = None
+
+    @classmethod
+    def of_matrix(cls, t_cam_hole: np.ndarray, doubt: str | None, age_s: float | None) -> FusedPose:
+        return cls(rot3.of_rows(np.asarray(t_cam_hole, dtype=float).tolist()), doubt, age_s)
+
+    @property
+    def t_cam_hole(self) -> np.ndarray | None:
+        """``cam_hole`` as a 4x4."""
+        return None if self.cam_hole is None else _matrix(self.cam_hole)
 
 
 class Fusion:
@@ -178,28 +204,28 @@ class Fusion:
         t_base_tcp_now: np.ndarray | None,
         tcp_now: rot3.Pose | None = None,
     ) -> FusedPose:
-        """T_cam_hole for the cycle being answered, and whether to trust it. ``tcp_now``:
-        ``t_base_tcp_now`` as floats, if the caller has them."""
+        """T_cam_hole for the cycle being answered, and whether to trust it. The TCP pose now
+        as a 4x4 or as floats (``tcp_now``, what the service passes); neither: no TCP pose."""
         if self._estimate is None or self._estimate_f is None or self._estimate_time_s is None:
             return FusedPose(None, "no hole pose yet", None)
         age_s = now_s - self._estimate_time_s
         if self.mode == "base":
-            if t_base_tcp_now is None:
-                return FusedPose(None, "no TCP pose in this packet", age_s)
-            # (T·M)⁻¹·T_base_hole on floats: this runs every 4 ms.
             if tcp_now is None:
+                if t_base_tcp_now is None:
+                    return FusedPose(None, "no TCP pose in this packet", age_s)
                 tcp_now = rot3.of_rows(t_base_tcp_now.tolist())
+            # (T·M)⁻¹·T_base_hole on floats: this runs every 4 ms.
             t_base_cam = rot3.compose(tcp_now, self._mount)
             cam_hole = rot3.relative(t_base_cam, self._estimate_f)
-            t_cam_hole = np.array(rot3.transform_rows(*cam_hole))
+            base_hole: rot3.Pose | None = self._estimate_f
         else:
-            t_cam_hole, cam_hole = self._estimate, self._estimate_f
+            cam_hole, base_hole = self._estimate_f, None
         doubt = None
         if age_s > self._max_age_s:
             doubt = f"hole pose is {age_s:.3f} s old" + (
                 f" (last frame: {self._last_rejection})" if self._last_rejection else ""
             )
-        return FusedPose(t_cam_hole, doubt, age_s, cam_hole)
+        return FusedPose(cam_hole, doubt, age_s, base_hole)
 
     def _reject(self, kind: str) -> str:
         self.counts[kind] += 1

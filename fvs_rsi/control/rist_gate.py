@@ -39,7 +39,6 @@ class RistGate:
         "_reach_m",
         "_run",
         "last_s",
-        "last_t",
         "reanchored",
         "refused",
     )
@@ -57,8 +56,7 @@ class RistGate:
         self._max_deg_s = max_speed_deg_s
         self._cycle_s = cycle_s
         self._confirm = confirm_cycles
-        self.last_t: np.ndarray | None = None  # the last plausible T_base_tcp, metres
-        self._last: rot3.Pose | None = None  # the same as floats
+        self._last: rot3.Pose | None = None  # the last plausible T_base_tcp, floats, metres
         self.last_s: float | None = None
         self.refused = 0
         self.reanchored = 0  # jumps taken as real after confirm_cycles consistent packets
@@ -68,19 +66,21 @@ class RistGate:
 
     def reset(self) -> None:
         """A new session: the robot may be anywhere within reach."""
-        self.last_t = None
         self._last = None
         self.last_s = None
         self._candidate = None
         self._run = 0
 
     def check(
-        self, now_s: float, t_base_tcp: np.ndarray, pose: rot3.Pose | None = None
+        self, now_s: float, t_base_tcp: np.ndarray | None, pose: rot3.Pose | None = None
     ) -> str | None:
         """None if usable (it becomes the last plausible pose), else why not (counted). A
         re-anchoring returns None and counts in ``reanchored``: the caller's pose history is
-        from before the jump then. ``pose``: the same as floats, if the caller has them."""
+        from before the jump then. The pose as a 4x4 or as floats (``pose``, what the service
+        passes: no 4x4 per packet)."""
         if pose is None:
+            if t_base_tcp is None:
+                raise ValueError("check needs the pose as a 4x4 or as floats")
             pose = rot3.of_rows(t_base_tcp.tolist())
         why = self._why(now_s, pose)
         if why is not None:
@@ -88,14 +88,19 @@ class RistGate:
                 self.refused += 1
                 return why
             self.reanchored += 1
-        self.last_t, self._last, self.last_s = t_base_tcp, pose, now_s
+        self._last, self.last_s = pose, now_s
         self._candidate, self._run = None, 0
         return None
 
     @property
     def last_pose(self) -> rot3.Pose | None:
-        """``last_t`` as floats."""
+        """The last plausible T_base_tcp as floats (metres)."""
         return self._last
+
+    @property
+    def last_t(self) -> np.ndarray | None:
+        """``last_pose`` as a 4x4."""
+        return None if self._last is None else np.array(rot3.transform_rows(*self._last))
 
     def _why(self, now_s: float, pose: rot3.Pose) -> str | None:
         rot, (x, y, z) = pose

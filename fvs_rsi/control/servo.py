@@ -70,10 +70,12 @@ class FeatureServo:
         """Forget the previous step (a new session starts from rest)."""
         self._limiter.reset()
 
-    def step(self, t_cam_hole: np.ndarray, cam_hole: rot3.Pose | None = None) -> ServoStep:
-        """One cycle on the measured T_cam_hole (``cam_hole``: the same as floats, if the
-        caller has them)."""
+    def step(self, t_cam_hole: np.ndarray | None, cam_hole: rot3.Pose | None = None) -> ServoStep:
+        """One cycle on the measured T_cam_hole, as a 4x4 or as floats (``cam_hole``, what the
+        service passes)."""
         if cam_hole is None:
+            if t_cam_hole is None:
+                raise ValueError("step needs T_cam_hole as a 4x4 or as floats")
             cam_hole = rot3.of_rows(t_cam_hole.tolist())
         p1, p2 = self._points.points_of(cam_hole)
         e = error_vector(p1, p2)

@@ -289,37 +289,40 @@ class ServiceCore:
     ) -> Reply:
         """One new robot cycle; ``rist`` None (an IPOC-only or unreadable packet) or
         ``doubt`` set: the step ramps down on the last plausible pose."""
-        t_base_tcp, tcp, rist_doubt = self._plausible_pose(rist, now_s)
+        tcp, rist_doubt = self._plausible_pose(rist, now_s)
         rist_doubt = doubt or rist_doubt
-        if t_base_tcp is None or tcp is None:  # no plausible pose yet: nothing to steer from
+        if tcp is None:  # no plausible pose yet: nothing to steer from
             self._stood_still()
             return self._zero_reply(ipoc, started, missed)
-        fused = self.fusion.current(now_s, t_base_tcp, tcp)
+        fused = self.fusion.current(now_s, None, tcp)
+        # 4x4s only off the common path (a held hole, the insertion).
         if self._held_hole is not None:
-            fused = FusedPose(invert(t_base_tcp @ self._t_tcp_cam) @ self._held_hole, None, None)
+            held = invert(np.array(rot3.transform_rows(*tcp)) @ self._t_tcp_cam) @ self._held_hole
+            fused = FusedPose.of_matrix(held, None, None)
         if self.insertion is not None:  # issue 16: blind travel, the task's faults
-            fused = self.insertion.see(now_s, fused, t_base_tcp @ self._t_tcp_cam)
+            t_base_cam = np.array(rot3.transform_rows(*tcp)) @ self._t_tcp_cam
+            fused = self.insertion.see(now_s, fused, t_base_cam)
         self.last_vision_age_s = fused.age_s
         error: tuple[float, ...] = ()
         error_norm = None
         dp = drot = None
         doubt = rist_doubt or fused.doubt
-        if fused.t_cam_hole is not None:
+        cam_hole = fused.cam_hole
+        if cam_hole is not None:
             seen = self.new_hole.new_holes
-            t_base_cam = rot3.compose(tcp, self._mount)
-            cam_hole = fused.cam_hole
-            if cam_hole is None:  # the held hole
-                cam_hole = rot3.of_rows(fused.t_cam_hole.tolist())
-            t_base_hole = rot3.compose(t_base_cam, cam_hole)
+            # Fused in BASE, T_base_hole is the estimate itself (T_base_cam·T_cam_hole gives it
+            # back to rounding); the held hole and camera fusion compose it.
+            t_base_hole = fused.base_hole or rot3.compose(rot3.compose(tcp, self._mount), cam_hole)
             hole_doubt = self.new_hole.check(t_base_hole, self.smoother.at_rest)
             self.counters.new_holes += self.new_hole.new_holes - seen
             if self.insertion is None:
-                step = self.servo.step(fused.t_cam_hole, cam_hole)
+                step = self.servo.step(None, cam_hole)
             else:  # issue 16: the goal moves along the hole axis
+                t_base_tcp = np.array(rot3.transform_rows(*tcp))
                 step, hole_doubt = self.insertion.step(
                     self.servo,
                     now_s,
-                    fused.t_cam_hole,
+                    np.array(rot3.transform_rows(*cam_hole)),
                     doubt,
                     hole_doubt,
                     lambda dp: self.path_inside_envelope(dp, t_base_tcp),
@@ -372,7 +375,7 @@ class ServiceCore:
                 CycleRecord(
                     now_s,
                     ipoc,
-                    used or _wire_pose(t_base_tcp),
+                    used or _wire_pose(tcp),
                     error,
                     (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg),
                     fused.age_s,
@@ -381,7 +384,7 @@ class ServiceCore:
                 )
             )
         event = self._event(EventKind.CYCLE, error_norm, started, missed, decision.stop)
-        return Reply(build_sen(answer, self._sentype), t_base_tcp, event)
+        return Reply(build_sen(answer, self._sentype), tcp, event)
 
     def _event(
         self, kind: EventKind, error_norm: float | None, started: bool, missed: bool, stop: bool
@@ -391,31 +394,29 @@ class ServiceCore:
 
     def _plausible_pose(
         self, r: CartesianPose | None, now_s: float
-    ) -> tuple[np.ndarray | None, rot3.Pose | None, str | None]:
-        """The TCP pose to steer from this cycle, as a 4x4 and as floats: RIst if plausible
-        (and then into the pose history), else the last plausible one with the doubt
-        (counted)."""
+    ) -> tuple[rot3.Pose | None, str | None]:
+        """The TCP pose to steer from this cycle, as floats (metres): RIst if plausible (and
+        then into the pose history), else the last plausible one with the doubt (counted)."""
         gate = self.rist_gate
         if r is None:
-            return gate.last_t, gate.last_pose, "no RIst in this packet"
-        # pose_to_matrix, keeping the floats it is built from
+            return gate.last_pose, "no RIst in this packet"
+        # pose_to_matrix's floats
         pose = (
             rot3.from_abc_deg(r.a_deg, r.b_deg, r.c_deg),
             (r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3),
         )
-        t = np.array(rot3.transform_rows(*pose))
         anchored = gate.reanchored
-        why = gate.check(now_s, t, pose)
+        why = gate.check(now_s, None, pose)
         if why is not None:
             self.counters.implausible_rist += 1
-            return gate.last_t, gate.last_pose, why
+            return gate.last_pose, why
         if self.rist_gate.reanchored != anchored:
             # The robot is really elsewhere: camera frames taken before the jump are placed
             # with poses that no longer interpolate, so they start over.
             self.fusion.reset()
             self.new_hole.reset()
-        self.fusion.history.add(now_s, t)
-        return t, pose, None
+        self.fusion.history.add_pose(now_s, pose)
+        return pose, None
 
     def _smooth_to_wire(
         self, dp_m: Vec3, drot_rad: Vec3, stop: bool, r_base_tcp: Rot
@@ -630,7 +631,7 @@ class ServiceCore:
         return dict(self.fusion.counts)
 
 
-def _wire_pose(t: np.ndarray) -> tuple[float, float, float, float, float, float]:
-    """T_base_tcp (metres) as RIst's X Y Z mm, A B C deg."""
-    x, y, z, a, b, c = matrix_to_pose(t)
+def _wire_pose(tcp: rot3.Pose) -> tuple[float, float, float, float, float, float]:
+    """T_base_tcp (floats, metres) as RIst's X Y Z mm, A B C deg."""
+    x, y, z, a, b, c = matrix_to_pose(np.array(rot3.transform_rows(*tcp)))
     return (x * 1e3, y * 1e3, z * 1e3, a, b, c)

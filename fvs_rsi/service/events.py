@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from fvs_rsi.control.supervisor import State
+from fvs_rsi.rot3 import Pose, transform_rows
 
 
 class EventKind(enum.Enum):
@@ -56,5 +57,10 @@ class RecordSink(Protocol):
 @dataclass(frozen=True, slots=True)
 class Reply:
     payload: bytes
-    t_base_tcp: np.ndarray | None  # metres: the RIst of the answered packet, for the camera
+    tcp: Pose | None  # the TCP pose steered from (RIst, or the last plausible one), floats, m
     event: CycleEvent
+
+    @property
+    def t_base_tcp(self) -> np.ndarray | None:
+        """``tcp`` as a 4x4 (metres), for the camera; built on demand, not per packet."""
+        return None if self.tcp is None else np.array(transform_rows(*self.tcp))

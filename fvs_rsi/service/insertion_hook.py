@@ -108,13 +108,14 @@ class InsertionHook:
             self._anchor = tip
         self.blind_m = 0.0 if fresh else float(np.linalg.norm(tip - self._anchor))
         if self._held is not None:
-            return FusedPose(invert(t_base_cam) @ self._held, None, fused.age_s)
-        if fused.t_cam_hole is None:
+            return FusedPose.of_matrix(invert(t_base_cam) @ self._held, None, fused.age_s)
+        t_cam_hole = fused.t_cam_hole
+        if t_cam_hole is None:
             return fused
-        self._driven = (t_base_cam, fused.t_cam_hole)
+        self._driven = (t_base_cam, t_cam_hole)
         if is_moving(self.machine.phase) and not fresh:
             self.max_blind_m = max(self.max_blind_m, self.blind_m)
-            return FusedPose(fused.t_cam_hole, None, fused.age_s, fused.cam_hole)  # blind, BASE
+            return FusedPose(fused.cam_hole, None, fused.age_s, fused.base_hole)  # blind, BASE
         return fused
 
     def step(

@@ -135,3 +135,40 @@ def test_camera_fusion_is_not_averaged() -> None:
     c.on_observation(0.0, True, first, 0.9)
     c.on_observation(0.01, True, second, 0.9)
     assert np.array_equal(c.current(0.01, tcp_at(0.01)).t_cam_hole, second)
+
+
+def test_history_of_floats_is_the_history_of_matrices() -> None:
+    # The service adds floats (add_pose), tests and the scan add 4x4s: the same poses come out.
+    from fvs_rsi import rot3
+
+    floats, matrices = PoseHistory(), PoseHistory()
+    for k in range(10):
+        t = tcp_at(k * 0.004)
+        floats.add_pose(k * 0.004, rot3.of_rows(t.tolist()))
+        matrices.add(k * 0.004, t)
+    for time_s in (-0.01, -0.002, 0.0, 0.006, 0.0171, 0.036, 0.04, 0.06):
+        a, b = floats.at(time_s, 0.012), matrices.at(time_s, 0.012)
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert np.array_equal(a, b)
+            assert np.allclose(a, tcp_at(min(max(time_s, 0.0), 0.036)), atol=1e-9)
+
+
+def test_current_on_floats_is_current_on_the_matrix() -> None:
+    from fvs_rsi import rot3
+
+    f = make("base")
+    for k in range(20):
+        f.history.add(k * 0.004, tcp_at(k * 0.004))
+    f.on_observation(0.02, True, seen_from(tcp_at(0.02)), 0.9)
+    now = 0.076
+    t = tcp_at(now)
+    on_floats = f.current(now, None, rot3.of_rows(t.tolist()))
+    on_matrix = f.current(now, t)
+    assert on_floats.cam_hole == on_matrix.cam_hole
+    assert np.array_equal(on_floats.t_cam_hole, on_matrix.t_cam_hole)
+    # In BASE the hole's pose is the estimate itself, the same object until the next frame.
+    assert on_floats.base_hole is on_matrix.base_hole
+    assert np.allclose(np.array(rot3.transform_rows(*on_floats.base_hole)), HOLE_IN_BASE)
+    assert f.current(now, None, None).doubt == "no TCP pose in this packet"
+    assert make("camera").current(now, None, None).cam_hole is None
