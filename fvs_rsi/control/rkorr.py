@@ -26,7 +26,14 @@ def apply_correction(
     rot: Rot, p_m: Vec3, dp_m: Vec3, dabc_deg: Vec3, frame: CorrectionFrame
 ) -> tuple[Rot, Vec3]:
     """The pose (rotation, position in metres) after one #RELATIVE increment, on floats."""
-    d_rot = rot3.from_abc_deg(*dabc_deg)
+    return apply_increment(rot, p_m, dp_m, rot3.from_abc_deg(*dabc_deg), frame)
+
+
+def apply_increment(
+    rot: Rot, p_m: Vec3, dp_m: Vec3, d_rot: Rot, frame: CorrectionFrame
+) -> tuple[Rot, Vec3]:
+    """``apply_correction`` with the increment's rotation R(ΔA, ΔB, ΔC) already built (the
+    service builds it once a cycle for the last check and reuses it here)."""
     if frame == "base":
         return rot3.mul(d_rot, rot), (p_m[0] + dp_m[0], p_m[1] + dp_m[1], p_m[2] + dp_m[2])
     if frame == "tool":

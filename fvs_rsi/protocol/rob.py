@@ -102,20 +102,9 @@ def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFra
     second IPOC tag anywhere (a duplicate, one in a comment or a nested element) or with CDATA
     is refused as ambiguous, its IPOC-looking values in ``candidates``.
     """
-    if len(data) <= max_datagram:
-        if ambiguous_ipoc(data):
-            raise ProtocolError("ambiguous IPOC", candidates=ipoc_candidates(data))
-        match = _CANONICAL.match(data)
-        if match is not None:
-            groups = match.groups()
-            if groups[38].strip(b"0"):  # IPOC 0 is no cycle: the parser refuses it
-                return _canonical_frame(groups)
-    return read_datagram(data, max_datagram, _frame)
-
-
-def _canonical_frame(g: tuple[bytes, ...]) -> RobotFrame:
-    """The RobotFrame of _CANONICAL's groups: Type, RIst and RSol (6 each), the four axis
-    sets (6 each), D, IPOC; an element that is not there has None groups."""
+    g = _canonical_groups(data, max_datagram)
+    if g is None:
+        return read_datagram(data, max_datagram, _frame)
     return RobotFrame(
         g[38].decode(),
         g[0].decode(),
@@ -128,6 +117,43 @@ def _canonical_frame(g: tuple[bytes, ...]) -> RobotFrame:
         None if g[37] is None else int(g[37]),
         EMPTY_MAPPING,
     )
+
+
+Pose6 = tuple[float, float, float, float, float, float]
+
+
+def parse_rob_cycle(
+    data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM
+) -> tuple[str, Pose6 | None, int | None]:
+    """What the service's cycle reads of a robot datagram: IPOC, RIst (X Y Z mm, A B C deg)
+    and Delay D, exactly as ``parse_rob`` reads them (the same errors too), without building
+    the RobotFrame: the compact packet goes from the match straight to these three."""
+    g = _canonical_groups(data, max_datagram)
+    if g is None:
+        frame = read_datagram(data, max_datagram, _frame)
+        rist = frame.rist
+        return frame.ipoc, None if rist is None else rist.as_tuple(), frame.delay
+    if g[1] is None:
+        pose = None
+    else:
+        x, y, z, a, b, c = map(float, g[1:7])
+        pose = (x, y, z, a, b, c)
+    return g[38].decode(), pose, None if g[37] is None else int(g[37])
+
+
+def _canonical_groups(data: bytes, max_datagram: int) -> tuple[bytes, ...] | None:
+    """_CANONICAL's groups when ``data`` is the compact packet (Type, RIst and RSol, 6 each,
+    the four axis sets, 6 each, D, IPOC; an element that is not there has None groups); None
+    for every other packet, which the full parser then reads (or refuses)."""
+    if len(data) <= max_datagram:
+        if ambiguous_ipoc(data):
+            raise ProtocolError("ambiguous IPOC", candidates=ipoc_candidates(data))
+        match = _CANONICAL.match(data)
+        if match is not None:
+            groups = match.groups()
+            if groups[38].strip(b"0"):  # IPOC 0 is no cycle: the parser refuses it
+                return groups
+    return None
 
 
 def _numbers(g: tuple[bytes, ...], i: int) -> tuple[float, ...] | None:

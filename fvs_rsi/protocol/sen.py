@@ -11,6 +11,7 @@ declaration: a few microseconds, against ~20 us for Element/SubElement + tostrin
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from functools import lru_cache
 from types import MappingProxyType
 
@@ -41,22 +42,36 @@ def _sen_head(sentype: str) -> str:
 def build_sen(answer: SensorAnswer, sentype: str) -> bytes:
     """The answer datagram. Raises ValueError on a non-finite RKorr value (nothing is built)
     or on a SENTYPE / extra tag that is not a plain XML name. Values are never clipped."""
-    k = answer.rkorr
-    x, y, z, a, b, c = k.x_mm, k.y_mm, k.z_mm, k.a_deg, k.b_deg, k.c_deg
+    return sen_bytes(
+        answer.ipoc, answer.rkorr.as_tuple(), answer.estr, answer.stop, answer.extra, sentype
+    )
+
+
+def sen_bytes(
+    ipoc: str,
+    rkorr: tuple[float, ...],
+    estr: str | None,
+    stop: bool | None,
+    extra: Mapping[str, str],
+    sentype: str,
+) -> bytes:
+    """``build_sen`` of the answer's fields (RKorr X Y Z mm, A B C deg), without building the
+    SensorAnswer: what the service sends every cycle."""
+    x, y, z, a, b, c = rkorr
     if not (
         _isfinite(x) and _isfinite(y) and _isfinite(z)
         and _isfinite(a) and _isfinite(b) and _isfinite(c)
     ):  # fmt: skip
-        raise ValueError(f"non-finite value in RKorr: {k!r}")
+        raise ValueError(f"non-finite value in RKorr: {CartesianPose(*rkorr)!r}")
     text = _sen_head(sentype)
-    if answer.estr is not None:
-        text += f"<EStr>{escape(answer.estr)}</EStr>"
+    if estr is not None:
+        text += f"<EStr>{escape(estr)}</EStr>"
     text += _RKORR % (x, y, z, a, b, c)
-    if answer.stop is not None:
-        text += _STOP[bool(answer.stop)]
-    if answer.extra:
-        text += text_elements(answer.extra)
-    return to_ascii(f"{text}<IPOC>{ipoc_text(answer.ipoc)}</IPOC></Sen>")
+    if stop is not None:
+        text += _STOP[bool(stop)]
+    if extra:
+        text += text_elements(extra)
+    return to_ascii(f"{text}<IPOC>{ipoc_text(ipoc)}</IPOC></Sen>")
 
 
 def parse_sen(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> SensorAnswer:

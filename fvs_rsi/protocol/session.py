@@ -112,9 +112,12 @@ class RsiSession:
 
     def on_frame(self, frame: RobotFrame, now_s: float | None = None) -> CycleKind:
         """Classify one parsed datagram and count it (``now_s``: its receive time, s)."""
+        return self.on_cycle(frame.ipoc, frame.delay, now_s)
+
+    def on_cycle(self, ipoc: str, delay: int | None, now_s: float | None = None) -> CycleKind:
+        """``on_frame`` of a datagram's IPOC and Delay D alone (what the service reads)."""
         self.packets += 1
         self.robot_missed_answers = False
-        delay = frame.delay
         if delay is not None:
             if self.last_delay is not None and delay > self.last_delay:
                 self.delay_rises += 1
@@ -122,7 +125,7 @@ class RsiSession:
             self.last_delay = delay
             if self.max_delay is None or delay > self.max_delay:
                 self.max_delay = delay
-        return self._classify(frame.ipoc, now_s)
+        return self._classify(ipoc, now_s)
 
     def on_parse_error(self, err: ProtocolError, now_s: float | None = None) -> CycleKind | None:
         """Count a refused datagram; classify its IPOC when it could be read (None otherwise).

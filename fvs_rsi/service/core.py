@@ -43,15 +43,14 @@ from fvs_rsi.control.correction import camera_step_to_rkorr, correction_frame, s
 from fvs_rsi.control.fusion import FusedPose, Fusion
 from fvs_rsi.control.new_hole import NewHoleGate
 from fvs_rsi.control.rist_gate import RistGate
-from fvs_rsi.control.rkorr import apply_correction
+from fvs_rsi.control.rkorr import apply_increment
 from fvs_rsi.control.servo import FeatureServo
 from fvs_rsi.control.smoothing import StepSmoother
 from fvs_rsi.control.supervisor import State, Supervisor
 from fvs_rsi.pose import invert, matrix_to_pose
 from fvs_rsi.protocol.errors import ProtocolError
-from fvs_rsi.protocol.messages import CartesianPose, SensorAnswer
-from fvs_rsi.protocol.rob import parse_rob
-from fvs_rsi.protocol.sen import build_sen
+from fvs_rsi.protocol.rob import Pose6, parse_rob_cycle
+from fvs_rsi.protocol.sen import sen_bytes
 from fvs_rsi.protocol.session import CycleKind, RsiSession, SessionCounters
 from fvs_rsi.rot3 import Rot, Vec3
 from fvs_rsi.service.events import CycleEvent, CycleRecord, EventKind, RecordSink, Reply
@@ -71,7 +70,9 @@ SESSION_GAP_S = 0.5
 _WIRE_DECIMALS = 4
 _WIRE_DIGITS = (_WIRE_DECIMALS,) * 6  # round's ndigits for each of X Y Z A B C
 
-_ZERO_KORR = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+# The zero RKorr (X Y Z mm, A B C deg), told apart by identity: every zero answer is this tuple.
+_ZERO_KORR: Pose6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+_DEG_PER_RAD = 180.0 / math.pi
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 _REST: rot3.Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
@@ -172,6 +173,10 @@ class ServiceCore:
         self._korr_frame: tuple[Rot, Vec3] = (rot3.IDENTITY, self._lever_tcp)
         self._fitted: tuple[Vec3, Vec3, tuple[float, ...]] | None = None
         self._wire_rest = [0.0] * 6  # what the wire's grid left out of the last RKorr, mm/deg
+        # R(A, B, C) of the RKorr last checked (see _increment_rot), and _fit_bound's slack
+        # for the rounding (|ℓ| is |t_M| in either correction frame).
+        self._last_increment: tuple[tuple[float, ...] | None, Rot] = (None, rot3.IDENTITY)
+        self._fit_slack_mm = 1e-6 * (1.0 + math.hypot(*self._lever_tcp))
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
         self.last_vision_age_s: float | None = None
@@ -210,7 +215,7 @@ class ServiceCore:
 
     def on_datagram(self, data: bytes, now_s: float) -> Reply | None:
         try:
-            frame = parse_rob(data, self._max_datagram)
+            ipoc, rist, delay = parse_rob_cycle(data, self._max_datagram)
         except ProtocolError as err:
             # Junk neither starts an RSI session nor keeps one alive (see _note_packet).
             if err.ipoc is None and err.candidates:
@@ -230,17 +235,17 @@ class ServiceCore:
         started = self._note_packet(now_s)
         missed_before = self.session.missed
         last_delay = self.session.last_delay
-        kind = self.session.on_frame(frame, now_s)
+        kind = self.session.on_cycle(ipoc, delay, now_s)
         if kind is CycleKind.NEW:
-            self._discount_late_answer(last_delay, frame.delay, self.session.missed - missed_before)
+            self._discount_late_answer(last_delay, delay, self.session.missed - missed_before)
         missed = self.session.robot_missed_answers
         if missed:
             # The robot missed answers (its Delay D rose, or its packets never came): with
             # HOLDON = 0 it applied nothing in those cycles and stands still.
             self._stood_still()
         if kind is not CycleKind.NEW:  # a duplicate, a stale or a jumped IPOC: nothing new
-            return self._zero_reply(frame.ipoc, started, missed)
-        return self._cycle(frame.ipoc, frame.rist, now_s, None, started, missed)
+            return self._zero_reply(ipoc, started, missed)
+        return self._cycle(ipoc, rist, now_s, None, started, missed)
 
     def _discount_late_answer(self, d_before: int | None, d_now: int | None, gap: int) -> None:
         """The POSCORR mirror follows what the robot applied: the robot's Delay D says whether
@@ -281,7 +286,7 @@ class ServiceCore:
     def _cycle(
         self,
         ipoc: str,
-        rist: CartesianPose | None,
+        rist: Pose6 | None,
         now_s: float,
         doubt: str | None,
         started: bool,
@@ -335,9 +340,9 @@ class ServiceCore:
         decision = self.supervisor.decide(dp, drot, doubt)
         korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
         if korr is not _ZERO_KORR:
-            sent = korr.as_tuple()
-            acc_t = self._applied(self._acc, sent)
-            if not self._inside_envelope(self._braked_to_rest(acc_t, sent)):
+            acc_t = self._applied(self._acc, korr)
+            acc_deg = rot3.angle_deg(acc_t[0])
+            if not self._braked_inside_envelope(acc_t, acc_deg, korr):
                 # Brake now: the braking distance from this step no longer fits; the one from
                 # the last step was reserved a cycle ago.
                 self.counters.envelope_stops += 1
@@ -347,8 +352,9 @@ class ServiceCore:
                 self.supervisor.sent(self._sent_dp, self._sent_drot)
                 decision = self.supervisor.decide(None, None, None)
                 korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
-                acc_t = self._applied(self._acc, korr.as_tuple())
-            if self._inside_envelope(acc_t):
+                acc_t = self._applied(self._acc, korr)
+                acc_deg = rot3.angle_deg(acc_t[0])
+            if self._inside_box(acc_t[1]) and acc_deg <= self._max_rot_deg:
                 self._acc_before, self._acc = self._acc, acc_t
             else:  # the reserve did not hold (the step turned): refuse the step outright
                 korr = self._hard_fault("POSCORR envelope exceeded while braking")
@@ -358,33 +364,27 @@ class ServiceCore:
         self._sent_dp, self._sent_drot = self.smoother.last_dp_m, self.smoother.last_drot_rad
         self.supervisor.sent(self._sent_dp, self._sent_drot)
         self.counters.cycles += 1
-        answer = SensorAnswer(
-            ipoc=ipoc,
-            rkorr=korr,
-            estr=decision.message
-            if self.insertion is None
-            else self.insertion.estr(decision.message),
-            stop=decision.stop,
-            extra=self._extra,
-            sen_type=self._sentype,
-        )
+        estr = decision.message
+        if self.insertion is not None:
+            estr = self.insertion.estr(estr)
+        payload = sen_bytes(ipoc, korr, estr, decision.stop, self._extra, self._sentype)
         if self._records is not None:
             # The pose steered from: RIst, or the last plausible one instead.
-            used = rist.as_tuple() if rist is not None and not rist_doubt else None
+            used = rist if rist is not None and not rist_doubt else None
             self._records.append(
                 CycleRecord(
                     now_s,
                     ipoc,
                     used or _wire_pose(tcp),
                     error,
-                    (korr.x_mm, korr.y_mm, korr.z_mm, korr.a_deg, korr.b_deg, korr.c_deg),
+                    korr,
                     fused.age_s,
                     self.supervisor.state.value,
                     fused.t_cam_hole,
                 )
             )
         event = self._event(EventKind.CYCLE, error_norm, started, missed, decision.stop)
-        return Reply(build_sen(answer, self._sentype), tcp, event)
+        return Reply(payload, tcp, event)
 
     def _event(
         self, kind: EventKind, error_norm: float | None, started: bool, missed: bool, stop: bool
@@ -392,19 +392,16 @@ class ServiceCore:
         sup = self.supervisor
         return CycleEvent(kind, error_norm, sup.state, sup.reason, started, missed, stop)
 
-    def _plausible_pose(
-        self, r: CartesianPose | None, now_s: float
-    ) -> tuple[rot3.Pose | None, str | None]:
-        """The TCP pose to steer from this cycle, as floats (metres): RIst if plausible (and
-        then into the pose history), else the last plausible one with the doubt (counted)."""
+    def _plausible_pose(self, r: Pose6 | None, now_s: float) -> tuple[rot3.Pose | None, str | None]:
+        """The TCP pose to steer from this cycle, as floats (metres): RIst (X Y Z mm, A B C
+        deg) if plausible (and then into the pose history), else the last plausible one with
+        the doubt (counted)."""
         gate = self.rist_gate
         if r is None:
             return gate.last_pose, "no RIst in this packet"
+        x_mm, y_mm, z_mm, a_deg, b_deg, c_deg = r
         # pose_to_matrix's floats
-        pose = (
-            rot3.from_abc_deg(r.a_deg, r.b_deg, r.c_deg),
-            (r.x_mm * 1e-3, r.y_mm * 1e-3, r.z_mm * 1e-3),
-        )
+        pose = (rot3.from_abc_deg(a_deg, b_deg, c_deg), (x_mm * 1e-3, y_mm * 1e-3, z_mm * 1e-3))
         anchored = gate.reanchored
         why = gate.check(now_s, None, pose)
         if why is not None:
@@ -418,9 +415,7 @@ class ServiceCore:
         self.fusion.history.add_pose(now_s, pose)
         return pose, None
 
-    def _smooth_to_wire(
-        self, dp_m: Vec3, drot_rad: Vec3, stop: bool, r_base_tcp: Rot
-    ) -> CartesianPose:
+    def _smooth_to_wire(self, dp_m: Vec3, drot_rad: Vec3, stop: bool, r_base_tcp: Rot) -> Pose6:
         """The supervised step fitted into the limits, smoothed, as the RKorr that is sent."""
         if stop:
             self.smoother.robot_stood_still()
@@ -437,7 +432,7 @@ class ServiceCore:
             return self._hard_fault("the last check refused the step")
         return korr
 
-    def _hard_fault(self, why: str) -> CartesianPose:
+    def _hard_fault(self, why: str) -> Pose6:
         self.counters.vetoed += 1
         self._wire_rest = [0.0] * 6
         self.request_stop(f"internal fault: {why}", hard=True)
@@ -463,7 +458,9 @@ class ServiceCore:
         scale = 1.0
         for _ in range(4):
             values = self._rkorr(dp, drot, scale)
-            worst = self._worst(values)[0]
+            worst = self._fit_bound(values, dp, drot, scale)
+            if not worst <= _FIT:  # (NaN too) the bound cannot tell: the exact motion
+                worst = self._worst(values)[0]
             if worst <= _FIT:
                 if scale != 1.0:
                     dp = (dp[0] * scale, dp[1] * scale, dp[2] * scale)
@@ -475,6 +472,26 @@ class ServiceCore:
             scale *= _FIT * 0.999 / worst
         return None
 
+    def _fit_bound(self, values: tuple[float, ...], dp: Vec3, drot: Vec3, scale: float) -> float:
+        """An upper bound on ``_worst(values)[0]`` for ``values = _rkorr(dp, drot, scale)``,
+        without building R(A, B, C): where it is within _FIT the exact value is too, so _fit
+        takes the step as the exact test would (the last check, on the wire values, is exact).
+
+        Why it holds: with t = scale·dp and ω = scale·drot, step_to_rkorr gives Δp = F·t + ℓ −
+        R_Δ·ℓ and A B C read off R_Δ = Rot(F·ω); _camera_motion moves the camera by Δp +
+        (R(A, B, C) − I)·ℓ = F·t + (R(A, B, C) − R_Δ)·ℓ, and R(A, B, C) is R_Δ to the Euler
+        round trip's rounding (rot3: the matrix comes back to a few 1e-16). F is a rotation, so
+        the camera moves |t| to rounding; its turn is angle(R_Δ) ≤ |F·ω| = |ω|. The terms are
+        formed in floats no larger than |t| + 2·|ℓ|, so the rounding is some 1e-15·(1 + |ℓ|)
+        metres and 1e-15 rad: the slack below (1e-6·(1 + |ℓ|) mm, 1e-9°) is 10⁵ times that
+        (tests/service/test_core_bounds.py checks the bound against the exact value). The TCP
+        moves |Δp|, computed as _worst computes it."""
+        t_mm = math.hypot(dp[0], dp[1], dp[2]) * scale * 1e3
+        w_deg = math.hypot(drot[0], drot[1], drot[2]) * scale * _DEG_PER_RAD
+        camera_mm = t_mm + self._fit_slack_mm
+        moved_mm = max(camera_mm, math.hypot(values[0], values[1], values[2]))
+        return max(moved_mm / self._max_step_mm, (w_deg + 1e-9) / self._max_step_deg)
+
     def _worst(self, korr: tuple[float, ...]) -> tuple[float, float, float]:
         """The largest of camera, TCP and rotation motion of ``korr`` (X Y Z mm, A B C deg) over
         its limit; and the larger translation (mm) and the rotation (deg) themselves."""
@@ -483,15 +500,33 @@ class ServiceCore:
         worst = max(moved_mm / self._max_step_mm, step_deg / self._max_step_deg)
         return worst, moved_mm, step_deg
 
-    def _braked_to_rest(self, acc_t: rot3.Pose, korr: tuple[float, ...]) -> rot3.Pose:
-        """Where the accumulated correction ends if the ramps brake from this step on: the
-        step shrinks by decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel
-        about (n + 1)/2 steps more (small rotations add up linearly)."""
+    def _braked_inside_envelope(self, acc_t: rot3.Pose, acc_deg: float, korr: Pose6) -> bool:
+        """Whether the accumulated correction stays inside the envelope if the ramps brake from
+        this step on (``acc_t``: after it; ``acc_deg``: its angle). The step shrinks by
+        decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel about (n + 1)/2
+        steps more (small rotations add up linearly): the end is ``acc_t`` after the increment
+        k·korr, k = (n + 1)/2.
+
+        Its position is computed as apply_correction computes it. Its rotation, R(k·A, k·B,
+        k·C) applied to acc_t's, is turned from the identity by at most acc_deg + k·(|A| + |B|
+        + |C|) (a rotation's angle is a distance on SO(3): the angle of a product is at most
+        the sum of the angles, and Rz(A)·Ry(B)·Rx(C) turns by at most |A| + |B| + |C|). Where
+        that is inside with 1e-4° to spare (the float matrices' rounding, even summed over 10⁸
+        cycles of the mirror, is some 1e-6°), the exact angle is inside too and is not built."""
         k = (self.smoother.brake_cycles() + 1) / 2
         x, y, z, a, b, c = korr
-        return self._applied(acc_t, (x * k, y * k, z * k, a * k, b * k, c * k))
+        x, y, z, a, b, c = x * k, y * k, z * k, a * k, b * k, c * k
+        rot, p = acc_t
+        dp = (x * 1e-3, y * 1e-3, z * 1e-3)
+        if self._frame == "tool":
+            dp = rot3.rotate(rot, dp)
+        if not self._inside_box((p[0] + dp[0], p[1] + dp[1], p[2] + dp[2])):
+            return False
+        if acc_deg + abs(a) + abs(b) + abs(c) + 1e-4 <= self._max_rot_deg:
+            return True
+        return self._inside_envelope(self._applied(acc_t, (x, y, z, a, b, c)))
 
-    def _to_wire(self, dp: Vec3, drot: Vec3) -> CartesianPose | None:
+    def _to_wire(self, dp: Vec3, drot: Vec3) -> Pose6 | None:
         """The supervised camera step as the RKorr that is sent, or zero if it fails the check.
 
         Both the camera (the frame the servo and its limiter work in) and the TCP that RIst
@@ -511,14 +546,15 @@ class ServiceCore:
             else:
                 values = self._rkorr(dp, drot, scale)
             wanted = tuple(map(operator.add, values, self._wire_rest))
-            rounded = tuple(map(round, wanted, _WIRE_DIGITS))
+            x, y, z, a, b, c = map(round, wanted, _WIRE_DIGITS)
+            rounded = (x, y, z, a, b, c)
             worst, moved_mm, step_deg = self._worst(rounded)
             if worst <= 1.0:
-                c = self.counters
-                c.max_step_mm = max(c.max_step_mm, moved_mm)
-                c.max_step_deg = max(c.max_step_deg, step_deg)
+                counters = self.counters
+                counters.max_step_mm = max(counters.max_step_mm, moved_mm)
+                counters.max_step_deg = max(counters.max_step_deg, step_deg)
                 self._wire_rest = list(map(operator.sub, wanted, rounded))
-                return CartesianPose(*rounded)
+                return rounded
             if not math.isfinite(worst):
                 break
             scale *= 0.999 / worst  # 0.1 % under the limit leaves room for the wire's rounding
@@ -539,18 +575,27 @@ class ServiceCore:
             math.isfinite(v) for v in korr
         ):
             return math.inf, math.inf
-        r_delta = rot3.from_abc_deg(a_deg, b_deg, c_deg)
+        r_delta = self._increment_rot(korr)
         lever = self._korr_frame[1]
         sx, sy, sz = rot3.rotate(r_delta, lever)
         lx, ly, lz = lever
         moved = (x_mm * 1e-3 + sx - lx, y_mm * 1e-3 + sy - ly, z_mm * 1e-3 + sz - lz)
         return math.hypot(*moved) * 1e3, rot3.angle_deg(r_delta)
 
+    def _increment_rot(self, korr: tuple[float, ...]) -> Rot:
+        """R(A, B, C) of ``korr``, built once: the last check builds it for the RKorr it passes
+        and the envelope's mirror applies that same tuple."""
+        if korr is self._last_increment[0]:
+            return self._last_increment[1]
+        r = rot3.from_abc_deg(korr[3], korr[4], korr[5])
+        self._last_increment = (korr, r)
+        return r
+
     def _applied(self, acc: rot3.Pose, korr: tuple[float, ...]) -> rot3.Pose:
         """``acc`` after the robot applies ``korr`` (X Y Z mm, A B C deg)."""
-        x, y, z, a, b, c = korr
-        return apply_correction(
-            acc[0], acc[1], (x * 1e-3, y * 1e-3, z * 1e-3), (a, b, c), self._frame
+        x, y, z = korr[0], korr[1], korr[2]
+        return apply_increment(
+            acc[0], acc[1], (x * 1e-3, y * 1e-3, z * 1e-3), self._increment_rot(korr), self._frame
         )
 
     def path_inside_envelope(self, dp_cam_m: np.ndarray, t_base_tcp: np.ndarray) -> bool:
@@ -563,11 +608,12 @@ class ServiceCore:
         return self._inside_envelope(self._applied(self._acc, (*dxyz_mm, *dabc_deg)))
 
     def _inside_envelope(self, acc: rot3.Pose) -> bool:
-        p = acc[1]
-        for i in range(3):
-            if not self._lower_m[i] <= p[i] <= self._upper_m[i]:
-                return False
-        return rot3.angle_deg(acc[0]) <= self._max_rot_deg
+        return self._inside_box(acc[1]) and rot3.angle_deg(acc[0]) <= self._max_rot_deg
+
+    def _inside_box(self, p: Vec3) -> bool:
+        """The position part of the envelope (metres, BASE)."""
+        lo, up = self._lower_m, self._upper_m
+        return lo[0] <= p[0] <= up[0] and lo[1] <= p[1] <= up[1] and lo[2] <= p[2] <= up[2]
 
     @property
     def _acc_t(self) -> np.ndarray:
@@ -577,16 +623,9 @@ class ServiceCore:
     def _zero_reply(self, ipoc: str, started: bool, missed: bool) -> Reply:
         self.counters.zero_answers += 1
         stop = self.supervisor.sending_stop
-        answer = SensorAnswer(
-            ipoc=ipoc,
-            rkorr=_ZERO_KORR,
-            estr=self.supervisor.reason if stop else None,
-            stop=stop,
-            extra=self._extra,
-            sen_type=self._sentype,
-        )
-        event = self._event(EventKind.ZERO, None, started, missed, stop)
-        return Reply(build_sen(answer, self._sentype), None, event)
+        estr = self.supervisor.reason if stop else None
+        payload = sen_bytes(ipoc, _ZERO_KORR, estr, stop, self._extra, self._sentype)
+        return Reply(payload, None, self._event(EventKind.ZERO, None, started, missed, stop))
 
     def _new_session(self) -> None:
         self.counters.sessions += 1

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
-from fvs_rsi.protocol.rob import _CANONICAL, _frame, build_rob, parse_rob
+from fvs_rsi.protocol.rob import _CANONICAL, _frame, build_rob, parse_rob, parse_rob_cycle
 from fvs_rsi.protocol.xml_read import ambiguous_ipoc, ipoc_candidates, read_datagram
 
 MAX = 8192
@@ -49,10 +49,18 @@ def packets(draw) -> bytes:
     return build_rob(frame, draw(st.integers(0, 8)))
 
 
+def cycle_of_frame(data: bytes) -> tuple[str, tuple[float, ...] | None, int | None]:
+    """What the service reads of a packet, taken from the full RobotFrame."""
+    frame = parse_rob(data)
+    return frame.ipoc, None if frame.rist is None else frame.rist.as_tuple(), frame.delay
+
+
 @settings(max_examples=1000, deadline=None)
 @given(packets())
 def test_built_packets_read_as_the_full_parser_reads_them(data: bytes) -> None:
     assert outcome(parse_rob, data) == outcome(full_parser, data)
+    # parse_rob_cycle (the service's reading, no RobotFrame) reads the same, or refuses alike.
+    assert outcome(parse_rob_cycle, data) == outcome(cycle_of_frame, data)
 
 
 @settings(max_examples=1000, deadline=None)
@@ -68,6 +76,7 @@ def test_mutated_packets_read_as_the_full_parser_reads_them(
 ) -> None:
     mutated = data[:start] + junk + data[start + length :]
     assert outcome(parse_rob, mutated) == outcome(full_parser, mutated)
+    assert outcome(parse_rob_cycle, mutated) == outcome(cycle_of_frame, mutated)
 
 
 def test_the_compact_packet_takes_the_match() -> None:
@@ -80,3 +89,8 @@ def test_the_compact_packet_takes_the_match() -> None:
     data = build_rob(frame)
     assert _CANONICAL.match(data) is not None
     assert parse_rob(data) == full_parser(data) == frame
+    assert parse_rob_cycle(data) == ("4", (1.0, -2.0, 3.5, 0.0, 90.0, -180.0), 3)
+    # Too large for the service's limit: refused as the full parser refuses it.
+    assert outcome(lambda d: parse_rob_cycle(d, 64), data) == outcome(
+        lambda d: read_datagram(d, 64, _frame), data
+    )

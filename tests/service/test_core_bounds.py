@@ -1,0 +1,144 @@
+"""The core's cheap bounds (issue 14) against the exact values they stand in for.
+
+_fit_bound lets _fit skip building R(A, B, C) for the camera's motion, and the braked check
+of the POSCORR envelope skips the rotation R(k·A, k·B, k·C); both are sound only if the bound
+is never below the exact value (then a bound within the limit proves the exact value is), and
+the decisions must be those of the exact computation.
+"""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fvs_rsi import rot3
+from fvs_rsi.config import MountConfig, PoscorrLimits
+from fvs_rsi.control.correction import correction_frame
+from fvs_rsi.service.core import ServiceCore
+from tests.helpers import paper_settings
+
+angles = st.floats(-180.0, 180.0)
+b_angles = st.floats(-90.0, 90.0)
+rotations = st.tuples(angles, b_angles, angles).map(lambda abc: rot3.from_abc_deg(*abc))
+mounts = st.builds(
+    MountConfig,
+    x=st.floats(-1.0, 1.0),
+    y=st.floats(-1.0, 1.0),
+    z=st.floats(-1.0, 1.0),
+    a=angles,
+    b=b_angles,
+    c=angles,
+)
+frames = st.sampled_from(["base", "tool"])
+# Steps from rest to well past v_max·τ / w_max·τ (0.2 mm, 0.04° a cycle by default), and a few
+# far larger ones: the bound must hold for any input, not only the servo's.
+lengths = st.sampled_from([0.0, 1e-9, 1e-6, 1e-4, 2e-4, 1e-3, 0.1])
+turns = st.sampled_from([0.0, 1e-9, 1e-6, 7e-4, 1e-3, 0.5, 3.0])
+units = st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda v: math.hypot(*v) > 1e-3)
+
+
+def core_with(mount: MountConfig, frame: str) -> ServiceCore:
+    s = paper_settings(rsi={"correction_frame": frame})
+    return ServiceCore(
+        s.model_copy(update={"camera": s.camera.model_copy(update={"mount": mount})})
+    )
+
+
+def scaled(v: tuple[float, float, float], length: float) -> rot3.Vec3:
+    n = math.hypot(*v)
+    return (v[0] * length / n, v[1] * length / n, v[2] * length / n)
+
+
+@given(mounts, frames, rotations, units, lengths, units, turns, st.floats(0.01, 1.0))
+@settings(max_examples=400, deadline=None)
+def test_the_fit_bound_is_never_below_the_exact_motion(
+    mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len, scale
+) -> None:
+    core = core_with(mount, frame)
+    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
+    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    values = core._rkorr(dp, drot, scale)
+    bound = core._fit_bound(values, dp, drot, scale)
+    exact = core._worst(values)[0]
+    assert bound >= exact
+    # and it is a useful bound: the slack is rounding-sized, not a factor
+    assert bound <= exact * (1.0 + 1e-6) + 2e-5  # 1e-6·(1 + |ℓ|) mm of 0.2 mm
+
+
+@given(mounts, frames, rotations, units, st.floats(0.0, 2e-4), units, st.floats(0.0, 7e-4))
+@settings(max_examples=200, deadline=None)
+def test_fit_takes_the_step_the_exact_test_takes(
+    mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len
+) -> None:
+    # The fitted step, bit for bit, is what the exact test alone gives.
+    core = core_with(mount, frame)
+    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
+    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    fitted = core._fit(dp, drot)
+    core._fit_bound = lambda *args: math.inf  # type: ignore[method-assign]
+    assert core._fit(dp, drot) == fitted
+
+
+korrs = st.tuples(
+    *[st.floats(-0.2, 0.2)] * 3, *[st.floats(-0.05, 0.05)] * 3
+)  # RKorr within the limits, mm and deg
+
+
+@given(
+    frames,
+    st.floats(0.0, 60.0),
+    rotations,
+    st.tuples(*[st.floats(-0.2, 0.2)] * 3),
+    korrs,
+    st.floats(0.0, 5e-4),
+    st.floats(0.1, 60.0),
+)
+@settings(max_examples=600, deadline=None)
+def test_the_braked_envelope_check_decides_as_the_exact_one(
+    frame, acc_angle_deg, axis_rot, acc_p, korr, last_step_m, max_rot_deg
+) -> None:
+    # The accumulated correction at any angle (near the limit too), a step, and the smoother's
+    # last step (how far the ramp still goes): the bounded check says what the exact says.
+    s = paper_settings(rsi={"correction_frame": frame})
+    limits = PoscorrLimits(max_rot_deg=max_rot_deg)
+    core = ServiceCore(s.model_copy(update={"rsi": s.rsi.model_copy(update={"poscorr": limits})}))
+    core.smoother.last_dp_m = (last_step_m, 0.0, 0.0)
+    axis = rot3.rotate(axis_rot, (1.0, 0.0, 0.0))
+    w = math.radians(acc_angle_deg)
+    acc_t = (rot3.from_rotvec(axis[0] * w, axis[1] * w, axis[2] * w), acc_p)
+    acc_deg = rot3.angle_deg(acc_t[0])
+    k = (core.smoother.brake_cycles() + 1) / 2
+    braked = core._applied(acc_t, tuple(v * k for v in korr))
+    assert core._braked_inside_envelope(acc_t, acc_deg, korr) == core._inside_envelope(braked)
+    # The bound itself: the braked rotation turns at most acc_deg + k·(|A| + |B| + |C|).
+    assert rot3.angle_deg(braked[0]) <= acc_deg + k * sum(map(abs, korr[3:])) + 1e-9
+
+
+def test_the_bound_holds_on_a_long_mirror() -> None:
+    # The mirror is a product of many float rotations; its rounding stays far below the 1e-4°
+    # the braked check leaves: 20,000 increments at the rotation limit, each check exact.
+    core = ServiceCore(paper_settings())
+    acc = core._acc
+    korr = (0.0, 0.0, 0.0, 0.03, -0.02, 0.01)
+    for n in range(20_000):
+        acc = core._applied(acc, korr)
+        if n % 1000 == 0:
+            bound = rot3.angle_deg(acc[0]) + 3 * sum(map(abs, korr[3:]))
+            assert rot3.angle_deg(core._applied(acc, tuple(3 * v for v in korr))[0]) <= bound
+    r = acc[0]
+    gram = rot3.mul(rot3.transpose(r), r)
+    assert max(abs(g - i) for g, i in zip(gram, rot3.IDENTITY, strict=True)) < 1e-10
+
+
+def test_the_check_and_the_mirror_share_one_rotation() -> None:
+    # R(A, B, C) of the RKorr the last check passed is built once and applied by the mirror:
+    # it must be the rotation of that very RKorr, and a new tuple gets its own.
+    core = ServiceCore(paper_settings())
+    korr = (0.1, -0.05, 0.02, 0.03, -0.01, 0.02)
+    core._camera_motion(korr)
+    assert core._increment_rot(korr) == rot3.from_abc_deg(*korr[3:])
+    other = (0.1, -0.05, 0.02, 0.0, 0.0, 0.01)
+    assert core._increment_rot(other) == rot3.from_abc_deg(*other[3:])
+    assert core._increment_rot(korr) == rot3.from_abc_deg(*korr[3:])
