@@ -35,8 +35,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -93,8 +92,9 @@ def _matrix(pose: rot3.Pose) -> np.ndarray:
     return np.array(rot3.transform_rows(*pose))
 
 
-@dataclass(frozen=True, slots=True)
-class FusedPose:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class FusedPose(NamedTuple):
     """The hole pose for this cycle, as floats (rot3.Pose, metres); ``t_cam_hole`` builds the
     4x4 on demand (the 4 ms path needs only the floats)."""
 
@@ -202,21 +202,21 @@ class Fusion:
         self,
         now_s: float,
         t_base_tcp_now: np.ndarray | None,
-        tcp_now: rot3.Pose | None = None,
+        base_cam_now: rot3.Pose | None = None,
     ) -> FusedPose:
         """T_cam_hole for the cycle being answered, and whether to trust it. The TCP pose now
-        as a 4x4 or as floats (``tcp_now``, what the service passes); neither: no TCP pose."""
+        as a 4x4, or the camera's pose now, T_base_tcp·T_tcp_cam, as floats (``base_cam_now``,
+        what the service passes: it has the product anyway); neither: no TCP pose."""
         if self._estimate is None or self._estimate_f is None or self._estimate_time_s is None:
             return FusedPose(None, "no hole pose yet", None)
         age_s = now_s - self._estimate_time_s
         if self.mode == "base":
-            if tcp_now is None:
+            if base_cam_now is None:
                 if t_base_tcp_now is None:
                     return FusedPose(None, "no TCP pose in this packet", age_s)
-                tcp_now = rot3.of_rows(t_base_tcp_now.tolist())
+                base_cam_now = rot3.compose(rot3.of_rows(t_base_tcp_now.tolist()), self._mount)
             # (T·M)⁻¹·T_base_hole on floats: this runs every 4 ms.
-            t_base_cam = rot3.compose(tcp_now, self._mount)
-            cam_hole = rot3.relative(t_base_cam, self._estimate_f)
+            cam_hole = rot3.relative(base_cam_now, self._estimate_f)
             base_hole: rot3.Pose | None = self._estimate_f
         else:
             cam_hole, base_hole = self._estimate_f, None

@@ -45,11 +45,14 @@ class NewHoleGate:
         if ref is None or not finite:
             self._reference = t_base_hole
             return None
-        moved_m = math.dist(ref[1], p)
-        turned_deg = rot3.relative_angle_deg(ref[0], rot)
-        if moved_m > self._jump_m or turned_deg > self._jump_deg:
-            self.new_holes += 1
-            self._settled = 0
+        # The very estimate of the last cycle (fusion hands the same object on until the next
+        # accepted frame) has not moved: 0 m, and 0° to rounding, under any limit [vision] allows.
+        if t_base_hole is not ref:
+            moved_m = math.dist(ref[1], p)
+            turned_deg = rot3.relative_angle_deg(ref[0], rot)
+            if moved_m > self._jump_m or turned_deg > self._jump_deg:
+                self.new_holes += 1
+                self._settled = 0
         # Small moves (noise, the estimate refining) follow the hole; a jump restarts settling.
         self._reference = t_base_hole
         if self._settled is None:

@@ -12,7 +12,7 @@ Pure: no I/O, no clock; the only state is the limiter's previous step (accelerat
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,8 +31,9 @@ _MIN_AXIS_COS = math.cos(math.radians(MAX_AXIS_TILT_DEG))
 _NAN5: Error5 = (math.nan, math.nan, math.nan, math.nan, math.nan)
 
 
-@dataclass(frozen=True, slots=True)
-class ServoStep:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class ServoStep(NamedTuple):
     """What one cycle gives. When there is no step (``problem`` says why) dp and drot are
     None: the caller treats it like a missing pose (the supervisor ramps down)."""
 

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -46,8 +46,9 @@ class State(enum.Enum):
     STOPPED = "stopped"
 
 
-@dataclass(frozen=True, slots=True)
-class Decision:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class Decision(NamedTuple):
     dp: Vec3  # camera-frame translation step, metres
     drot: Vec3  # camera-frame rotation step (rotation vector), radians
     stop: bool

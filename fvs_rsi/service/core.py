@@ -299,7 +299,18 @@ class ServiceCore:
         if tcp is None:  # no plausible pose yet: nothing to steer from
             self._stood_still()
             return self._zero_reply(ipoc, started, missed)
-        fused = self.fusion.current(now_s, None, tcp)
+        # This cycle's F and ℓ, and the camera's pose T_base_cam = T_base_tcp·T_tcp_cam. In BASE
+        # F = R_tcp·R_M and ℓ = R_tcp·t_M are that product's rotation and lever arm: one product
+        # serves the conversion, fusion and the new-hole gate (the floats rot3.compose gives).
+        self._korr_frame = f_l = correction_frame(
+            tcp[0], self._r_tcp_cam, self._lever_tcp, self._frame
+        )
+        if self._frame == "base":
+            (r_base_cam, lever), p = f_l, tcp[1]
+            base_cam = (r_base_cam, (lever[0] + p[0], lever[1] + p[1], lever[2] + p[2]))
+        else:
+            base_cam = rot3.compose(tcp, self._mount)
+        fused = self.fusion.current(now_s, None, base_cam)
         # 4x4s only off the common path (a held hole, the insertion).
         if self._held_hole is not None:
             held = invert(np.array(rot3.transform_rows(*tcp)) @ self._t_tcp_cam) @ self._held_hole
@@ -317,7 +328,7 @@ class ServiceCore:
             seen = self.new_hole.new_holes
             # Fused in BASE, T_base_hole is the estimate itself (T_base_cam·T_cam_hole gives it
             # back to rounding); the held hole and camera fusion compose it.
-            t_base_hole = fused.base_hole or rot3.compose(rot3.compose(tcp, self._mount), cam_hole)
+            t_base_hole = fused.base_hole or rot3.compose(base_cam, cam_hole)
             hole_doubt = self.new_hole.check(t_base_hole, self.smoother.at_rest)
             self.counters.new_holes += self.new_hole.new_holes - seen
             if self.insertion is None:
@@ -338,7 +349,7 @@ class ServiceCore:
             dp, drot = step.dp, step.drot
             doubt = doubt or step.problem or hole_doubt
         decision = self.supervisor.decide(dp, drot, doubt)
-        korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
+        korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop)
         if korr is not _ZERO_KORR:
             acc_t = self._applied(self._acc, korr)
             acc_deg = rot3.angle_deg(acc_t[0])
@@ -351,7 +362,7 @@ class ServiceCore:
                 smoother.last_dp_m, smoother.last_drot_rad = self._sent_dp, self._sent_drot
                 self.supervisor.sent(self._sent_dp, self._sent_drot)
                 decision = self.supervisor.decide(None, None, None)
-                korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop, tcp[0])
+                korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop)
                 acc_t = self._applied(self._acc, korr)
                 acc_deg = rot3.angle_deg(acc_t[0])
             if self._inside_box(acc_t[1]) and acc_deg <= self._max_rot_deg:
@@ -415,15 +426,13 @@ class ServiceCore:
         self.fusion.history.add_pose(now_s, pose)
         return pose, None
 
-    def _smooth_to_wire(self, dp_m: Vec3, drot_rad: Vec3, stop: bool, r_base_tcp: Rot) -> Pose6:
-        """The supervised step fitted into the limits, smoothed, as the RKorr that is sent."""
+    def _smooth_to_wire(self, dp_m: Vec3, drot_rad: Vec3, stop: bool) -> Pose6:
+        """The supervised step fitted into the limits, smoothed, as the RKorr that is sent
+        (converted with this cycle's _korr_frame)."""
         if stop:
             self.smoother.robot_stood_still()
             self._wire_rest = [0.0] * 6
             return _ZERO_KORR
-        self._korr_frame = correction_frame(
-            r_base_tcp, self._r_tcp_cam, self._lever_tcp, self._frame
-        )
         fitted = self._fit(dp_m, drot_rad)
         if fitted is None:
             return self._hard_fault("the step could not be fitted into the limits")

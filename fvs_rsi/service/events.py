@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -23,8 +23,9 @@ class EventKind(enum.Enum):
     ZERO = "zero"  # answered with zero: a duplicate, stale, malformed or RIst-less packet
 
 
-@dataclass(frozen=True, slots=True)
-class CycleEvent:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class CycleEvent(NamedTuple):
     kind: EventKind
     error_norm: float | None  # |e| of this cycle's servo step (m-and-rad norm); None: no step
     state: State  # the supervisor's state after this answer
@@ -54,8 +55,9 @@ class RecordSink(Protocol):
     def append(self, record: CycleRecord, /) -> None: ...
 
 
-@dataclass(frozen=True, slots=True)
-class Reply:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class Reply(NamedTuple):
     payload: bytes
     tcp: Pose | None  # the TCP pose steered from (RIst, or the last plausible one), floats, m
     event: CycleEvent

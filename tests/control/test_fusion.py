@@ -163,7 +163,9 @@ def test_current_on_floats_is_current_on_the_matrix() -> None:
     f.on_observation(0.02, True, seen_from(tcp_at(0.02)), 0.9)
     now = 0.076
     t = tcp_at(now)
-    on_floats = f.current(now, None, rot3.of_rows(t.tolist()))
+    on_floats = f.current(
+        now, None, rot3.compose(rot3.of_rows(t.tolist()), rot3.of_rows(MOUNT.tolist()))
+    )
     on_matrix = f.current(now, t)
     assert on_floats.cam_hole == on_matrix.cam_hole
     assert np.array_equal(on_floats.t_cam_hole, on_matrix.t_cam_hole)
