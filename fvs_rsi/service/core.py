@@ -68,7 +68,7 @@ SESSION_GAP_S = 0.5
 # steps fall below one quantum once the error is under 0.1 mm / 0.1°, and dropping them would
 # stall the approach there.
 _WIRE_DECIMALS = 4
-_WIRE_DIGITS = (_WIRE_DECIMALS,) * 6  # round's ndigits for each of X Y Z A B C
+_WIRE_SCALE = 10.0**_WIRE_DECIMALS
 
 # The zero RKorr (X Y Z mm, A B C deg), told apart by identity: every zero answer is this tuple.
 _ZERO_KORR: Pose6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -450,12 +450,10 @@ class ServiceCore:
     def _rkorr(self, dp: Vec3, drot: Vec3, scale: float) -> tuple[float, ...]:
         """The camera step (floats) times ``scale`` as RKorr X Y Z mm, A B C deg, unrounded."""
         to_frame, lever = self._korr_frame
-        dxyz, dabc = step_to_rkorr(
-            (dp[0] * scale, dp[1] * scale, dp[2] * scale),
-            (drot[0] * scale, drot[1] * scale, drot[2] * scale),
-            to_frame,
-            lever,
-        )
+        if scale != 1.0:  # (v·1.0 is v, bit for bit: the common case skips the products)
+            dp = (dp[0] * scale, dp[1] * scale, dp[2] * scale)
+            drot = (drot[0] * scale, drot[1] * scale, drot[2] * scale)
+        dxyz, dabc = step_to_rkorr(dp, drot, to_frame, lever)
         return (*dxyz, *dabc)
 
     def _fit(self, dp: Vec3, drot: Vec3) -> tuple[Vec3, Vec3] | None:
@@ -555,8 +553,7 @@ class ServiceCore:
             else:
                 values = self._rkorr(dp, drot, scale)
             wanted = tuple(map(operator.add, values, self._wire_rest))
-            x, y, z, a, b, c = map(round, wanted, _WIRE_DIGITS)
-            rounded = (x, y, z, a, b, c)
+            rounded = on_wire_grid(wanted)
             worst, moved_mm, step_deg = self._worst(rounded)
             if worst <= 1.0:
                 counters = self.counters
@@ -677,6 +674,32 @@ class ServiceCore:
     def vision_counts(self) -> dict[str, int]:
         """Observations by what fusion made of them (accepted, low_quality, outlier, ...)."""
         return dict(self.fusion.counts)
+
+
+def on_wire_grid(values: tuple[float, ...]) -> Pose6:
+    """``round(v, 4)`` of each of the six values, the very same floats, mostly without round's
+    two decimal-string conversions (half a microsecond each, six a cycle).
+
+    round(v, 4) is the double nearest to n·10⁻⁴, n the exact value of v·10⁴ rounded half-even
+    (CPython: correctly rounded dtoa, then strtod). n / 1e4 is the double nearest to n·10⁻⁴ too
+    (n and 1e4 are exact, IEEE division rounds correctly; no tie between two doubles, as
+    n·10⁻⁴ has at most 53 significant bits where it is dyadic). So only n can differ, and
+    round(y), y = fl(v·1e4), is n unless a half-integer lies between y and the exact v·10⁴,
+    which are within half an ulp of y (< 1e-9 for |y| < 1e7): where |y − round(y)| < 0.5 −
+    1e-6 it is n. A zero keeps v's sign, as round's does. Near-ties, large and non-finite
+    values take round itself (tests/service/test_core_bounds.py: bit for bit, ties included).
+    """
+    out = []
+    for v in values:
+        y = v * _WIRE_SCALE
+        if -1e7 < y < 1e7:
+            n = round(y)
+            if abs(y - n) < 0.499999:
+                out.append(n / _WIRE_SCALE if n else math.copysign(0.0, v))
+                continue
+        out.append(round(v, _WIRE_DECIMALS))
+    x, y, z, a, b, c = out
+    return (x, y, z, a, b, c)
 
 
 def _wire_pose(tcp: rot3.Pose) -> tuple[float, float, float, float, float, float]:

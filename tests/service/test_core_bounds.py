@@ -9,6 +9,7 @@ the decisions must be those of the exact computation.
 from __future__ import annotations
 
 import math
+import struct
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -16,7 +17,7 @@ from hypothesis import strategies as st
 from fvs_rsi import rot3
 from fvs_rsi.config import MountConfig, PoscorrLimits
 from fvs_rsi.control.correction import correction_frame
-from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.core import ServiceCore, on_wire_grid
 from tests.helpers import paper_settings
 
 angles = st.floats(-180.0, 180.0)
@@ -142,3 +143,37 @@ def test_the_check_and_the_mirror_share_one_rotation() -> None:
     other = (0.1, -0.05, 0.02, 0.0, 0.0, 0.01)
     assert core._increment_rot(other) == rot3.from_abc_deg(*other[3:])
     assert core._increment_rot(korr) == rot3.from_abc_deg(*korr[3:])
+
+
+def same_float(a: float, b: float) -> bool:
+    return struct.pack("<d", a) == struct.pack("<d", b) or (math.isnan(a) and math.isnan(b))
+
+
+ties = st.integers(-(10**9), 10**9).flatmap(
+    lambda k: st.sampled_from([-2, -1, 0, 1, 2]).map(lambda step: _step_from((k + 0.5) / 1e4, step))
+)
+
+
+def _step_from(v: float, ulps: int) -> float:
+    for _ in range(abs(ulps)):
+        v = math.nextafter(v, math.inf if ulps > 0 else -math.inf)
+    return v
+
+
+wire_values = (
+    st.floats(allow_nan=True, allow_infinity=True)
+    | st.floats(-1.0, 1.0)
+    | st.floats(-1e-4, 1e-4)
+    | st.floats(-1e4, 1e4)
+    | ties
+    | st.sampled_from([0.0, -0.0, 5e-5, -5e-5, 1.5e-4, -2.5e-4, 999.99995, 1e3, -1e3])
+)
+
+
+@given(st.tuples(*[wire_values] * 6))
+@settings(max_examples=3000, deadline=None)
+def test_the_wire_grid_is_round_to_the_bit(values: tuple[float, ...]) -> None:
+    # What is checked is what is sent: the grid must be round(v, 4) exactly, zero signs and
+    # half-way cases included (a different float would be a different byte on the wire).
+    got = on_wire_grid(values)
+    assert all(same_float(g, round(v, 4)) for g, v in zip(got, values, strict=True))
