@@ -81,7 +81,8 @@ class FeatureServo:
         p1, p2 = self._points.points_of(cam_hole)
         e = error_vector(p1, p2)
         # NaN and inf reach every point coordinate (NaN·0 is NaN), so one sum checks them all.
-        if not math.isfinite(sum(p1) + sum(p2)):
+        (p1x, p1y, p1z), (p2x, p2y, p2z) = p1, p2
+        if not math.isfinite((p1x + p1y + p1z) + (p2x + p2y + p2z)):
             self._limiter.reset()
             return ServoStep(_NAN5, None, None, None, "hole pose is not finite")
         axis_cos = (p2[2] - p1[2]) / self._axis_length_m

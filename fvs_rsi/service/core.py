@@ -345,7 +345,10 @@ class ServiceCore:
                 )
             error = step.error
             if step.problem is None:
-                error_norm = self.last_error_norm = math.sqrt(sum(e * e for e in error))
+                # sum()'s float order written out (0.0 + each square in turn): the same float
+                e1, e2, e3, e4, e5 = error
+                squares = e1 * e1 + e2 * e2 + e3 * e3 + e4 * e4 + e5 * e5
+                error_norm = self.last_error_norm = math.sqrt(squares)
             dp, drot = step.dp, step.drot
             doubt = doubt or step.problem or hole_doubt
         decision = self.supervisor.decide(dp, drot, doubt)
