@@ -16,6 +16,7 @@ import argparse
 import gc
 import statistics
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -27,8 +28,10 @@ from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
 
 
-def one_run(cycles: int, sleep_s: float) -> tuple[float, float, float, float]:
-    """p50, p99 wall and p50, p99 CPU (µs) of one packet through the core."""
+def drive(cycles: int, answer: Callable[[ServiceCore, bytes, float], bytes]) -> None:
+    """The paper's move through a fresh core: ``answer(core, packet, now_s)`` gives each
+    packet's answer (``core.on_datagram``, timed or recorded by the caller); the robot applies
+    it, and the camera sees the truth every 8th cycle."""
     s = Settings()
     s = s.model_copy(
         update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})}
@@ -37,8 +40,6 @@ def one_run(cycles: int, sleep_s: float) -> tuple[float, float, float, float]:
     mount = paper_scenario.mount_matrix()
     hole = paper_scenario.hole_in_base()
     t = paper_scenario.flange_start_matrix()
-    times_ns = []
-    cpu_ns = []
     for k in range(cycles):
         if k % 8 == 0:
             core.on_observation(k * 0.004, True, invert(t @ mount) @ hole, 0.95)
@@ -46,17 +47,29 @@ def one_run(cycles: int, sleep_s: float) -> tuple[float, float, float, float]:
         rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
         # IPOCs from 4 on: 0 is refused (not a cycle number)
         packet = build_rob(RobotFrame(ipoc=str(4 * (k + 1)), rist=rist, delay=0))
+        korr = parse_sen(answer(core, packet, k * 0.004)).rkorr
+        t = apply_relative_correction(
+            t, np.array(korr.as_tuple()[:3]) * 1e-3, korr.as_tuple()[3:], "base"
+        )
+
+
+def one_run(cycles: int, sleep_s: float) -> tuple[float, float, float, float]:
+    """p50, p99 wall and p50, p99 CPU (µs) of one packet through the core."""
+    times_ns = []
+    cpu_ns = []
+
+    def timed(core: ServiceCore, packet: bytes, now_s: float) -> bytes:
         if sleep_s:
             time.sleep(sleep_s)
         c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
-        reply = core.on_datagram(packet, k * 0.004)
+        reply = core.on_datagram(packet, now_s)
         times_ns.append(time.perf_counter_ns() - t0)
         cpu_ns.append(time.thread_time_ns() - c0)
-        korr = parse_sen(reply.payload).rkorr
-        t = apply_relative_correction(
-            t, np.array(korr.as_tuple()[:3]) * 1e-3, korr.as_tuple()[3:], "base"
-        )
+        assert reply is not None
+        return reply.payload
+
+    drive(cycles, timed)
     us = np.array(times_ns[100:]) / 1e3
     cpu_us = np.array(cpu_ns[100:]) / 1e3
     return (
