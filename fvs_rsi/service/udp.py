@@ -134,8 +134,9 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         self.robot_addr = addr
         self.last_packet_s = now_s
         if vision is not None:
-            if reply.t_base_tcp is not None:
-                vision.publish_tcp_pose(now_s, reply.t_base_tcp)
+            t_base_tcp = reply.t_base_tcp  # (built from the reply's floats on each read)
+            if t_base_tcp is not None:
+                vision.publish_tcp_pose(now_s, t_base_tcp)
             obs = vision.poll()
             if obs is not None:
                 self.vision_frames += 1
