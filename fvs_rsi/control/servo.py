@@ -12,7 +12,7 @@ Pure: no I/O, no clock; the only state is the limiter's previous step (accelerat
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,8 +31,9 @@ _MIN_AXIS_COS = math.cos(math.radians(MAX_AXIS_TILT_DEG))
 _NAN5: Error5 = (math.nan, math.nan, math.nan, math.nan, math.nan)
 
 
-@dataclass(frozen=True, slots=True)
-class ServoStep:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class ServoStep(NamedTuple):
     """What one cycle gives. When there is no step (``problem`` says why) dp and drot are
     None: the caller treats it like a missing pose (the supervisor ramps down)."""
 
@@ -70,15 +71,18 @@ class FeatureServo:
         """Forget the previous step (a new session starts from rest)."""
         self._limiter.reset()
 
-    def step(self, t_cam_hole: np.ndarray, cam_hole: rot3.Pose | None = None) -> ServoStep:
-        """One cycle on the measured T_cam_hole (``cam_hole``: the same as floats, if the
-        caller has them)."""
+    def step(self, t_cam_hole: np.ndarray | None, cam_hole: rot3.Pose | None = None) -> ServoStep:
+        """One cycle on the measured T_cam_hole, as a 4x4 or as floats (``cam_hole``, what the
+        service passes)."""
         if cam_hole is None:
+            if t_cam_hole is None:
+                raise ValueError("step needs T_cam_hole as a 4x4 or as floats")
             cam_hole = rot3.of_rows(t_cam_hole.tolist())
         p1, p2 = self._points.points_of(cam_hole)
         e = error_vector(p1, p2)
         # NaN and inf reach every point coordinate (NaN·0 is NaN), so one sum checks them all.
-        if not math.isfinite(sum(p1) + sum(p2)):
+        (p1x, p1y, p1z), (p2x, p2y, p2z) = p1, p2
+        if not math.isfinite((p1x + p1y + p1z) + (p2x + p2y + p2z)):
             self._limiter.reset()
             return ServoStep(_NAN5, None, None, None, "hole pose is not finite")
         axis_cos = (p2[2] - p1[2]) / self._axis_length_m

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from fvs_rsi.control.supervisor import State
+from fvs_rsi.rot3 import Pose, transform_rows
 
 
 class EventKind(enum.Enum):
@@ -22,8 +23,9 @@ class EventKind(enum.Enum):
     ZERO = "zero"  # answered with zero: a duplicate, stale, malformed or RIst-less packet
 
 
-@dataclass(frozen=True, slots=True)
-class CycleEvent:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class CycleEvent(NamedTuple):
     kind: EventKind
     error_norm: float | None  # |e| of this cycle's servo step (m-and-rad norm); None: no step
     state: State  # the supervisor's state after this answer
@@ -53,8 +55,14 @@ class RecordSink(Protocol):
     def append(self, record: CycleRecord, /) -> None: ...
 
 
-@dataclass(frozen=True, slots=True)
-class Reply:
+# A NamedTuple, not a frozen dataclass: as immutable, and built in a quarter of the time (one
+# or more a packet, issue 14).
+class Reply(NamedTuple):
     payload: bytes
-    t_base_tcp: np.ndarray | None  # metres: the RIst of the answered packet, for the camera
+    tcp: Pose | None  # the TCP pose steered from (RIst, or the last plausible one), floats, m
     event: CycleEvent
+
+    @property
+    def t_base_tcp(self) -> np.ndarray | None:
+        """``tcp`` as a 4x4 (metres), for the camera; built on demand, not per packet."""
+        return None if self.tcp is None else np.array(transform_rows(*self.tcp))
