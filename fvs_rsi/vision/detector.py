@@ -107,6 +107,9 @@ _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not truste
 # minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
 # seconds a frame. A real hole is among the largest regions off its wall.
 _MAX_CANDIDATES = 8
+# A hole's region shows at most this share of its off-wall pixels in front of the wall
+# (_seen_in_front).
+_MAX_FRONT_SHARE = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -581,6 +584,8 @@ class _Run:
         if np.count_nonzero(side >= 0) < self.p.min_rim_points:
             return None  # a region of a few pixels: no rim to fit
         cand = self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
+        if cand.reason is None and _seen_in_front(region & off_wall, diff):
+            cand = replace(cand, reason="no_depth_edge")
         if cand.reason is None:
             # A wall quieter than the model (ideal frames) is judged by the model: its tolerance
             # scaled down would call the rounding of a flat wall "deeper".
@@ -759,6 +764,19 @@ def _bore_side(
     far = np.array([lateral @ e1, lateral @ e2])
     tan_view = float(np.linalg.norm(far)) / max(depth_along_n, 1e-9)
     return (far / np.linalg.norm(far) if tan_view > _MIN_BORE_TAN else None), tan_view
+
+
+def _seen_in_front(seen: np.ndarray, diff: np.ndarray) -> bool:
+    """Whether most of what the hole's region shows off the wall lies in front of it. Through a
+    hole everything lies behind the wall: the surface behind, the bore, and the rim's mixed
+    pixels, whose depths lie between the wall and what is behind (up to a few cm nearer than
+    the wall: at most about a quarter of them with a surface 5 cm behind, none with nothing
+    behind). A round blob of no depth in the wall whose edge pixels lie mostly *in front* is
+    the outline of something near the camera, too near to be measured (a sphere under the
+    minimum range: bench_vision --seed 2 and 3, one confident false find each on main).
+    ``seen``: the region's pixels off the wall with depth; ``diff``: w − w_wall (> 0: nearer)."""
+    total = np.count_nonzero(seen)
+    return total > 0 and np.count_nonzero(seen & (diff > 0.0)) > _MAX_FRONT_SHARE * total
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:

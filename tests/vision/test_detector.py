@@ -360,6 +360,18 @@ def test_far_range_realistic_found_and_never_confidently_wrong():
                 assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
 
 
+def test_a_sphere_too_near_to_measure_is_not_a_hole():
+    # A sphere under the camera's minimum range (0.3 m) has no depth: a round blob without depth
+    # in the wall, of the expected radius there (12 mm at 0.2 m looks like 21 mm at 0.36 m),
+    # with mixed pixels at its edge. Those lie mostly in front of the wall; a hole's lie behind
+    # it (bench_vision's hole-less views, seeds 2 and 3: one confident false find each; 8 of 8
+    # here were found with quality 0.77-1.0 before the check).
+    scene = wall_ahead(0.36, holes=(), clutter=(Sphere((0.01, 0.0, 0.2), 0.012),))
+    for seed in range(8):
+        det = detect(shot(scene, seed=seed))
+        assert not det.found, (seed, det.score)
+
+
 def test_far_range_realistic_never_confidently_wrong():
     # A rim of 7-9 px has few edge points, and its fit's errors run along whole arcs (dropouts
     # beside the shadow): up to 3.7 mm at 1.0 m and 4.5 mm at 1.2 m from the rim alone. The
