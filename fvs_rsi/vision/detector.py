@@ -90,9 +90,13 @@ _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered point
 _TRACK_MIN_SCORE = 0.5  # a doubtful find in the tracked region: the full frame is searched too
 _MAX_WALL_M = 0.02  # the thickest wall whose bore the rim model allows for
 _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
-# The quality score's core: the rim centre's predicted standard error, pixels (see _score).
-_SIGMA_GOOD_PX = 0.1
-_SIGMA_BAD_PX = 0.4
+# The quality score's core: the reported centre's predicted standard error on the wall
+# (vision/cross_check.py), in millimetres: a wrong find is one 5 mm off (bench_vision), and a
+# centre known to 0.8 mm has that a 6σ away; at 1.6 mm (3σ) it is not used. In pixels alone
+# (0.1-0.4 px before) the same doubt was 0.3 mm at 0.3 m and 1.4 mm at 1.5 m: confident wrong
+# finds beyond 1.2 m (bench_vision --full: 87 in two runs), over-cautious misses near.
+_SIGMA_GOOD_M = 0.0008
+_SIGMA_BAD_M = 0.0016
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 # The radius check allows for the measurement's bias, in pixels: where the mixed-pixel band is
 # not taken out (refine_across_band needs points on both sides of it: not on a small rim with
@@ -204,6 +208,7 @@ class _Candidate:
     quality: HoleQuality
     reason: str | None  # None when it passed every check
     bore_m: float = 0.0  # the rim fit's pull-in s on the bore's side (vision/rim_circle.py)
+    rim_sigma_px: float = math.inf  # the rim fit centre's predicted standard error
 
 
 def detect_hole(
@@ -592,9 +597,15 @@ class _Run:
             tol2_vote = self._tol2(wp) * max(scale2, np.float32(1.0))
             area = self._region_centre(cand, coef, w_roi, wp, tol2_vote, u0, v0)
             footprint = float(cand.centre_cam[2]) / self.intr.fx
-            centre, trust = cross_check(cand.centre_cam, area, cand.radius_m, footprint)
-            score = cand.quality.score * trust
-            cand = replace(cand, centre_cam=centre, quality=replace(cand.quality, score=score))
+            area_centre, area_sigma_px = (None, math.inf) if area is None else area
+            check = cross_check(
+                cand.centre_cam, cand.rim_sigma_px, area_centre, area_sigma_px, footprint
+            )
+            known = _ramp(-check.sigma_m, -_SIGMA_BAD_M, -_SIGMA_GOOD_M)
+            score = cand.quality.score * check.trust * known
+            cand = replace(
+                cand, centre_cam=check.centre, quality=replace(cand.quality, score=score)
+            )
         return cand
 
     def _region_centre(
@@ -606,9 +617,9 @@ class _Run:
         tol2: np.ndarray,
         u0: int,
         v0: int,
-    ) -> np.ndarray | None:
+    ) -> tuple[np.ndarray, float] | None:
         """The hole's centre from its pixels' votes (vision/hole_region.py) around the rim fit's,
-        None when they do not pin one."""
+        and its standard error in pixels; None when they do not pin one."""
         diff = w_roi - wp
         valid = w_roi > 0.0
         deep = valid & (diff < 0.0) & (diff * diff >= tol2)
@@ -627,7 +638,9 @@ class _Run:
             far_dir,
             cand.bore_m,
         )
-        return None if fit is None else cand.centre_cam + fit[0] * e1 + fit[1] * e2
+        if fit is None:
+            return None
+        return cand.centre_cam + fit.dx_m * e1 + fit.dy_m * e2, fit.sigma_m / footprint
 
     def _local_plane(
         self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
@@ -715,6 +728,17 @@ class _Run:
         hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir, side) > 0.0)
         share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
+        # The centre's predicted standard error (px): rms·sqrt(2/n) for a whole rim, growing as
+        # 1/fraction² when only an arc is seen (vision/cross_check.py weighs it).
+        rim_sigma_px = rms_m / footprint * math.sqrt(2.0 / max(n_in, 1))
+        rim_sigma_px /= max(rim_fraction, 1e-3) ** 2
+        if far_dir is not None and bore_m <= 0.0:
+            # Seen obliquely, a bore pulls the rim in on the far side by up to bore_max_m; a fit
+            # that found none there did not see it (the far side in the stereo shadow, or a
+            # dropout): its centre may be off along the far side by half of that pull (1.0 m,
+            # 0.19 m off-axis: 2 mm, the bore's s at 0 in the worst frames; the area fit's
+            # centre, which does not rest on that side's edge, was within 1.7 mm there).
+            rim_sigma_px = math.hypot(rim_sigma_px, 0.5 * bore_max_m / footprint)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
         centre = foot + cx * e1 + cy * e2
         reason = None
@@ -733,7 +757,13 @@ class _Run:
         elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share:
             reason = "no_depth_edge"
         return _Candidate(
-            centre, normal, radius, quality, reason, bore_m if far_dir is not None else 0.0
+            centre,
+            normal,
+            radius,
+            quality,
+            reason,
+            bore_m if far_dir is not None else 0.0,
+            rim_sigma_px,
         )
 
 
@@ -775,8 +805,8 @@ def _seen_in_front(seen: np.ndarray, diff: np.ndarray) -> bool:
     the outline of something near the camera, too near to be measured (a sphere under the
     minimum range: bench_vision --seed 2 and 3, one confident false find each on main).
     ``seen``: the region's pixels off the wall with depth; ``diff``: w − w_wall (> 0: nearer)."""
-    total = np.count_nonzero(seen)
-    return total > 0 and np.count_nonzero(seen & (diff > 0.0)) > _MAX_FRONT_SHARE * total
+    total = int(np.count_nonzero(seen))
+    return total > 0 and bool(np.count_nonzero(seen & (diff > 0.0)) > _MAX_FRONT_SHARE * total)
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:
@@ -805,20 +835,18 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
 def _score(
     rim_fraction: float, rms_px: float, rim_points: int, inlier_share: float, p: DetectorParams
 ) -> float:
-    """Overall quality in [0, 1]. Its core is the centre's predicted standard error in pixels,
-    rms·sqrt(2/n) for a whole rim, growing as 1/fraction² when only an arc is seen: 1 up to
-    0.1 px, 0 at 0.4 px. Each check's figure then pulls it down linearly over the last stretch
-    before its rejection limit (rim fraction, inlier share, rim points), so a find near any
-    limit says so; at a limit it is 0 (and rejected anyway)."""
-
-    def ramp(x: float, bad: float, good: float) -> float:
-        return min(max((x - bad) / (good - bad), 0.0), 1.0)
-
-    sigma_px = rms_px * math.sqrt(2.0 / max(rim_points, 1)) / max(rim_fraction, 1e-3) ** 2
+    """The rim's part of the quality, in [0, 1]: each check's figure pulls it down linearly over
+    the last stretch before its rejection limit (rim fraction, RMS, inlier share, rim points), so
+    a find near any limit says so; at a limit it is 0 (and rejected anyway). How well the centre
+    is known (the score's core) is judged after the cross-check, on the centre reported."""
     return (
-        ramp(-sigma_px, -_SIGMA_BAD_PX, -_SIGMA_GOOD_PX)
-        * ramp(rim_fraction, p.min_rim_fraction, p.min_rim_fraction + 0.15)
-        * ramp(-rms_px, -p.max_rim_rms_px, -0.7)
-        * ramp(rim_points, p.min_rim_points, 2 * p.min_rim_points)
-        * ramp(inlier_share, p.min_rim_inlier_share, p.min_rim_inlier_share + 0.1)
+        _ramp(rim_fraction, p.min_rim_fraction, p.min_rim_fraction + 0.15)
+        * _ramp(-rms_px, -p.max_rim_rms_px, -0.7)
+        * _ramp(rim_points, p.min_rim_points, 2 * p.min_rim_points)
+        * _ramp(inlier_share, p.min_rim_inlier_share, p.min_rim_inlier_share + 0.1)
     )
+
+
+def _ramp(x: float, bad: float, good: float) -> float:
+    """0 at ``bad``, 1 at ``good`` and beyond, linear between."""
+    return min(max((x - bad) / (good - bad), 0.0), 1.0)

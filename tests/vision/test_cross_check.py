@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -5,45 +7,57 @@ from fvs_rsi.vision.cross_check import cross_check
 
 RIM = np.array([0.01, -0.02, 0.6])
 FOOTPRINT_M = 0.6 / 424.0  # a pixel on a wall 0.6 m away (D435 at 848x480)
-LARGE, SMALL = 20.0 * FOOTPRINT_M, 5.0 * FOOTPRINT_M  # rim radii
+SHARP, LOOSE = 0.05, 0.4  # predicted sigmas (px) of a well and of a poorly pinned estimate
 
 
 def _apart(px: float) -> np.ndarray:
     return RIM + np.array([0.6, 0.8, 0.0]) * px * FOOTPRINT_M
 
 
-@pytest.mark.parametrize("apart_px", [0.0, 0.5, 0.95])
-def test_estimates_that_agree_give_their_mean_at_full_trust(apart_px):
-    area = _apart(apart_px)
-    centre, trust = cross_check(RIM, area, LARGE, FOOTPRINT_M)
-    assert np.allclose(centre, 0.5 * (RIM + area)) and trust == 1.0
+def test_estimates_that_agree_give_a_mean_better_known_than_either_at_full_trust():
+    area = _apart(0.5)
+    check = cross_check(RIM, SHARP, area, SHARP, FOOTPRINT_M)
+    along = area - RIM
+    t = float((check.centre - RIM) @ along / (along @ along))
+    assert 0.2 < t < 0.8 and np.allclose(check.centre, RIM + t * along)
+    assert check.trust == 1.0
+    alone = cross_check(RIM, SHARP, None, math.inf, FOOTPRINT_M)
+    assert check.sigma_m < alone.sigma_m
 
 
-def test_disagreement_is_doubt():
-    trusts = [cross_check(RIM, _apart(px), LARGE, FOOTPRINT_M)[1] for px in (1.2, 1.75, 2.3)]
-    assert trusts == sorted(trusts, reverse=True) and trusts[0] < 1.0
-    assert trusts[0] > 0.5 > trusts[2]  # beyond 1.75 px apart: under the service's min_quality
-    assert cross_check(RIM, _apart(3.0), LARGE, FOOTPRINT_M)[1] == 0.0
+def test_the_better_pinned_estimate_weighs_more_whichever_it_is():
+    area = _apart(0.8)
+    to_area = [
+        np.linalg.norm(cross_check(RIM, rim_s, area, area_s, FOOTPRINT_M).centre - area)
+        for rim_s, area_s in ((LOOSE, SHARP), (SHARP, SHARP), (SHARP, LOOSE))
+    ]
+    assert to_area == sorted(to_area) and to_area[0] < 0.5 * to_area[1] < to_area[2]
+    # A small rim with nothing behind: the area's few votes leave it loose; the rim fit's
+    # centre is not thrown away for it (it was, up to 10 px of radius, before): it counts more.
+    assert to_area[2] > 0.5 * np.linalg.norm(area - RIM)
+
+
+def test_disagreement_beyond_the_sigmas_is_doubt():
+    trusts = [cross_check(RIM, SHARP, _apart(px), SHARP, FOOTPRINT_M).trust for px in (1, 2, 3)]
+    assert trusts[0] == 1.0 and trusts == sorted(trusts, reverse=True) and trusts[2] == 0.0
+    assert 0.0 < trusts[1] < 1.0
+    # The same distance between two loose estimates is no contradiction: a 4 px rim's centre
+    # is known to about half a pixel, not a tenth.
+    assert cross_check(RIM, LOOSE, _apart(2.0), LOOSE, FOOTPRINT_M).trust == 1.0
     # In pixels on the wall: the same distance twice as far away is half the doubt.
-    assert cross_check(RIM, _apart(1.9), LARGE, 2.0 * FOOTPRINT_M)[1] == 1.0
+    near = cross_check(RIM, SHARP, _apart(2.0), SHARP, FOOTPRINT_M).trust
+    assert cross_check(RIM, SHARP, _apart(2.0), SHARP, 2.0 * FOOTPRINT_M).trust > near
 
 
 def test_no_area_estimate_leaves_the_rim_fit_alone():
-    centre, trust = cross_check(RIM, None, LARGE, FOOTPRINT_M)
-    assert centre is RIM and trust == 1.0
+    check = cross_check(RIM, SHARP, None, math.inf, FOOTPRINT_M)
+    assert check.centre is RIM and check.trust == 1.0
+    assert check.sigma_m > SHARP * FOOTPRINT_M  # the floor: the error the noise does not explain
+    assert cross_check(RIM, LOOSE, None, math.inf, FOOTPRINT_M).sigma_m > check.sigma_m
 
 
-def test_a_small_rim_reports_the_area_centre_with_the_same_doubt():
-    area = _apart(2.0)
-    centre, trust = cross_check(RIM, area, SMALL, FOOTPRINT_M)
-    assert centre is area and trust == cross_check(RIM, area, LARGE, FOOTPRINT_M)[1] < 0.5
-
-
-def test_the_area_weighs_more_on_smaller_rims():
-    area = _apart(0.8)
-    errs = [
-        np.linalg.norm(cross_check(RIM, area, r_px * FOOTPRINT_M, FOOTPRINT_M)[0] - area)
-        for r_px in (9.0, 12.0, 15.0, 18.0, 20.0, 40.0)
-    ]
-    assert errs[0] == 0.0 and errs == sorted(errs)
-    assert errs[-2] == pytest.approx(0.5 * np.linalg.norm(area - RIM)) == errs[-1]
+def test_the_sigma_is_on_the_wall_in_metres():
+    # The same pixels twice as far away: a centre known half as well in millimetres.
+    near = cross_check(RIM, SHARP, _apart(0.3), LOOSE, FOOTPRINT_M).sigma_m
+    far = cross_check(RIM, SHARP, _apart(0.3), LOOSE, 2.0 * FOOTPRINT_M).sigma_m
+    assert far == pytest.approx(2.0 * near)

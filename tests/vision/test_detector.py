@@ -360,6 +360,36 @@ def test_far_range_realistic_found_and_never_confidently_wrong():
                 assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
 
 
+def test_beyond_the_range_a_find_is_never_confidently_wrong():
+    # At 1.5 m a pixel is 3.5 mm on the wall: a centre 1.5 px off is a wrong find (5 mm), and
+    # both centre estimates are that far off now and then (the surface 2 m behind is out of
+    # range: the hole shows nothing behind it, its mixed pixels spread over 2 m). Before, the
+    # score judged the centre in pixels: 24 of 44 confident finds here were 5-7.7 mm off.
+    for radius in (0.03, 0.05):
+        scene = wall_ahead(1.5, holes=(Hole(0.1, 0.05, radius),), back_wall_m=2.0)
+        params = DetectorParams(expected_radius_m=radius)
+        for seed in range(30):
+            frame = shot(scene, seed=seed)
+            det = detect(frame, params=params)
+            if det.found and det.score >= MIN_QUALITY:
+                centre_mm, axis_deg = errors(det, frame.t_cam_hole)
+                assert centre_mm < 5.0 and axis_deg < 2.0, (radius, seed, centre_mm)
+
+
+@pytest.mark.parametrize("dist", [0.45, 0.6])
+def test_a_small_hole_at_working_range_is_found_in_every_frame(dist):
+    # A 10 mm hole at 0.45-0.6 m is a rim of 7-9 px, its centre known to half a pixel (well
+    # under a millimetre). Judged by the rim fit's own sigma in pixels (0.1-0.4 px) and by
+    # disagreements over 1 px, 1 frame in 30 was doubted here before.
+    scene = wall_ahead(dist, holes=(Hole(0.03, 0.02, 0.01),))
+    params = DetectorParams(expected_radius_m=0.01)
+    for seed in range(30):
+        frame = shot(scene, seed=seed)
+        det = detect(frame, params=params)
+        assert det.found and det.score >= MIN_QUALITY, (seed, det.reason, det.score)
+        assert errors(det, frame.t_cam_hole)[0] < 2.0
+
+
 def test_a_sphere_too_near_to_measure_is_not_a_hole():
     # A sphere under the camera's minimum range (0.3 m) has no depth: a round blob without depth
     # in the wall, of the expected radius there (12 mm at 0.2 m looks like 21 mm at 0.36 m),

@@ -17,7 +17,7 @@ def test_region_circle_finds_a_sampled_disc_to_a_fraction_of_a_pixel(seed):
     c0 = rng.uniform(-0.5, 0.5, 2)
     q = _grid()
     deep = np.hypot(*(q - c0).T) < 8.4
-    dx, dy, r = region_circle(q, deep, 8.4, 1.0, None, 0.0)
+    dx, dy, r, _ = region_circle(q, deep, 8.4, 1.0, None, 0.0)
     assert np.hypot(dx - c0[0], dy - c0[1]) < 0.1
     assert r == pytest.approx(8.4, abs=0.3)
 
@@ -30,10 +30,28 @@ def test_region_circle_leaves_the_bore_out_of_the_centre():
     rho = np.hypot(q[:, 0], q[:, 1])
     pull = 1.5 * np.maximum(q[:, 0] / np.maximum(rho, 1e-9), 0.0)
     deep = rho < 8.4 - pull
-    dx, dy, _ = region_circle(q, deep, 8.4, 1.0, far, 1.5)
+    dx, dy, _, _ = region_circle(q, deep, 8.4, 1.0, far, 1.5)
     assert abs(dx) < 0.15 and abs(dy) < 0.1
-    dx_blind, _, _ = region_circle(q, deep, 8.4, 1.0, None, 0.0)
+    dx_blind, _, _, _ = region_circle(q, deep, 8.4, 1.0, None, 0.0)
     assert dx_blind < -0.5  # without the bore the centre slips to the near side
+
+
+def test_region_circle_says_how_well_the_votes_pin_the_centre():
+    # A surface behind: every pixel inside the rim votes "hole". Nothing behind: only the rim's
+    # mixed pixels do (a third of a 2 px band here), and a dropout arc (a quarter) gives no
+    # votes at all: the disc is freer to slide, and its sigma must say so.
+    rng = np.random.default_rng(3)
+    q = _grid()
+    rho = np.hypot(q[:, 0], q[:, 1])
+    full = region_circle(q, rho < 8.4, 8.4, 1.0, None, 0.0)
+    band = (rho < 8.4) & (rho > 6.4) & (rng.uniform(size=len(q)) < 0.33)
+    wall = rho >= 8.4
+    votes = band | wall
+    sparse = region_circle(q[votes], band[votes], 8.4, 1.0, None, 0.0)
+    arc = votes & ~((q[:, 0] > 0) & (np.abs(q[:, 1]) < q[:, 0]))  # no votes on a quarter
+    hidden = region_circle(q[arc], band[arc], 8.4, 1.0, None, 0.0)
+    assert 0.0 < full.sigma_m < sparse.sigma_m < hidden.sigma_m
+    assert full.sigma_m < 0.15  # hundreds of votes: about a tenth of a pixel
 
 
 def test_region_circle_needs_votes_both_ways():
