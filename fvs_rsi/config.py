@@ -366,6 +366,10 @@ class InsertionConfig(_Model):
     aligned_mm: Annotated[float, _bounds("mm", 0.0, 50.0, above=True)] = 0.5
     aligned_deg: Annotated[float, _bounds("deg", 0.0, 10.0, above=True)] = 0.2
     aligned_s: Annotated[float, _bounds("s", 0.0, 60.0)] = 0.5
+    # Fused estimates taken at the standoff that must agree (within aligned_mm across the axis,
+    # aligned_deg of it) before the hole is locked in BASE as their mean and the tool steered
+    # in on it (control/insertion_lock.py): the close frames while moving in only check it.
+    lock_frames: Annotated[int, Field(ge=1, le=100)] = 10
     max_lateral_mm: Annotated[float, _bounds("mm", 0.0, 100.0, above=True)] = 2.0
     max_axis_deg: Annotated[float, _bounds("deg", 0.0, 45.0, above=True)] = 0.5
     # How far the tip may travel without a fresh camera pose (None: standoff + depth, all of it).

@@ -5,8 +5,10 @@
 
 - approach: the paper's visual servo brings the tool's axis onto the hole's axis at the standoff.
 - aligned: within ``aligned_mm`` / ``aligned_deg``, for ``aligned_s`` in a row (leaving the band
-  goes back to approach). Then, once, the planned path (standoff → depth and back, plus braking)
-  is checked against the POSCORR envelope: insert if it fits, else abort before moving in.
+  goes back to approach), and the hole locked in BASE from frames taken there that agree
+  (control/insertion_lock.py; until then it waits in aligned). Then, once, the planned path
+  (standoff → depth and back, plus braking) is checked against the POSCORR envelope: insert if
+  it fits, else abort before moving in.
 - insert: the tip advances along the hole axis (the caller's path, insertion_path.py) to the
   depth; dwell: holds there ``dwell_s``; retract: back to the standoff; done: Stop = 1.
 - abort (lateral or axis error over its threshold, a hole estimate that jumped, blind travel
@@ -55,6 +57,7 @@ class Measure:
     hole_jumped: bool = False
     blind_m: float = 0.0
     path_fits: bool = True  # the planned path stays inside the POSCORR envelope
+    hole_locked: bool = True  # the hole to steer in on is locked (control/insertion_lock.py)
 
 
 @dataclass(slots=True)
@@ -156,7 +159,7 @@ class InsertionMachine:
             if Phase.ALIGNED not in self.entered_s:
                 self.entered_s[Phase.ALIGNED] = now_s
             self.phase = Phase.ALIGNED
-        if now_s - self._since_s >= c.aligned_s:
+        if now_s - self._since_s >= c.aligned_s and m.hole_locked:
             if m.path_fits:
                 self._enter(Phase.INSERT, now_s)
             else:

@@ -8,11 +8,14 @@ the fit into v_max·τ / w_max·τ, the smoother, the POSCORR envelope, the last
   ``[vision] max_age_s`` is not a doubt (the D435 sees nothing nearer than about 0.3 m; the hole
   does not move in BASE) as long as the tip has travelled at most ``blind_max_m`` since the last
   fresh frame — and the hole frozen after an abort for a jump (retract along the old one);
+  in aligned, each new frame's BASE estimate goes to the lock (control/insertion_lock.py);
 - ``step`` instead of ``servo.step``: the phase machine (control/insertion.py) advances, the
   tip's path along the hole axis (control/insertion_path.py) gives the feedforward, and the
-  servo is stepped on the measured pose untwisted and shifted by the path (servo_goal)
-  (control/insertion_geometry.py), so its β-limited corrections keep the tool's axis on the
-  hole's while the tip moves. Done: a soft stop through the supervisor (ramp, then Stop = 1).
+  servo is stepped on the locked hole (once there is one) untwisted and shifted by the path
+  (servo_goal) (control/insertion_geometry.py), so its β-limited corrections keep the tool's
+  axis on the hole's while the tip moves. The measured pose still decides the aborts (lateral,
+  axis, a jump): the close frames check the lock, they do not steer. Done: a soft stop through
+  the supervisor (ramp, then Stop = 1).
 
 Before the first move in, the planned path (standoff → depth, plus braking) is checked against
 the POSCORR envelope by the core's own mirror (``fits``); the way back ends where it started.
@@ -38,6 +41,7 @@ from fvs_rsi.control.features import desired_transform
 from fvs_rsi.control.fusion import FusedPose
 from fvs_rsi.control.insertion import InsertionMachine, Measure, Phase, is_moving
 from fvs_rsi.control.insertion_geometry import servo_goal, tip_in_hole
+from fvs_rsi.control.insertion_lock import HoleLock
 from fvs_rsi.control.insertion_path import AxisPath
 from fvs_rsi.control.servo import FeatureServo, ServoStep
 from fvs_rsi.control.supervisor import State, Supervisor
@@ -76,6 +80,9 @@ class InsertionHook:
         self._last_driven: tuple[np.ndarray, np.ndarray] | None = None
         self._driven: tuple[np.ndarray, np.ndarray] | None = None
         self._anchor: np.ndarray | None = None  # the tip in BASE at the last fresh pose
+        self._lock = HoleLock(cfg.lock_frames, cfg.aligned_mm, cfg.aligned_deg)
+        self._steer: np.ndarray | None = None  # the locked hole in camera, this cycle
+        self._age_s: float | None = None  # the last cycle's pose age: a drop is a new frame
         self.blind_m = 0.0
         self.max_blind_m = 0.0
         self.max_lateral_mm = 0.0
@@ -107,6 +114,7 @@ class InsertionHook:
         if fresh or self._anchor is None:
             self._anchor = tip
         self.blind_m = 0.0 if fresh else float(np.linalg.norm(tip - self._anchor))
+        self._take_frame(fused, t_base_cam)
         if self._held is not None:
             return FusedPose(invert(t_base_cam) @ self._held, None, fused.age_s)
         if fused.t_cam_hole is None:
@@ -134,7 +142,9 @@ class InsertionHook:
         lateral_m, axis_deg, depth_m = tip_in_hole(t_cam_hole, self._t_cam_tool)
         lateral_mm = lateral_m * 1e3
         self.depth_m, self.last_lateral_mm = depth_m, lateral_mm
-        due = self.machine.insert_due(now_s)
+        locked = self._steer is not None
+        steer = t_cam_hole if self._held is not None or self._steer is None else self._steer
+        due = self.machine.insert_due(now_s) and locked
         measure = Measure(
             trusted=doubt is None,
             lateral_mm=lateral_mm,
@@ -143,12 +153,15 @@ class InsertionHook:
             hole_jumped=jumped,
             blind_m=self.blind_m,
             # Straight in to the depth plus a full-speed braking distance, from here.
-            path_fits=not due or fits((self._full_m + self.path.braking_m) * t_cam_hole[:3, 2]),
+            path_fits=not due or fits((self._full_m + self.path.braking_m) * steer[:3, 2]),
+            hole_locked=locked,
         )
         phase = self.machine.update(now_s, measure)
         if jumped and self._last_driven is not None:
             t_base_cam, t_cam_hole_before = self._last_driven
-            self._held = t_base_cam @ t_cam_hole_before  # retract along the hole we went into
+            # Retract along the hole we went into: the lock, or the last estimate before the jump.
+            held = self._lock.locked
+            self._held = t_base_cam @ t_cam_hole_before if held is None else held
         elif not jumped:
             self._last_driven = self._driven
         if is_moving(phase) and doubt is None:
@@ -159,10 +172,10 @@ class InsertionHook:
             self._supervisor.request_stop(self._done_message())
             self._stop_sent = True
         ds_m = self.path.advance(self._goal_m(phase), go=doubt is None and is_moving(phase))
-        step = servo.step(servo_goal(t_cam_hole, self._r_des, self.path.s))
+        step = servo.step(servo_goal(steer, self._r_des, self.path.s))
         if step.dp is not None and ds_m != 0.0:
             # Feedforward: the camera moves with the tip along the hole axis (its z in camera).
-            ax, ay, az = t_cam_hole[:3, 2].tolist()
+            ax, ay, az = steer[:3, 2].tolist()
             x, y, z = step.dp
             dp = (x + ds_m * ax, y + ds_m * ay, z + ds_m * az)
             step = ServoStep(step.error, dp, step.drot, step.newton, step.problem)
@@ -195,6 +208,25 @@ class InsertionHook:
             "blind_travel_m": _r(self.max_blind_m, 4),
             "time_s": m.time_s(now_s),
         }
+
+    def _take_frame(self, fused: FusedPose, t_base_cam: np.ndarray) -> None:
+        """Feed the lock with each new trusted frame's BASE estimate while aligned at the
+        standoff (the robot left the band: start again), and put the lock in camera."""
+        age_s, before_s = fused.age_s, self._age_s
+        self._age_s = age_s
+        phase = self.machine.phase
+        if phase is Phase.APPROACH:
+            self._lock.clear()
+        elif (
+            phase is Phase.ALIGNED
+            and fused.t_cam_hole is not None
+            and fused.doubt is None
+            and age_s is not None
+            and (before_s is None or age_s < before_s)
+        ):
+            self._lock.add(t_base_cam @ fused.t_cam_hole)
+        locked = self._lock.locked
+        self._steer = None if locked is None else invert(t_base_cam) @ locked
 
     def _goal_m(self, phase: Phase) -> float:
         return self._full_m if phase in (Phase.INSERT, Phase.DWELL) else 0.0

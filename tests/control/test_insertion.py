@@ -22,6 +22,7 @@ measures = st.builds(
     hole_jumped=st.booleans(),
     blind_m=st.sampled_from([0.0, 0.3, 0.7]),
     path_fits=st.booleans(),
+    hole_locked=st.booleans(),
 )
 # Mostly good cycles, so that runs get far into the task; some faults on the way.
 steps = st.lists(
@@ -159,3 +160,25 @@ def test_a_hard_fault_ends_at_once() -> None:
     assert m.phase is Phase.DONE and m.hard_fault is not None
     m.update(t + TAU, GOOD)
     assert m.phase is Phase.DONE
+
+
+def test_it_waits_in_aligned_until_the_hole_is_locked() -> None:
+    m = InsertionMachine(CFG)
+    t = _cycles(m, 20, Measure(True, 0.2, 0.1, hole_locked=False), 0.0)  # 4 x aligned_s
+    assert m.phase is Phase.ALIGNED and not m.started
+    _cycles(m, 1, GOOD, t)
+    assert m.phase is Phase.INSERT
+
+
+@hsettings(max_examples=400, deadline=None)
+@given(steps)
+def test_insert_is_never_entered_on_a_cycle_without_a_lock(seq: list) -> None:
+    m = InsertionMachine(CFG)
+    for k, item in enumerate(seq):
+        if item == "fault":
+            m.fault(k * TAU, "internal fault")
+            continue
+        before = m.phase
+        after = m.update(k * TAU, item)
+        if after is Phase.INSERT and before is not Phase.INSERT:
+            assert item.hole_locked

@@ -66,6 +66,26 @@ def test_the_whole_task_inserts_on_the_axis_and_stops_after_retract() -> None:
     assert summary["result"] == "inserted" and summary["reason"] is None
 
 
+def test_close_frames_biased_sideways_do_not_steer_the_entry() -> None:
+    # Nearer than 0.45 m the camera sees the hole 0.8 mm off its axis (under max_jump_m and
+    # max_lateral_mm: a D435's close-range error), then from 0.3 m nothing. The hole locked at
+    # the standoff steers the tool in; the close frames only check it.
+    biased = HOLE @ make_transform(np.eye(3), (0.0008, 0.0, 0.0))
+    loops: list[Loop] = []
+
+    def hole(k: int) -> np.ndarray:
+        cam = loops[0].poses[-1] @ MOUNT
+        return biased if (invert(cam) @ HOLE)[2, 3] < 0.45 else HOLE
+
+    loop = Loop(_settings(), visible=_in_range, hole=hole)
+    loops.append(loop)
+    loop.run(round(45.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and hook.machine.reason is None
+    assert _entry_lateral_mm(_truth(loop)) <= 0.2
+    loop.assert_smooth()
+
+
 def test_a_path_outside_the_envelope_never_starts() -> None:
     s = _settings().model_copy(update={"rsi": paper_settings().rsi})  # POSCORR ±0.5 m
     loop = Loop(s, visible=_in_range)
