@@ -66,6 +66,9 @@ def config_error(path: Path | str | None) -> str:
         ("[vision]\naverage_frames = 0\n", "vision.average_frames", "greater than or equal to 1"),
         ("[vision]\naverage_frames = 101\n", "vision.average_frames", "less than or equal to 100"),
         ('[vision]\naverage_frames = "3"\n', "vision.average_frames", "valid integer (got '3'"),
+        ("[insertion]\nlock_frames = 0\n", "insertion.lock_frames", "greater than or equal to 1"),
+        ("[insertion]\nlock_frames = 101\n", "insertion.lock_frames", "less than or equal to 100"),
+        ('[insertion]\nlock_frames = "9"\n', "insertion.lock_frames", "valid integer (got '9'"),
         ("[vision]\nnoise = 1\n", "vision.noise", "unknown key"),
         ("[vision.synthetic]\nnoise = 1\n", "vision.synthetic.noise", "valid boolean"),
         # ... and plausible, with the unit in the message
