@@ -118,7 +118,8 @@ def test_region_circle_is_bit_for_bit_the_straightforward_fit(seed):
     far = np.array([np.cos(seed), np.sin(seed)])
     for far_dir, bore_m in ((None, 0.0), (far, 0.0015), (far, 0.0)):
         args = (q, deep, 0.0084, 0.001, far_dir, bore_m)
-        assert region_circle(*args) == _region_straightforward(*args)
+        fit = region_circle(*args)  # (dx, dy, radius) and the centre's sigma, issue 11's doubt
+        assert fit is not None and fit[:3] == _region_straightforward(*args)
 
 
 def _shadow_straightforward(deep, w_roi, w_wall, fb_px_m):
