@@ -338,6 +338,26 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
         assert centre_mm < 2.0 and axis_deg < 1.0
 
 
+# Two draws of the test above that a random run found (HYPOTHESIS_PROFILE=explore), on this
+# wave's code and on the code before it alike: the hole 15° off the image centre on a wall
+# turned 14-15° the same way (about 30° oblique). Issue 11's gaps, kept until they pass.
+@pytest.mark.parametrize(
+    ("dist", "x", "y", "b", "c"),
+    [
+        pytest.param(
+            0.75, -0.2734375, 0.0, 14.25, 0.0,
+            marks=pytest.mark.xfail(strict=True, reason="issue #11: missed (no_depth_edge)"),
+        ),
+        pytest.param(
+            0.984375, -0.2734375, 0.0005, 15.25, 9.0,
+            marks=pytest.mark.xfail(strict=True, reason="issue #11: confident, 2.1 mm off"),
+        ),
+    ],
+)  # fmt: skip
+def test_oblique_off_axis_draws_found_and_never_confidently_wrong(dist, x, y, b, c):
+    test_found_when_in_view_and_never_confidently_wrong.hypothesis.inner_test(dist, x, y, b, c, 0)
+
+
 # The same bounds on realistic frames (flying pixels, rim dropouts; no patches), at the far end of
 # the range where the hole is 7-9 px across and the 2-px mixed band on each side of its rim
 # moves it most.
