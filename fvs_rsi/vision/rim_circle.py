@@ -86,8 +86,14 @@ def robust_circle(
     support = np.where((signed > -thr) & (signed < outer), closeness, 0.0)
     support *= np.where(unseen, _UNSEEN_WEIGHT, 1.0)[:, None]
     best = int(np.argmax(support.sum(axis=0)))
-    if np.count_nonzero(np.abs(signed[:, best]) < thr) < _MIN_RANSAC_SHARE * n:
-        return None, none  # no circle carries most of these edge points: not a round hole
+    # No circle carries most of these edge points: not a round hole. An unseen point outside
+    # the circle does not count against it (the detector's inlier share does the same): an
+    # invalid patch of the wall touching the rim joins the hole's region, and its outline, all
+    # unseen and outside, made most of the edge points (0.31-0.45 m, speckle: the hole dropped).
+    on_rim = np.count_nonzero(np.abs(signed[:, best]) < thr)
+    beyond = np.count_nonzero(unseen & (signed[:, best] >= thr))
+    if on_rim < _MIN_RANSAC_SHARE * (n - beyond):
+        return None, none
     params = np.array([cxs[best], cys[best], rs[best], 0.0])
     # An unseen edge point (no depth on its hole side) only bounds the rim from outside: where a
     # dropout hides the rim it lies a few pixels out. Outside the circle it counts only when close.

@@ -52,6 +52,43 @@ def test_bore_term_stays_within_its_bounds():
     assert circle is not None and 0.0 <= circle[3] <= 0.002
 
 
+def test_an_invalid_patch_joined_to_the_rim_does_not_drop_the_hole():
+    # Near range with nothing behind: the rim's edge points are unseen (no depth inside) and an
+    # invalid patch of the wall touching the rim joins the hole's region, its outline (unseen,
+    # outside the rim) more edge points than the rim has (0.31 m, bench_vision seed 1). That
+    # outline does not contradict the circle: the hole is kept, and the circle is the rim's
+    # (main's code dropped it: under half of the edge points on the circle).
+    rng = np.random.default_rng(5)
+    ang = np.linspace(-np.pi, np.pi, 160, endpoint=False)
+    keep = np.abs(ang - np.pi) > np.pi / 5  # where the patch joins, the rim is not an edge
+    r = 0.027 + rng.normal(0.0, 0.0003, ang.size)
+    rim_q = np.column_stack((r * np.cos(ang), r * np.sin(ang)))[keep]
+    # The patch: a 25 mm disc centred 45 mm left of the hole, its outline outside the rim.
+    pa = np.linspace(-np.pi, np.pi, 200, endpoint=False)
+    patch = np.column_stack((-0.045 + 0.025 * np.cos(pa), 0.025 * np.sin(pa)))
+    patch = patch[np.hypot(patch[:, 0], patch[:, 1]) > 0.029]
+    q = np.concatenate((rim_q, patch))
+    unseen = np.ones(len(q), dtype=bool)
+    unseen[: len(rim_q) : 8] = False  # a few mixed pixels inside: seen
+    assert len(patch) > len(rim_q)  # most edge points are the patch's
+    circle, inl = robust_circle(q, unseen, 0.001, None, 0.0, np.random.default_rng(0))
+    assert circle is not None
+    cx, cy, radius, _ = circle
+    assert np.hypot(cx, cy) < 0.0005 and abs(radius - 0.027) < 0.0005
+    assert not inl[len(rim_q) :].any()  # the patch's outline is no part of the rim
+
+
+def test_seen_edge_points_off_the_circle_still_drop_it():
+    # The same count of points off the circle, but seen (depth on their hole side): they do
+    # contradict it, and no circle carries most of the edge points.
+    rng = np.random.default_rng(6)
+    ang = np.linspace(-np.pi, np.pi, 60, endpoint=False)
+    rim_q = 0.02 * np.column_stack((np.cos(ang), np.sin(ang)))
+    q = np.concatenate((rim_q, rng.uniform(-0.06, 0.06, (90, 2))))
+    unseen = np.zeros(len(q), dtype=bool)
+    assert robust_circle(q, unseen, 0.001, None, 0.0, np.random.default_rng(0))[0] is None
+
+
 def test_too_few_or_no_circle():
     rng = np.random.default_rng(3)
     assert robust_circle(np.zeros((4, 2)), np.zeros(4, bool), 0.001, None, 0.0, rng)[0] is None
