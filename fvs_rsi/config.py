@@ -374,6 +374,12 @@ class InsertionConfig(_Model):
     max_axis_deg: Annotated[float, _bounds("deg", 0.0, 45.0, above=True)] = 0.5
     # How far the tip may travel without a fresh camera pose (None: standoff + depth, all of it).
     blind_max_m: Annotated[float, _bounds("m", 0.0, 5.0)] | None = None
+    # The bounded waits (control/insertion.py): the approach into the aligned band, the lock
+    # from first reaching the band, and a run of doubtful cycles that holds the tool in a moving
+    # phase. Defaults: about 4x the longest measured (docs/insertion.md, "Bounded waits").
+    approach_timeout_s: Annotated[float, _bounds("s", 0.0, 3600.0, above=True)] = 120.0
+    lock_timeout_s: Annotated[float, _bounds("s", 0.0, 600.0, above=True)] = 30.0
+    stall_timeout_s: Annotated[float, _bounds("s", 0.0, 600.0, above=True)] = 5.0
 
     @model_validator(mode="after")
     def _thresholds_ordered(self) -> InsertionConfig:
@@ -386,6 +392,11 @@ class InsertionConfig(_Model):
             raise ValueError(
                 f"aligned_deg ({self.aligned_deg:g} deg) must not exceed max_axis_deg "
                 f"({self.max_axis_deg:g} deg): the insertion would abort as it starts"
+            )
+        if self.lock_timeout_s <= self.aligned_s:
+            raise ValueError(
+                f"lock_timeout_s ({self.lock_timeout_s:g} s) must exceed aligned_s "
+                f"({self.aligned_s:g} s): the insertion would give up before it could start"
             )
         return self
 
@@ -449,6 +460,12 @@ class Settings(BaseSettings):
             raise ValueError(
                 f"insertion.tool_radius_m: {ins.tool_radius_m:g} m does not fit the hole "
                 f"([vision] expected_radius_m {self.vision.expected_radius_m:g} m)"
+            )
+        lock_s = ins.lock_frames / self.vision.fps
+        if ins.lock_timeout_s <= lock_s:
+            raise ValueError(
+                f"insertion.lock_timeout_s: {ins.lock_timeout_s:g} s is too short for lock_frames "
+                f"{ins.lock_frames} at [vision] fps {self.vision.fps:g} ({lock_s:.3g} s of frames)"
             )
         target = ins.target()
         if target.z < INSERTION_MIN_VIEW_M:

@@ -30,6 +30,12 @@ def test_defaults_are_the_issues() -> None:
     assert c.blind_max_m is None and c.blind_limit_m == pytest.approx(0.65)
 
 
+def test_every_wait_is_bounded_by_default() -> None:
+    # About 4x the longest measured (docs/insertion.md, "Bounded waits").
+    c = InsertionConfig()
+    assert (c.approach_timeout_s, c.lock_timeout_s, c.stall_timeout_s) == (120.0, 30.0, 5.0)
+
+
 def test_the_default_tool_and_standoff_give_exactly_the_papers_target(tmp_path: Path) -> None:
     s = _load(tmp_path, "[insertion]\nenabled = true\n")
     assert s.target == TargetConfig(x=0.0, y=0.15, z=0.6, b=0.0, c=0.0)
@@ -71,6 +77,15 @@ def test_an_explicit_target_is_accepted_only_when_it_agrees(tmp_path: Path) -> N
         ("aligned_deg = 0.6", "insertion", "aligned_deg (0.6 deg) must not exceed max_axis_deg"),
         ("max_axis_deg = 90.0", "insertion.max_axis_deg", "deg"),
         ("blind_max_m = -0.1", "insertion.blind_max_m", "m"),
+        ("approach_timeout_s = 0.0", "insertion.approach_timeout_s", "s"),
+        ("lock_timeout_s = -1.0", "insertion.lock_timeout_s", "s"),
+        ("stall_timeout_s = 0.0", "insertion.stall_timeout_s", "s"),
+        ("lock_timeout_s = 0.5", "insertion", "lock_timeout_s (0.5 s) must exceed aligned_s"),
+        (
+            "lock_frames = 30\nlock_timeout_s = 0.9",
+            "insertion.lock_timeout_s",
+            "too short for lock_frames 30 at [vision] fps 30 (1 s of frames)",
+        ),
         ("tool = { y = 3.0 }", "insertion.tool.y", "m"),
         ("speed = 0.01", "insertion.speed", "unknown key"),
     ],

@@ -12,10 +12,22 @@
 - insert: the tip advances along the hole axis (the caller's path, insertion_path.py) to the
   depth; dwell: holds there ``dwell_s``; retract: back to the standoff; done: Stop = 1.
 - abort (lateral or axis error over its threshold, a hole estimate that jumped, blind travel
-  past ``blind_max_m``, a path that would leave the envelope): always through retract, since the
-  tool may be in the hole; the first reason is kept. Only a hard fault (the service stopping for
-  its own reasons: a veto, the envelope, shutdown) ends the task at once, without retracting —
-  the robot is being stopped anyway.
+  past ``blind_max_m``, a path that would leave the envelope, a wait run out): always through
+  retract, since the tool may be in the hole; the first reason is kept. Only a hard fault (the
+  service stopping for its own reasons: a veto, the envelope, shutdown) ends the task at once,
+  without retracting — the robot is being stopped anyway.
+
+Every wait is bounded, so that a cell never stands at the standoff or in the hole for ever
+with no word to the operator:
+- approach: aligned within ``approach_timeout_s`` of its start (a camera that never sees the
+  hole, a servo that never gets into the band);
+- aligned: the hole locked within ``lock_timeout_s`` of first reaching the band (estimates that
+  never agree: a vibrating wall, a flickering detector, two holes in view; or a tool that keeps
+  leaving the band). Both end the task before it moved in: nothing to retract, done at once;
+- insert, dwell, retract: the path brakes to rest on every doubtful cycle (a doubtful RIst, a
+  servo problem); ``stall_timeout_s`` of them in a row abort into the retract, and in the
+  retract end the task as a fault (the tool may still be in the hole: Stop, take it out by hand).
+  A time-bound phase (dwell) or the path's own progress ends the other waits.
 
 No clock: the time is an argument of every update. Phases only move forward in the order above.
 """
@@ -69,6 +81,12 @@ class InsertionMachine:
     entered_s: dict[Phase, float] = field(default_factory=dict)
     _since_s: float | None = None  # start of the current stretch within the aligned band
     _retracted: bool = False  # the retract reached the standoff: the tool is out
+    # The bounded waits (module docstring): when this session's approach began, when the tool
+    # first reached the aligned band since then, when the current run of doubtful cycles began
+    # in a moving phase.
+    _approach_s: float | None = None
+    _band_s: float | None = None
+    _stalled_s: float | None = None
 
     @property
     def aborted(self) -> bool:
@@ -117,18 +135,48 @@ class InsertionMachine:
         elif p is Phase.ALIGNED:
             self.phase = Phase.APPROACH
         self._since_s = None
+        self._approach_s = self._band_s = None  # a new session's approach: the waits start again
         if p is not Phase.DONE:
             return False
         stuck = self.hard_fault is not None and self.started and not self._retracted
         return not stuck
 
-    def update(self, now_s: float, m: Measure) -> Phase:
-        """One cycle; returns the phase to act in this cycle."""
+    def expire(self, now_s: float) -> None:
+        """End a wait before moving in that ran out (module docstring). Called every cycle,
+        also those without a hole pose to update on (a camera that never saw the hole)."""
         if not self.entered_s:
             self.entered_s[Phase.APPROACH] = now_s
+        if self.phase is not Phase.APPROACH and self.phase is not Phase.ALIGNED:
+            return
+        c = self.cfg
+        if self._approach_s is None:
+            self._approach_s = now_s
+        if self._band_s is None:
+            if now_s - self._approach_s > c.approach_timeout_s:
+                self._give_up(
+                    now_s, f"not aligned within approach_timeout_s {c.approach_timeout_s:g} s"
+                )
+        elif now_s - self._band_s > c.lock_timeout_s:
+            why = (
+                "its estimates there did not agree"
+                if self.phase is Phase.ALIGNED
+                else "the tool kept leaving the aligned band"
+            )
+            limit = f"lock_timeout_s {c.lock_timeout_s:g} s"
+            self._give_up(now_s, f"hole not locked within {limit} at the standoff ({why})")
+
+    def update(self, now_s: float, m: Measure) -> Phase:
+        """One cycle; returns the phase to act in this cycle."""
+        self.expire(now_s)
         p = self.phase
         if p is Phase.APPROACH or p is Phase.ALIGNED:
             self._align(now_s, m)
+        elif p is not Phase.DONE and self._stalled(now_s, m):
+            stall = f"held by doubtful cycles for stall_timeout_s {self.cfg.stall_timeout_s:g} s"
+            if p is Phase.RETRACT:
+                self.fault(now_s, f"retract {stall}")
+            else:
+                self._abort(now_s, f"{p.value} {stall}")
         elif p in (Phase.INSERT, Phase.DWELL):
             why = self._abort_reason(m)
             if why is not None:
@@ -158,6 +206,8 @@ class InsertionMachine:
             self._since_s = now_s
             if Phase.ALIGNED not in self.entered_s:
                 self.entered_s[Phase.ALIGNED] = now_s
+            if self._band_s is None:
+                self._band_s = now_s
             self.phase = Phase.ALIGNED
         if now_s - self._since_s >= c.aligned_s and m.hole_locked:
             if m.path_fits:
@@ -179,12 +229,31 @@ class InsertionMachine:
             return f"axis error {m.axis_deg:.2f} deg over max_axis_deg {c.max_axis_deg:g}"
         return None
 
+    def _stalled(self, now_s: float, m: Measure) -> bool:
+        """A moving phase held by doubtful cycles (the path brakes on each) for stall_timeout_s;
+        the retract's arrival at the standoff wins over it."""
+        if m.trusted or (self.phase is Phase.RETRACT and m.at_goal):
+            self._stalled_s = None
+            return False
+        if self._stalled_s is None:
+            self._stalled_s = now_s
+        return now_s - self._stalled_s > self.cfg.stall_timeout_s
+
+    def _give_up(self, now_s: float, why: str) -> None:
+        """A wait before moving in ran out: abort, and since the tool never moved in there is
+        nothing to retract (the retract is entered and left at once, as the envelope's abort
+        leaves it on its next cycle)."""
+        self._abort(now_s, why)
+        self._retracted = True
+        self._enter(Phase.DONE, now_s)
+
     def _abort(self, now_s: float, why: str) -> None:
         self.reason = why
         self._enter(Phase.RETRACT, now_s)
 
     def _enter(self, phase: Phase, now_s: float) -> None:
         self.phase = phase
+        self._stalled_s = None  # each phase gets its own stall_timeout_s
         self.entered_s.setdefault(phase, now_s)
 
 

@@ -109,6 +109,8 @@ class InsertionHook:
         if self._supervisor.state in (State.STOPPING, State.STOPPED) and not self._stop_sent:
             self.machine.fault(now_s, self._supervisor.reason or "the service stopped")
             self._stop_sent = True
+        self.machine.expire(now_s)  # here: step() is not called while there is no hole pose
+        self._stop_when_done()
         tip = t_base_cam[:3, :3] @ self._t_cam_tool[:3, 3] + t_base_cam[:3, 3]
         fresh = fused.age_s is not None and fused.age_s <= self._max_age_s
         if fresh or self._anchor is None:
@@ -169,9 +171,7 @@ class InsertionHook:
             self.max_lateral_mm = max(self.max_lateral_mm, lateral_mm)
             self.max_axis_deg = max(self.max_axis_deg, axis_deg)
             self.max_depth_m = max(self.max_depth_m, depth_m)
-        if phase is Phase.DONE and not self._stop_sent:
-            self._supervisor.request_stop(self._done_message())
-            self._stop_sent = True
+        self._stop_when_done()
         ds_m = self.path.advance(self._goal_m(phase), go=doubt is None and is_moving(phase))
         step = servo.step(servo_goal(steer, self._r_des, self.path.s))
         if step.dp is not None and ds_m != 0.0:
@@ -231,6 +231,12 @@ class InsertionHook:
 
     def _goal_m(self, phase: Phase) -> float:
         return self._full_m if phase in (Phase.INSERT, Phase.DWELL) else 0.0
+
+    def _stop_when_done(self) -> None:
+        """The task is over: a soft stop through the supervisor (ramp, then Stop = 1), once."""
+        if self.machine.phase is Phase.DONE and not self._stop_sent:
+            self._supervisor.request_stop(self._done_message())
+            self._stop_sent = True
 
     def _done_message(self) -> str:
         m = self.machine

@@ -302,13 +302,22 @@ class Service:
             # A write that fails leaves the file stale: that is the (unhealthy) signal; the
             # robot is served on regardless.
             with contextlib.suppress(OSError):
-                self.status.write(
-                    {
-                        "cycles": fields["cycles"],
-                        "state": fields["state"],
-                        "delay": fields["robot_delay"],
-                    }
-                )
+                self.status.write(self.status_fields(fields))
+
+    def status_fields(self, fields: dict[str, Any]) -> dict[str, Any]:
+        """The status file's object from a summary's ``fields``: cycles, state, robot delay, why
+        the supervisor is not tracking and, with the insertion task on, its phase and why it
+        ended early (the operator's answer to "why did the cell stop?")."""
+        status = {
+            "cycles": fields["cycles"],
+            "state": fields["state"],
+            "delay": fields["robot_delay"],
+            "reason": fields["reason"],
+        }
+        if (ins := self.core.insertion) is not None:
+            status["insertion"] = ins.phase.value
+            status["insertion_reason"] = ins.machine.reason or ins.machine.hard_fault
+        return status
 
     def summary_fields(self) -> dict[str, Any]:
         """One summary line: this window's answer times (taken out of the window) and state."""

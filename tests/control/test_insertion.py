@@ -182,3 +182,113 @@ def test_insert_is_never_entered_on_a_cycle_without_a_lock(seq: list) -> None:
         after = m.update(k * TAU, item)
         if after is Phase.INSERT and before is not Phase.INSERT:
             assert item.hole_locked
+
+
+# The bounded waits: short timeouts, in cycles of TAU = 4 ms.
+WAITS = InsertionConfig(
+    enabled=True,
+    aligned_s=0.02,
+    dwell_s=0.02,
+    approach_timeout_s=0.4,  # 100 cycles
+    lock_timeout_s=0.2,  # 50 cycles
+    stall_timeout_s=0.1,  # 25 cycles
+)
+UNLOCKED = Measure(True, 0.2, 0.1, hole_locked=False)
+
+
+def test_a_lock_that_never_comes_gives_up_after_lock_timeout_s_without_moving_in() -> None:
+    m = InsertionMachine(WAITS)
+    t = _cycles(m, 50, UNLOCKED, 0.0)  # 0.196 s since reaching the band: still waiting
+    assert m.phase is Phase.ALIGNED and m.reason is None
+    _cycles(m, 2, UNLOCKED, t)
+    assert m.phase is Phase.DONE and not m.started and m.hard_fault is None
+    assert m.reason == (
+        "hole not locked within lock_timeout_s 0.2 s at the standoff "
+        "(its estimates there did not agree)"
+    )
+    assert Phase.RETRACT in m.entered_s  # an abort, as every other one: through the retract
+    assert m.session_restarted(t + 1.0)  # the tool never went in: a new session may start over
+
+
+def test_a_tool_that_keeps_leaving_the_band_gives_up_after_lock_timeout_s() -> None:
+    # In and out of the band every other cycle (a flickering detector): the count of aligned_s
+    # restarts each time, but the lock's wait runs from first reaching the band.
+    m = InsertionMachine(WAITS)
+    t = 0.0
+    for k in range(60):
+        t = _cycles(m, 1, GOOD if k % 2 == 0 else Measure(True, 0.6, 0.1), t)
+        if k < 50:
+            assert m.phase in (Phase.APPROACH, Phase.ALIGNED)
+    assert m.phase is Phase.DONE and not m.started
+    assert m.reason is not None and m.reason.endswith("(the tool kept leaving the aligned band)")
+
+
+def test_an_approach_that_never_aligns_gives_up_after_approach_timeout_s() -> None:
+    m = InsertionMachine(WAITS)
+    t = _cycles(m, 100, Measure(False, 9.0, 9.0), 0.0)
+    assert m.phase is Phase.APPROACH
+    _cycles(m, 2, Measure(False, 9.0, 9.0), t)
+    assert m.phase is Phase.DONE and not m.started
+    assert m.reason == "not aligned within approach_timeout_s 0.4 s"
+    # Also with no measurement at all (no hole pose ever: the hook calls only expire).
+    m2 = InsertionMachine(WAITS)
+    for k in range(102):
+        m2.expire(k * TAU)
+    assert m2.phase is Phase.DONE and m2.reason == "not aligned within approach_timeout_s 0.4 s"
+
+
+def test_the_approach_timeout_stops_counting_once_aligned() -> None:
+    m = InsertionMachine(WAITS)
+    t = _cycles(m, 90, Measure(True, 5.0, 1.0), 0.0)
+    t = _cycles(m, 40, UNLOCKED, t)  # 0.52 s since the approach began, 0.16 s aligned
+    assert m.phase is Phase.ALIGNED and m.reason is None
+    _cycles(m, 1, GOOD, t)
+    assert m.phase is Phase.INSERT
+
+
+def test_a_new_session_starts_the_waits_again() -> None:
+    m = InsertionMachine(WAITS)
+    t = _cycles(m, 45, UNLOCKED, 0.0)
+    assert not m.session_restarted(t)  # still before moving in: approach again
+    t = _cycles(m, 45, UNLOCKED, t + 5.0)  # 5 s later: the old waits would have run out
+    assert m.phase is Phase.ALIGNED and m.reason is None
+
+
+DOUBT = Measure(False, 0.0, 0.0)
+
+
+def _inserting_waits() -> tuple[InsertionMachine, float]:
+    m = InsertionMachine(WAITS)
+    t = _cycles(m, 6, GOOD, 0.0)
+    assert m.phase is Phase.INSERT
+    return m, t
+
+
+def test_doubtful_cycles_holding_the_insert_for_stall_timeout_s_abort_into_the_retract() -> None:
+    m, t = _inserting_waits()
+    t = _cycles(m, 25, DOUBT, t)  # 0.096 s of doubt: the path brakes, the task waits
+    assert m.phase is Phase.INSERT and m.reason is None
+    t = _cycles(m, 1, GOOD, t)  # one trusted cycle: the count starts over
+    t = _cycles(m, 25, DOUBT, t)
+    assert m.phase is Phase.INSERT
+    t = _cycles(m, 2, DOUBT, t)
+    assert m.phase is Phase.RETRACT and m.hard_fault is None
+    assert m.reason == "insert held by doubtful cycles for stall_timeout_s 0.1 s"
+    # The retract gets its own stall_timeout_s; held longer, the task ends as a fault (the tool
+    # may still be in the hole), not as a finished retract.
+    t = _cycles(m, 25, DOUBT, t)
+    assert m.phase is Phase.RETRACT
+    _cycles(m, 2, DOUBT, t)
+    assert m.phase is Phase.DONE and not m._retracted
+    assert m.hard_fault == "retract held by doubtful cycles for stall_timeout_s 0.1 s"
+    assert not m.session_restarted(t + 1.0)  # stays stopped: take the tool out by hand
+
+
+def test_a_retract_that_arrives_on_a_doubtful_cycle_is_done_not_stalled() -> None:
+    m, t = _inserting_waits()
+    t = _cycles(m, 1, Measure(True, 0.2, 0.1, at_goal=True), t)
+    t = _cycles(m, 6, GOOD, t)
+    assert m.phase is Phase.RETRACT
+    t = _cycles(m, 25, DOUBT, t)
+    _cycles(m, 1, Measure(False, 0.0, 0.0, at_goal=True), t + 1.0)
+    assert m.phase is Phase.DONE and m.hard_fault is None and m.reason is None

@@ -11,7 +11,10 @@ from fvs_rsi.config import PoscorrLimits, Settings
 from fvs_rsi.control.insertion import Phase
 from fvs_rsi.control.insertion_geometry import tip_in_hole
 from fvs_rsi.pose import invert, make_transform
+from fvs_rsi.protocol.messages import RobotFrame
+from fvs_rsi.protocol.rob import build_rob
 from fvs_rsi.service.core import ServiceCore
+from sim import paper_scenario
 from tests.helpers import paper_settings
 from tests.service.motion_loop import CYCLE_S, HOLE, MOUNT, Loop, rist_packet
 
@@ -207,3 +210,84 @@ def test_the_once_a_second_summary_names_the_phase_only_with_the_task_on() -> No
         service = Service(s, vision=object())  # a stand-in: no camera is read here
         service.protocol = RsiDatagramProtocol(service.core, None, frozenset())
         assert service.summary_fields().get("insertion") == phase
+
+
+def _stopped_with(loop: Loop, message: str) -> int:
+    """The first Stop = 1 answer: it carries ``message``, and the step had ramped to rest."""
+    stops = [k for k, a in enumerate(loop.answers) if a.stop]
+    assert stops, "the service never answered Stop = 1"
+    assert loop.answers[stops[0]].estr.startswith(message), loop.answers[stops[0]].estr
+    assert float(np.linalg.norm(loop.steps[stops[0]])) == 0.0  # at rest when Stop = 1 goes out
+    loop.assert_smooth()  # the stop ramped: every change within decel·τ²
+    return stops[0]
+
+
+def test_estimates_that_never_agree_at_the_standoff_give_up_after_lock_timeout_s() -> None:
+    # Every 10th frame sees the hole 2.4 mm to the side (a flickering detector; under
+    # max_jump_m): the fused estimate swings 0.8 mm, so no 10 frames in a row agree within
+    # aligned_mm and the tool leaves the band with each: the hole never locks.
+    outlier = HOLE @ make_transform(np.eye(3), (0.0024, 0.0, 0.0))
+    loop = Loop(
+        _settings(lock_timeout_s=3.0),
+        visible=_in_range,
+        hole=lambda k: outlier if (k // 8) % 10 == 0 else HOLE,
+    )
+    loop.run(round(20.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and not hook.machine.started
+    why = "hole not locked within lock_timeout_s 3 s at the standoff"
+    assert hook.machine.reason is not None and hook.machine.reason.startswith(why)
+    assert hook.machine.time_s(20.0)["aligned"] > 3.0  # it did wait there first
+    _stopped_with(loop, f"insertion aborted: {why}")
+    assert _truth(loop)[:, 2].max() < -0.59  # it never moved in
+    summary = hook.summary(20.0)
+    assert summary["result"] == "aborted" and summary["reason"].startswith(why)
+
+
+def test_a_camera_that_never_sees_the_hole_gives_up_after_approach_timeout_s() -> None:
+    loop = Loop(_settings(approach_timeout_s=2.0), visible=lambda k, seen: False)
+    loop.run(round(3.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and not hook.machine.started
+    k = _stopped_with(loop, "insertion aborted: not aligned within approach_timeout_s 2 s")
+    assert 2.0 < k * CYCLE_S < 2.1
+    assert loop.core.reason is not None and "approach_timeout_s" in loop.core.reason
+
+
+def test_doubtful_packets_holding_the_tool_in_the_hole_end_in_a_ramped_stop() -> None:
+    # From 16 s (moving in) the robot's packets carry no RIst: every cycle is doubtful, the
+    # path brakes and the supervisor ramps the step to zero. The insert waits stall_timeout_s,
+    # aborts into the retract, which cannot move either: after its own stall_timeout_s the task
+    # ends as a fault, the tool possibly still in the hole.
+    k_doubt = round(16.0 / CYCLE_S)
+
+    def packets(k: int, ipoc: int, t: np.ndarray) -> list[bytes]:
+        if k < k_doubt:
+            return [rist_packet(ipoc, t)]
+        return [build_rob(RobotFrame(ipoc=str(ipoc), rist=None, delay=0))]
+
+    loop = Loop(_settings(stall_timeout_s=1.0), visible=_in_range, packets=packets)
+    loop.run(round(19.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and hook.machine.started
+    assert hook.machine.reason == "insert held by doubtful cycles for stall_timeout_s 1 s"
+    assert hook.machine.hard_fault == "retract held by doubtful cycles for stall_timeout_s 1 s"
+    k = _stopped_with(loop, "insertion ended by a fault, the tool may be in the hole")
+    assert 18.0 < k * CYCLE_S < 18.2  # 2 x stall_timeout_s after the doubt began
+    moved = np.linalg.norm(loop.poses[-1][:3, 3] - loop.poses[k_doubt][:3, 3])
+    assert moved < 0.002  # braked within 0.1 s at 20-45 mm/s, then held
+
+
+def test_the_status_file_says_why_the_task_gave_up() -> None:
+    from fvs_rsi.service.runner import Service
+    from fvs_rsi.service.udp import RsiDatagramProtocol
+
+    service = Service(_settings(approach_timeout_s=0.5), vision=object())  # no camera read
+    service.protocol = RsiDatagramProtocol(service.core, None, frozenset())
+    start = paper_scenario.flange_start_matrix()
+    for k in range(round(1.0 / CYCLE_S)):  # the camera never sees the hole
+        service.core.on_datagram(rist_packet(1000 + 4 * k, start), k * CYCLE_S)
+    status = service.status_fields(service.summary_fields())
+    why = "not aligned within approach_timeout_s 0.5 s"
+    assert status["insertion"] == "done" and status["insertion_reason"] == why
+    assert status["state"] == "stopped" and status["reason"] == f"insertion aborted: {why}"
