@@ -5,7 +5,8 @@ ns) the packet was taken from the socket and admitted (its source checked), the 
 computed, the answer sent, and the work after it (TCP pose to the camera worker, its newest
 observation in, the listeners: telemetry) done; and, in a second ring, the spans of
 whatever else ran on the event loop's thread that could hold a packet up: garbage collections
-(gc.callbacks), the once-a-second summary, telemetry flushes. A packet taken late (``gap_us``,
+(gc.callbacks), the once-a-second summary, telemetry flushes, the telemetry pump (the MCAP
+recording and live view: publisher.py, between packets). A packet taken late (``gap_us``,
 the time since the one before, well over the 4 ms cycle) is attributed to the spans that
 overlap the wait; one that is slow inside (``done_us``) to its own stages.
 
@@ -23,7 +24,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 _STAMPS = 5  # received, polled, computed, sent, done
-_SPAN_KINDS = ("gc", "summary", "flush")
+_SPAN_KINDS = ("gc", "summary", "flush", "pump")
 
 
 class CycleTiming:

@@ -42,6 +42,7 @@ from fvs_rsi.decimator import Decimator
 from fvs_rsi.logs import get_logger
 from fvs_rsi.pose import abc_to_matrix, invert, pose_to_matrix, rotation_angle_deg
 from fvs_rsi.service import foxglove_messages as fm
+from fvs_rsi.service.cycle_timing import CycleTiming
 from fvs_rsi.service.events import CycleRecord, RecordSink, Reply
 from fvs_rsi.service.live import start_live_view
 from fvs_rsi.service.record_ring import RecordRing
@@ -131,6 +132,7 @@ class TelemetryPublisher:
         self._next_pump_s = -math.inf
         self._last_pump_s = -math.inf
         self._loop: asyncio.AbstractEventLoop | None = None
+        self.timing: CycleTiming | None = None  # the Service's, with serve --timing-dump
 
     @property
     def live_port(self) -> int | None:
@@ -170,7 +172,11 @@ class TelemetryPublisher:
         if not self._alive:
             return
         try:
-            self.pump(time.monotonic())
+            if self.timing is None:
+                self.pump(time.monotonic())
+            else:  # serve --timing-dump: a packet it held up is blamed on it
+                with self.timing.timed("pump"):
+                    self.pump(time.monotonic())
         except Exception as exc:  # telemetry must never take the serving down with it
             error = f"{type(exc).__name__}: {exc}"
             log.error("telemetry stopped; serving goes on", error=error)

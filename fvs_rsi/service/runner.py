@@ -116,6 +116,7 @@ class Service:
         self.local_addr: tuple[str, int] | None = None
         if publisher is not None:
             self.listeners.append(publisher.on_reply)
+            publisher.timing = self.timing
         self.ready = asyncio.Event()
         self._stop = asyncio.Event()
         self.gc_watch = GcWatch(timing=self.timing)

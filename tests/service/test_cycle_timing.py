@@ -59,3 +59,10 @@ def test_an_empty_ring_dumps_a_header_only(tmp_path: Path) -> None:
 def test_a_ring_without_room_is_refused() -> None:
     with pytest.raises(ValueError, match="at least one"):
         CycleTiming(capacity=0)
+
+
+def test_the_telemetry_pump_is_a_span_kind_of_its_own(tmp_path: Path) -> None:
+    timing = CycleTiming(cycle_s=0.004)
+    feed(timing, [0.0, 4.0, 11.0])
+    timing.span("pump", int(5 * MS), int(8 * MS))
+    assert timing.dump(tmp_path / "t.csv") == {"pump": 1}
