@@ -376,9 +376,10 @@ class InsertionConfig(_Model):
     blind_max_m: Annotated[float, _bounds("m", 0.0, 5.0)] | None = None
     # The bounded waits (control/insertion.py): the approach into the aligned band, the lock
     # from first reaching the band, and a run of doubtful cycles that holds the tool in a moving
-    # phase. Defaults: about 4x the longest measured (docs/insertion.md, "Bounded waits").
-    approach_timeout_s: Annotated[float, _bounds("s", 0.0, 3600.0, above=True)] = 120.0
-    lock_timeout_s: Annotated[float, _bounds("s", 0.0, 600.0, above=True)] = 30.0
+    # phase. Approach and lock: about 4x the longest that succeeded on the loaded 2-vCPU machine
+    # (docs/insertion.md, "Bounded waits"); stall: a choice (no stall was seen in a run).
+    approach_timeout_s: Annotated[float, _bounds("s", 0.0, 3600.0, above=True)] = 240.0
+    lock_timeout_s: Annotated[float, _bounds("s", 0.0, 600.0, above=True)] = 120.0
     stall_timeout_s: Annotated[float, _bounds("s", 0.0, 600.0, above=True)] = 5.0
 
     @model_validator(mode="after")
@@ -460,6 +461,15 @@ class Settings(BaseSettings):
             raise ValueError(
                 f"insertion.tool_radius_m: {ins.tool_radius_m:g} m does not fit the hole "
                 f"([vision] expected_radius_m {self.vision.expected_radius_m:g} m)"
+            )
+        clearance_mm = (self.vision.expected_radius_m - ins.tool_radius_m) * 1e3
+        if ins.max_lateral_mm >= clearance_mm - 1e-9:  # 1e-9: the mm conversion's rounding
+            # The lateral abort is the only guard against the rim while moving in: it must
+            # fire before the tool's side reaches the hole's edge.
+            raise ValueError(
+                f"insertion.max_lateral_mm: {ins.max_lateral_mm:g} mm is not below the clearance "
+                f"{clearance_mm:.3g} mm ([vision] expected_radius_m - tool_radius_m): the tool "
+                "would touch the rim before the insertion aborted"
             )
         lock_s = ins.lock_frames / self.vision.fps
         if ins.lock_timeout_s <= lock_s:

@@ -31,9 +31,9 @@ def test_defaults_are_the_issues() -> None:
 
 
 def test_every_wait_is_bounded_by_default() -> None:
-    # About 4x the longest measured (docs/insertion.md, "Bounded waits").
+    # Approach and lock: about 4x the longest measured (docs/insertion.md, "Bounded waits").
     c = InsertionConfig()
-    assert (c.approach_timeout_s, c.lock_timeout_s, c.stall_timeout_s) == (120.0, 30.0, 5.0)
+    assert (c.approach_timeout_s, c.lock_timeout_s, c.stall_timeout_s) == (240.0, 120.0, 5.0)
 
 
 def test_the_default_tool_and_standoff_give_exactly_the_papers_target(tmp_path: Path) -> None:
@@ -77,6 +77,11 @@ def test_an_explicit_target_is_accepted_only_when_it_agrees(tmp_path: Path) -> N
         ("aligned_deg = 0.6", "insertion", "aligned_deg (0.6 deg) must not exceed max_axis_deg"),
         ("max_axis_deg = 90.0", "insertion.max_axis_deg", "deg"),
         ("blind_max_m = -0.1", "insertion.blind_max_m", "m"),
+        (
+            "tool_radius_m = 0.015\nmax_lateral_mm = 5.0",
+            "insertion.max_lateral_mm",
+            "5 mm is not below the clearance 5 mm",
+        ),
         ("approach_timeout_s = 0.0", "insertion.approach_timeout_s", "s"),
         ("lock_timeout_s = -1.0", "insertion.lock_timeout_s", "s"),
         ("stall_timeout_s = 0.0", "insertion.stall_timeout_s", "s"),
