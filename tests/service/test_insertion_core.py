@@ -291,3 +291,23 @@ def test_the_status_file_says_why_the_task_gave_up() -> None:
     why = "not aligned within approach_timeout_s 0.5 s"
     assert status["insertion"] == "done" and status["insertion_reason"] == why
     assert status["state"] == "stopped" and status["reason"] == f"insertion aborted: {why}"
+
+
+def test_two_holes_in_view_taking_turns_end_in_a_ramped_stop_not_a_wait_for_ever() -> None:
+    # From 7 s the detector finds a second hole 60 mm away, five frames each in turn: every
+    # switch is a new hole (the core stops and resettles), so the tool never stays aligned.
+    # Without approach_timeout_s the cell would wait in front of the wall for ever.
+    second = HOLE @ make_transform(np.eye(3), (0.06, 0.0, 0.0))
+    k_two = round(7.0 / CYCLE_S)
+    loop = Loop(
+        _settings(approach_timeout_s=15.0),
+        visible=_in_range,
+        hole=lambda k: second if k >= k_two and (k // 40) % 2 else HOLE,
+    )
+    loop.run(round(16.0 / CYCLE_S))
+    hook = loop.core.insertion
+    assert hook is not None and hook.phase is Phase.DONE and not hook.machine.started
+    assert loop.core.counters.new_holes > 10
+    k = _stopped_with(loop, "insertion aborted: not aligned within approach_timeout_s 15 s")
+    assert 15.0 < k * CYCLE_S < 15.2
+    assert _truth(loop)[:, 2].max() < -0.59  # it never moved in
