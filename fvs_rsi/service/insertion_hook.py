@@ -8,7 +8,9 @@ the fit into v_max·τ / w_max·τ, the smoother, the POSCORR envelope, the last
   ``[vision] max_age_s`` is not a doubt (the D435 sees nothing nearer than about 0.3 m; the hole
   does not move in BASE) as long as the tip has travelled at most ``blind_max_m`` since the last
   fresh frame — and the hole frozen after an abort for a jump (retract along the old one);
-  in aligned, each new frame's BASE estimate goes to the lock (control/insertion_lock.py);
+  in aligned, each new frame's BASE estimate goes to the lock (control/insertion_lock.py); and
+  the waits before moving in that ran out (control/insertion.py: here, because ``step`` is not
+  called while there is no hole pose at all);
 - ``step`` instead of ``servo.step``: the phase machine (control/insertion.py) advances, the
   tip's path along the hole axis (control/insertion_path.py) gives the feedforward, and the
   servo is stepped on the locked hole (once there is one) untwisted and shifted by the path

@@ -119,8 +119,8 @@ def test_leaving_the_band_before_aligned_s_restarts_the_count() -> None:
     assert m2.phase is Phase.APPROACH
 
 
-def _inserting() -> tuple[InsertionMachine, float]:
-    m = InsertionMachine(CFG)
+def _inserting(cfg: InsertionConfig = CFG) -> tuple[InsertionMachine, float]:
+    m = InsertionMachine(cfg)
     t = _cycles(m, 6, GOOD, 0.0)
     assert m.phase is Phase.INSERT
     return m, t
@@ -257,15 +257,8 @@ def test_a_new_session_starts_the_waits_again() -> None:
 DOUBT = Measure(False, 0.0, 0.0)
 
 
-def _inserting_waits() -> tuple[InsertionMachine, float]:
-    m = InsertionMachine(WAITS)
-    t = _cycles(m, 6, GOOD, 0.0)
-    assert m.phase is Phase.INSERT
-    return m, t
-
-
 def test_doubtful_cycles_holding_the_insert_for_stall_timeout_s_abort_into_the_retract() -> None:
-    m, t = _inserting_waits()
+    m, t = _inserting(WAITS)
     t = _cycles(m, 25, DOUBT, t)  # 0.096 s of doubt: the path brakes, the task waits
     assert m.phase is Phase.INSERT and m.reason is None
     t = _cycles(m, 1, GOOD, t)  # one trusted cycle: the count starts over
@@ -285,10 +278,32 @@ def test_doubtful_cycles_holding_the_insert_for_stall_timeout_s_abort_into_the_r
 
 
 def test_a_retract_that_arrives_on_a_doubtful_cycle_is_done_not_stalled() -> None:
-    m, t = _inserting_waits()
+    m, t = _inserting(WAITS)
     t = _cycles(m, 1, Measure(True, 0.2, 0.1, at_goal=True), t)
     t = _cycles(m, 6, GOOD, t)
     assert m.phase is Phase.RETRACT
     t = _cycles(m, 25, DOUBT, t)
     _cycles(m, 1, Measure(False, 0.0, 0.0, at_goal=True), t + 1.0)
     assert m.phase is Phase.DONE and m.hard_fault is None and m.reason is None
+
+
+@hsettings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.one_of(st.just(GOOD), st.just(UNLOCKED), st.just(DOUBT), measures), max_size=250)
+)
+def test_no_wait_outlasts_its_timeout(seq: list) -> None:
+    # 10 ms a cycle, up to 2.5 s: far past every timeout of WAITS.
+    dt = 0.01
+    m = InsertionMachine(WAITS)
+    doubtful_since: float | None = None
+    for k, measure in enumerate(seq):
+        now = k * dt
+        before = m.phase
+        phase = m.update(now, measure)
+        if phase in (Phase.APPROACH, Phase.ALIGNED):  # approach ≤ 0.4 s, then the lock ≤ 0.2 s
+            assert now <= WAITS.approach_timeout_s + WAITS.lock_timeout_s + dt
+        if phase is not before or measure.trusted:
+            doubtful_since = None
+        elif phase in (Phase.INSERT, Phase.DWELL, Phase.RETRACT):
+            doubtful_since = now if doubtful_since is None else doubtful_since
+            assert now - doubtful_since <= WAITS.stall_timeout_s + dt
