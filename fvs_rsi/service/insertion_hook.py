@@ -8,7 +8,9 @@ the fit into v_max·τ / w_max·τ, the smoother, the POSCORR envelope, the last
   ``[vision] max_age_s`` is not a doubt (the D435 sees nothing nearer than about 0.3 m; the hole
   does not move in BASE) as long as the tip has travelled at most ``blind_max_m`` since the last
   fresh frame — and the hole frozen after an abort for a jump (retract along the old one);
-  in aligned, each new frame's BASE estimate goes to the lock (control/insertion_lock.py);
+  in aligned, each new frame's BASE estimate goes to the lock (control/insertion_lock.py); and
+  the waits before moving in that ran out (control/insertion.py: here, because ``step`` is not
+  called while there is no hole pose at all);
 - ``step`` instead of ``servo.step``: the phase machine (control/insertion.py) advances, the
   tip's path along the hole axis (control/insertion_path.py) gives the feedforward, and the
   servo is stepped on the locked hole (once there is one) untwisted and shifted by the path
@@ -109,6 +111,8 @@ class InsertionHook:
         if self._supervisor.state in (State.STOPPING, State.STOPPED) and not self._stop_sent:
             self.machine.fault(now_s, self._supervisor.reason or "the service stopped")
             self._stop_sent = True
+        self.machine.expire(now_s)  # here: step() is not called while there is no hole pose
+        self._stop_when_done()
         tip = t_base_cam[:3, :3] @ self._t_cam_tool[:3, 3] + t_base_cam[:3, 3]
         fresh = fused.age_s is not None and fused.age_s <= self._max_age_s
         if fresh or self._anchor is None:
@@ -169,9 +173,7 @@ class InsertionHook:
             self.max_lateral_mm = max(self.max_lateral_mm, lateral_mm)
             self.max_axis_deg = max(self.max_axis_deg, axis_deg)
             self.max_depth_m = max(self.max_depth_m, depth_m)
-        if phase is Phase.DONE and not self._stop_sent:
-            self._supervisor.request_stop(self._done_message())
-            self._stop_sent = True
+        self._stop_when_done()
         ds_m = self.path.advance(self._goal_m(phase), go=doubt is None and is_moving(phase))
         step = servo.step(servo_goal(steer, self._r_des, self.path.s))
         if step.dp is not None and ds_m != 0.0:
@@ -231,6 +233,12 @@ class InsertionHook:
 
     def _goal_m(self, phase: Phase) -> float:
         return self._full_m if phase in (Phase.INSERT, Phase.DWELL) else 0.0
+
+    def _stop_when_done(self) -> None:
+        """The task is over: a soft stop through the supervisor (ramp, then Stop = 1), once."""
+        if self.machine.phase is Phase.DONE and not self._stop_sent:
+            self._supervisor.request_stop(self._done_message())
+            self._stop_sent = True
 
     def _done_message(self) -> str:
         m = self.machine
