@@ -265,6 +265,13 @@ class VisionConfig(_Model):
     # hole does not move in BASE; the noise falls, control/fusion.py); 1 = the newest frame only.
     # 3: a real 3 mm shift while inserting still aborts in time (5 did not, with 2 mm allowed).
     average_frames: Annotated[int, Field(ge=1, le=100)] = 3
+    # The camera worker's CPU priority below the service's (realtime.background_priority) and
+    # its session: "own" makes it a program of its own to the kernel's autogroup scheduler, so a
+    # host load leaves it a share of its core; "service" keeps it in the service's session. The
+    # figures: benchmarks/bench_background.py, README "Realtime".
+    worker_policy: Literal["idle", "batch", "other"] = "other"
+    worker_nice: Annotated[int, Field(ge=0, le=19)] = 10
+    worker_session: Literal["own", "service"] = "own"
     synthetic: SyntheticVisionConfig = SyntheticVisionConfig()
 
     @model_validator(mode="after")

@@ -50,31 +50,56 @@ def cpu_affinity(cpus: list[int]) -> Iterator[str | None]:
         os.sched_setaffinity(0, before)
 
 
-# The camera worker's scheduling (measured in benchmarks/bench_background.py): SCHED_IDLE runs
-# it only on a core that has nothing else to run, so a packet arriving never waits for a frame's
-# detection; SCHED_BATCH at nice 19 is the fallback where SCHED_IDLE is not there.
-BACKGROUND_POLICIES = ("idle", "batch")
-BACKGROUND_NICE = 19
+# The camera worker's scheduling, [vision] worker_policy / worker_nice (measured in
+# benchmarks/bench_background.py). "idle" (SCHED_IDLE) runs it only on a core that has nothing
+# else to run: right on a quiet machine, but under a host load at nice 0 it is starved (under
+# 1 fps), the hole pose goes stale and the servo stops. "other" at a nice level keeps it below
+# the service's own process yet gives it a share of the other core(s) under load; "batch" is
+# SCHED_BATCH (no wake-up preemption) at that nice level.
+BACKGROUND_POLICIES = ("idle", "batch", "other")
+BACKGROUND_NICE = 19  # the lowest CFS weight: what "idle" falls back to where it is refused
 
 
-def background_priority(policy: str = "idle") -> str | None:
-    """Put this process below everything else: ``"idle"`` SCHED_IDLE, ``"batch"`` SCHED_BATCH,
-    both at nice 19 (nice alone if neither policy can be set). Lowering needs no privilege on
-    Linux, but a container's seccomp profile or another OS may refuse it: returns None, or a
-    one-line reason for what could not be set (the process then runs as it was)."""
+def background_priority(policy: str = "idle", nice: int = BACKGROUND_NICE) -> str | None:
+    """Put this process below the service: ``"idle"`` SCHED_IDLE (at nice 19), ``"batch"``
+    SCHED_BATCH or ``"other"`` SCHED_OTHER at ``nice`` (0..19: only ever lowered; nice alone if
+    the policy cannot be set). Lowering needs no privilege on Linux, but a container's seccomp
+    profile or another OS may refuse it: returns None, or a one-line reason for what could not
+    be set (the process then runs as it was)."""
     if policy not in BACKGROUND_POLICIES:
         raise ValueError(f"background policy must be one of {BACKGROUND_POLICIES}, not {policy!r}")
+    if not 0 <= nice <= BACKGROUND_NICE:
+        raise ValueError(f"background nice must be 0..{BACKGROUND_NICE}, not {nice!r}")
+    if policy == "idle":
+        nice = BACKGROUND_NICE
     problems = []
     try:
-        os.setpriority(os.PRIO_PROCESS, 0, BACKGROUND_NICE)
+        # Never raise it above where it is (a service started under `nice` stays above it).
+        if os.getpriority(os.PRIO_PROCESS, 0) < nice:
+            os.setpriority(os.PRIO_PROCESS, 0, nice)
     except (OSError, AttributeError) as exc:
-        problems.append(f"nice {BACKGROUND_NICE} not set: {exc}")
-    name = "SCHED_IDLE" if policy == "idle" else "SCHED_BATCH"
+        problems.append(f"nice {nice} not set: {exc}")
+    name = {"idle": "SCHED_IDLE", "batch": "SCHED_BATCH", "other": "SCHED_OTHER"}[policy]
     try:
         os.sched_setscheduler(0, getattr(os, name), os.sched_param(0))
     except (OSError, AttributeError) as exc:
         problems.append(f"{name} not set: {exc}")
     return "; ".join(problems) or None
+
+
+def own_session() -> str | None:
+    """Start a session of its own (setsid). Where the kernel groups CPU time by session
+    (autogroup, the default of most Linux desktop and server kernels) a nice level only ranks a
+    process against the others of its session, and a session's share of a core is split by
+    where its processes run, so a worker in the service's session got 11-26 % of its core
+    against one busy program of another session, and under 5 fps of 90 against two (README
+    "Realtime"). In a session of its own it is one more program with a program's share (50 %
+    against one), whatever its nice. None, or why not (one line)."""
+    try:
+        os.setsid()
+    except (OSError, AttributeError) as exc:
+        return f"own session not started: {exc}"
+    return None
 
 
 def background_cpus(service_cpus: list[int]) -> list[int]:

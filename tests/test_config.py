@@ -70,6 +70,14 @@ def config_error(path: Path | str | None) -> str:
         ("[insertion]\nlock_frames = 101\n", "insertion.lock_frames", "less than or equal to 100"),
         ('[insertion]\nlock_frames = "9"\n', "insertion.lock_frames", "valid integer (got '9'"),
         ("[vision]\nnoise = 1\n", "vision.noise", "unknown key"),
+        ("[vision]\nworker_nice = 20\n", "vision.worker_nice", "less than or equal to 19"),
+        ("[vision]\nworker_nice = -5\n", "vision.worker_nice", "greater than or equal to 0"),
+        (
+            '[vision]\nworker_policy = "fifo"\n',
+            "vision.worker_policy",
+            "'idle', 'batch' or 'other'",
+        ),
+        ('[vision]\nworker_session = "none"\n', "vision.worker_session", "'own' or 'service'"),
         ("[vision.synthetic]\nnoise = 1\n", "vision.synthetic.noise", "valid boolean"),
         # ... and plausible, with the unit in the message
         ("[target]\nz = 1e-300\n", "target.z", "0.1 m (the camera's depth range)"),

@@ -42,7 +42,7 @@ import numpy as np
 from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.logs import LogFormat, configure_logging, get_logger
 from fvs_rsi.pose import interpolate
-from fvs_rsi.realtime import background_cpus, background_priority
+from fvs_rsi.realtime import background_cpus, background_priority, own_session
 from fvs_rsi.vision.depth_tap import DepthTap
 from fvs_rsi.vision.detector import BAD_FRAME, DetectorParams, detect_hole
 from fvs_rsi.vision.frames import CameraPose, FrameSource
@@ -96,16 +96,15 @@ class VisionWorker:
         log_level: str = "info",
         image_rate_hz: float | None = None,
         service_cpus: list[int] | None = None,
-        background: str = "idle",
     ) -> None:
         """``source_factory`` builds the frame source inside the worker (it must pickle). For
         "realsense" and "playback" it defaults to the camera or the file of ``vision``; the
         synthetic camera lives in ``sim`` and is passed in by the composition root:
         ``sim.synthetic_camera.SyntheticSourceFactory(vision)``. ``image_rate_hz``: also hand
         a subsampled copy of the depth frames out at this rate (``depth_tap``; telemetry).
-        The worker runs below the service (``background``: realtime.background_priority) and,
-        where there are 2 or more cores, off the service's ``service_cpus`` ([rsi]
-        cpu_affinity)."""
+        The worker runs below the service (``[vision] worker_policy`` / ``worker_nice``:
+        realtime.background_priority), in a session of its own (``worker_session``) and, where
+        there are 2 or more cores, off the service's ``service_cpus`` ([rsi] cpu_affinity)."""
         if source_factory is None:
             if vision.source == "realsense":
                 source_factory = RealSenseFactory(vision)
@@ -120,7 +119,12 @@ class VisionWorker:
         self.t_tcp_cam = mount.matrix()
         self._factory = source_factory
         self._log = (log_format, log_level)
-        self._placement = (background_cpus(service_cpus or []), background)
+        self._placement = (
+            background_cpus(service_cpus or []),
+            vision.worker_policy,
+            vision.worker_nice,
+            vision.worker_session == "own",
+        )
         self._ctx = mp.get_context("spawn")
         self._handoff = Handoff(self._ctx.RawArray("B", Handoff.size()))
         self._stop_event = self._ctx.Event()
@@ -237,7 +241,7 @@ def _worker_main(
     params: DetectorParams,
     log: tuple[LogFormat, str],
     tap: DepthTap | None = None,
-    placement: tuple[list[int], str] = ([], "idle"),
+    placement: tuple[list[int], str, int, bool] = ([], "other", 10, True),
 ) -> None:
     configure_logging(*log)
     logger = get_logger("fvs_rsi.vision.worker")
@@ -251,12 +255,14 @@ def _worker_main(
         raise SystemExit(1) from None
 
 
-def _step_aside(cpus: list[int], policy: str, logger: Any) -> None:
-    """Below the service, on other cores: a packet that arrives while a frame is detected is
-    answered at once (the service preempts the worker, or runs on a core it does not use). Where
-    that is not permitted (a container's seccomp profile) the worker runs on as it was, said in
-    one line."""
-    problems = [background_priority(policy)]
+def _step_aside(cpus: list[int], policy: str, nice: int, session: bool, logger: Any) -> None:
+    """A program of its own to the scheduler, below the service, on other cores: a packet that
+    arrives while a frame is detected is answered at once (the service runs on a core the
+    worker does not use, or preempts it), and a host load on the other cores still leaves the
+    worker its share of them (realtime.own_session). Where that is not permitted (a container's
+    seccomp profile) the worker runs on as it was, said in one line. ``session``: start a
+    session of its own ([vision] worker_session = "own")."""
+    problems = [own_session() if session else None, background_priority(policy, nice)]
     if cpus:
         with contextlib.suppress(OSError, ValueError):
             os.sched_setaffinity(0, cpus)
@@ -266,7 +272,13 @@ def _step_aside(cpus: list[int], policy: str, logger: Any) -> None:
     if said:
         logger.warning("vision worker not moved out of the service's way", problems=said)
     else:
-        logger.info("vision worker below the service", policy=policy, cpus=cpus or None)
+        logger.info(
+            "vision worker below the service",
+            policy=policy,
+            nice=os.getpriority(os.PRIO_PROCESS, 0),
+            own_session=session,
+            cpus=cpus or None,
+        )
 
 
 def _run(

@@ -135,27 +135,47 @@ def test_pose_at_interpolates_and_refuses_stale_poses():
     assert pose_at([], 1.0) is None
 
 
-@pytest.mark.parametrize(("policy", "wanted"), [("idle", os.SCHED_IDLE), ("batch", os.SCHED_BATCH)])
-def test_the_worker_runs_below_the_service_on_the_other_cores(policy: str, wanted: int) -> None:
-    vision = VisionConfig(source="synthetic", fps=30)
+@pytest.mark.parametrize(
+    ("policy", "nice", "session", "wanted", "wanted_nice"),
+    [
+        ("idle", 5, "service", os.SCHED_IDLE, 19),
+        ("batch", 19, "own", os.SCHED_BATCH, 19),
+        ("other", 7, "own", os.SCHED_OTHER, 7),
+    ],
+)
+def test_the_worker_runs_below_the_service_on_the_other_cores(
+    policy: str, nice: int, session: str, wanted: int, wanted_nice: int
+) -> None:
+    vision = VisionConfig(
+        source="synthetic",
+        fps=30,
+        worker_policy=policy,
+        worker_nice=nice,
+        worker_session=session,
+    )
     service_cpus = sorted(os.sched_getaffinity(0))[:1]
     worker = VisionWorker(
-        vision,
-        MOUNT,
-        source_factory=SyntheticSourceFactory(vision),
-        service_cpus=service_cpus,
-        background=policy,
+        vision, MOUNT, source_factory=SyntheticSourceFactory(vision), service_cpus=service_cpus
     )
     worker.start()
     try:
         pid = worker.pid
         assert pid is not None
+
         # Set at the top of the worker's main, before the camera starts: a frame comes after.
-        assert wait_for(lambda: os.sched_getscheduler(pid) == wanted)
-        assert os.getpriority(os.PRIO_PROCESS, pid) == 19
+        def placed() -> bool:
+            return (os.sched_getscheduler(pid), os.getpriority(os.PRIO_PROCESS, pid)) == (
+                wanted,
+                wanted_nice,  # SCHED_IDLE: always at 19
+            )
+
+        assert wait_for(placed), (os.sched_getscheduler(pid), os.getpriority(os.PRIO_PROCESS, pid))
         others = sorted(set(os.sched_getaffinity(0)) - set(service_cpus))
         if others:  # 2 or more cores: none of the service's
             assert sorted(os.sched_getaffinity(pid)) == others
+        # "own": a session of its own (its own autogroup: a program's share of its core).
+        assert (os.getsid(pid) == pid) == (session == "own")
+        assert (os.getsid(pid) == os.getsid(0)) == (session == "service")
         assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the service itself is untouched
     finally:
         worker.stop()
