@@ -15,6 +15,7 @@ on all of them alike; medians over the runs.
 
     python benchmarks/bench_background.py [--seconds 8] [--runs 3] [--loads 0,2,4]
         [--placements idle:19:service,other:10,...] [--fps 90] [--service-fifo 0]
+    python benchmarks/bench_background.py --shares   # the share of a core per nice and session
 """
 
 from __future__ import annotations
@@ -71,6 +72,44 @@ def stop_load(load: list[subprocess.Popen]) -> None:
         proc.wait()
 
 
+_PINNED = "import os, sys; os.sched_setaffinity(0, [1]); os.nice(int(sys.argv[1])); exec({!r})"
+_SERVICE_LIKE = (  # 0.6 ms of work every 4 ms on core 0, like the service at the default scheduler
+    "import os, time\nos.sched_setaffinity(0, [0])\nwhile True:\n t = time.perf_counter()\n"
+    " while time.perf_counter() - t < 0.0006: pass\n time.sleep(0.0034)"
+)
+
+
+def cpu_ticks(proc: subprocess.Popen) -> int:
+    fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])  # utime + stime
+
+
+def share(nice: int, own_session: bool, seconds: float = 4.0) -> float:
+    """The share of core 1 a busy worker-like loop at ``nice`` gets against one busy nice-0 loop
+    of another session, beside a service-like process of the bench's session on core 0; the
+    worker-like loop in the bench's session or in one of its own."""
+    worker = subprocess.Popen(
+        [sys.executable, "-c", _PINNED.format(_BUSY), str(nice)], start_new_session=own_session
+    )
+    others = [
+        subprocess.Popen(
+            [sys.executable, "-c", _PINNED.format(_BUSY), "0"], start_new_session=True
+        ),
+        subprocess.Popen([sys.executable, "-c", _SERVICE_LIKE]),
+    ]
+    time.sleep(seconds)
+    mine, theirs = cpu_ticks(worker), cpu_ticks(others[0])
+    stop_load([worker, *others])
+    return mine / max(1, mine + theirs)
+
+
+def print_shares() -> None:
+    for own in (False, True):
+        for nice in (19, 10, 0):
+            where = "own session" if own else "bench's session"
+            print(f"nice {nice:2d} {where:<15} {share(nice, own):6.1%} of core 1")
+
+
 def placed(settings: Settings, placement: str) -> Settings:
     """``settings`` with the worker at ``policy:nice[:session]`` ([vision] worker_policy,
     worker_nice, worker_session; the session "own" unless given)."""
@@ -82,11 +121,16 @@ def placed(settings: Settings, placement: str) -> Settings:
     return Settings.model_validate({**settings.model_dump(), "vision": vision})
 
 
-async def first_observation(vision: VisionWorker, t_base_tcp: np.ndarray) -> tuple[int, float]:
+async def first_observation(
+    vision: VisionWorker, t_base_tcp: np.ndarray, within_s: float = 60.0
+) -> tuple[int, float] | None:
     """Show the worker the robot's start pose until its first observation (the worker's
     start-up, a fresh interpreter, is not counted in its rate): that one's number and when it
-    was seen (every 10 ms)."""
+    was seen (every 10 ms); None if none came ``within_s`` (a starved or dead worker)."""
+    end = time.monotonic() + within_s
     while (obs := vision.peek()) is None:
+        if time.monotonic() > end:
+            return None
         vision.publish_tcp_pose(time.monotonic(), t_base_tcp)
         await asyncio.sleep(0.01)
     return obs.seq, time.monotonic()
@@ -111,8 +155,9 @@ async def closed_loop(settings: Settings, seconds: float, out: Path) -> dict:
             proc = await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
             await proc.wait()
         last = service.vision.peek()
-        assert last is not None
-        fps = (last.seq - first[0]) / (time.monotonic() - first[1])
+        fps = 0.0
+        if first is not None and last is not None:
+            fps = (last.seq - first[0]) / (time.monotonic() - first[1])
     finally:
         service.stop()
         await task
@@ -144,7 +189,15 @@ def main() -> int:
     parser.add_argument("--placements", default=",".join(PLACEMENTS), help="policy:nice,...")
     parser.add_argument("--fps", type=int, default=90, choices=(30, 60, 90))
     parser.add_argument("--service-fifo", type=int, default=0, help="SCHED_FIFO; 0 = off")
+    parser.add_argument(
+        "--shares",
+        action="store_true",
+        help="only the CPU share of a busy loop per nice and session (needs 2 cores)",
+    )
     args = parser.parse_args()
+    if args.shares:
+        print_shares()
+        return 0
     loads = [int(n) for n in args.loads.split(",") if n]
     placements = [p for p in args.placements.split(",") if p]
     base = demo_settings(fps=args.fps, realtime_priority=args.service_fifo)
