@@ -91,10 +91,10 @@ def own_session() -> str | None:
     """Start a session of its own (setsid). Where the kernel groups CPU time by session
     (autogroup, the default of most Linux desktop and server kernels) a nice level only ranks a
     process against the others of its session, and a session's share of a core is split by
-    where its processes run, so a worker in the service's session got 11-26 % of its core
-    against one busy program of another session, and under 5 fps of 90 against two (README
-    "Realtime"). In a session of its own it is one more program with a program's share (50 %
-    against one), whatever its nice. None, or why not (one line)."""
+    where its processes run, so a worker in the service's session got 5-18 % of its core at
+    nice 19-10 against one busy program of another session, and 2-4 fps of 90 beside two
+    (docs/service.md). In a session of its own it is one more program with a program's share
+    (43-50 % against one), whatever its nice. None, or why not (one line)."""
     try:
         os.setsid()
     except (OSError, AttributeError) as exc:
