@@ -28,6 +28,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Awaitable, Callable
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,7 @@ from fvs_rsi.logs import configure_logging
 from fvs_rsi.pose import pose_to_matrix
 from fvs_rsi.service.app import make_service, serve_in_background
 from fvs_rsi.service.bundled import demo_settings
+from fvs_rsi.service.runner import Service
 from fvs_rsi.vision.worker import VisionWorker
 from sim import paper_scenario
 
@@ -136,33 +138,56 @@ async def first_observation(
     return obs.seq, time.monotonic()
 
 
-async def closed_loop(settings: Settings, seconds: float, out: Path) -> dict:
-    """One loop: the emulator's summary, and the observations the worker made per second
-    while it ran."""
-    service = make_service(settings, None, with_vision=True)
+Hook = Callable[[Service, tuple[float, ...]], Awaitable[None]]
+
+
+async def emulator_loop(
+    service: Service, seconds: float, out: Path, robot_prio: int, before: Hook, after: Hook
+) -> None:
+    """Serve ``service`` to the bundled emulator for ``seconds`` (at SCHED_FIFO ``robot_prio``
+    where permitted; its summary in ``out``), then stop it. ``before(service, start_mm_deg)``
+    runs once it serves, before the emulator starts; ``after`` once the emulator has ended,
+    before the service stops."""
     task = await serve_in_background(service)
     try:
-        assert service.local_addr is not None and service.vision is not None
+        assert service.local_addr is not None
+        settings = service.settings
         true_mount = (settings.vision.synthetic.mount or settings.camera.mount).matrix()
         start_mm_deg = paper_scenario.flange_start_mm_deg(true_mount)
-        x, y, z, a, b, c = start_mm_deg
-        first = await first_observation(
-            service.vision, pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
-        )
+        await before(service, start_mm_deg)
         start = ",".join(f"{v:g}" for v in start_mm_deg)
-        cmd = client_command("emulator", service.local_addr[1], seconds, out, start, _ROBOT_FIFO)
+        cmd = client_command("emulator", service.local_addr[1], seconds, out, start, robot_prio)
         with (out / "client.log").open("wb") as log:
             proc = await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
             await proc.wait()
-        last = service.vision.peek()
-        fps = 0.0
-        if first is not None and last is not None:
-            fps = (last.seq - first[0]) / (time.monotonic() - first[1])
+        await after(service, start_mm_deg)
     finally:
         service.stop()
         await task
+
+
+async def closed_loop(settings: Settings, seconds: float, out: Path) -> dict:
+    """One loop: the emulator's summary, and the observations the worker made per second
+    while it ran."""
+    seen: list[tuple[int, float] | None] = []
+
+    async def warm_up(service: Service, start_mm_deg: tuple[float, ...]) -> None:
+        assert service.vision is not None
+        x, y, z, a, b, c = start_mm_deg
+        t_base_tcp = pose_to_matrix(x * 1e-3, y * 1e-3, z * 1e-3, a, b, c)
+        seen.append(await first_observation(service.vision, t_base_tcp))
+
+    async def count(service: Service, _: tuple[float, ...]) -> None:
+        last = service.vision.peek() if service.vision is not None else None
+        seen.append((last.seq, time.monotonic()) if last is not None else None)
+
+    service = make_service(settings, None, with_vision=True)
+    await emulator_loop(service, seconds, out, _ROBOT_FIFO, warm_up, count)
+    first, last = seen
     summary = _read_summary(out)
-    summary["vision_fps"] = fps
+    summary["vision_fps"] = 0.0
+    if first is not None and last is not None:
+        summary["vision_fps"] = (last[0] - first[0]) / (last[1] - first[1])
     return summary
 
 

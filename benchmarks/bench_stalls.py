@@ -16,19 +16,19 @@ emulator's late count, longest run and round trip, then the counts and the longe
 from __future__ import annotations
 
 import argparse
-import asyncio
 import sys
 import tempfile
 from pathlib import Path
 
 import uvloop
-from bench_service import _read_summary, client_command
+from bench_background import emulator_loop
+from bench_service import _read_summary
 from host_freeze import HostFreezeProbe
 
 from fvs_rsi.logs import configure_logging
-from fvs_rsi.service.app import make_service, serve_in_background
+from fvs_rsi.service.app import make_service
 from fvs_rsi.service.bundled import demo_settings
-from sim import paper_scenario
+from fvs_rsi.service.runner import Service
 
 _SLOW_NS = 1_000_000
 
@@ -43,21 +43,17 @@ def overlapping(intervals: list[Interval], start_s: float, end_s: float) -> list
 async def closed_loop(fps: int, seconds: float, priority: int, out: Path) -> None:
     settings = demo_settings(fps=fps, realtime_priority=priority)
     service = make_service(settings, None, with_vision=True, timing_dump=out / "timing.csv")
-    task = await serve_in_background(service)
-    try:
-        assert service.local_addr is not None and service.timing is not None
-        true_mount = (settings.vision.synthetic.mount or settings.camera.mount).matrix()
-        start = ",".join(f"{v:g}" for v in paper_scenario.flange_start_mm_deg(true_mount))
-        robot_prio = priority + 10 if priority else 0
-        cmd = client_command("emulator", service.local_addr[1], seconds, out, start, robot_prio)
-        probe = HostFreezeProbe(seconds + 2.0)
-        with (out / "client.log").open("wb") as log:
-            proc = await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
-            await proc.wait()
-    finally:
-        service.stop()
-        await task
-    freezes = [(a, a + n) for f in probe.result().values() for a, n in f]
+    probes: list[HostFreezeProbe] = []
+
+    async def probe(_service: Service, _start: tuple[float, ...]) -> None:
+        probes.append(HostFreezeProbe(seconds + 2.0))
+
+    async def nothing(_service: Service, _start: tuple[float, ...]) -> None:
+        return None
+
+    await emulator_loop(service, seconds, out, priority + 10 if priority else 0, probe, nothing)
+    assert service.timing is not None
+    freezes = [(a, a + n) for f in probes[0].result().values() for a, n in f]
     timing = service.timing
     ours = [(a / 1e9, b / 1e9, kind) for kind, a, b in timing.spans()]
     late_ns = timing.late_threshold_ns()

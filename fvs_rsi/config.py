@@ -268,7 +268,7 @@ class VisionConfig(_Model):
     # The camera worker's CPU priority below the service's (realtime.background_priority) and
     # its session: "own" makes it a program of its own to the kernel's autogroup scheduler, so a
     # host load leaves it a share of its core; "service" keeps it in the service's session. The
-    # figures: benchmarks/bench_background.py, README "Realtime".
+    # figures: benchmarks/bench_background.py, docs/service.md "The camera worker's CPU share".
     worker_policy: Literal["idle", "batch", "other"] = "other"
     worker_nice: Annotated[int, Field(ge=0, le=19)] = 10
     worker_session: Literal["own", "service"] = "own"

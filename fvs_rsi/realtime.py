@@ -51,11 +51,12 @@ def cpu_affinity(cpus: list[int]) -> Iterator[str | None]:
 
 
 # The camera worker's scheduling, [vision] worker_policy / worker_nice (measured in
-# benchmarks/bench_background.py). "idle" (SCHED_IDLE) runs it only on a core that has nothing
-# else to run: right on a quiet machine, but under a host load at nice 0 it is starved (under
-# 1 fps), the hole pose goes stale and the servo stops. "other" at a nice level keeps it below
-# the service's own process yet gives it a share of the other core(s) under load; "batch" is
-# SCHED_BATCH (no wake-up preemption) at that nice level.
+# benchmarks/bench_background.py, docs/service.md). "idle" (SCHED_IDLE) runs it only on a core
+# that has nothing else to run: right on a quiet machine, but beside two busy programs at nice 0
+# it made 2-3 fps of 90 here, the hole pose goes stale and the servo stops. "other" at a nice
+# level keeps it below the service's own process yet, in a session of its own (own_session),
+# leaves it a share of the other core(s) under load; "batch" is SCHED_BATCH (no wake-up
+# preemption) at that nice level.
 BACKGROUND_POLICIES = ("idle", "batch", "other")
 BACKGROUND_NICE = 19  # the lowest CFS weight: what "idle" falls back to where it is refused
 
