@@ -154,12 +154,13 @@ def relative_angle_deg(a: Rot, b: Rot) -> float:
 
 
 def rotate(r: Rot, v: Vec3) -> Vec3:
-    """r·v."""
+    """r·v. (One unpacking, not nine subscripts: ten times a packet.)"""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
     x, y, z = v
     return (
-        r[0] * x + r[1] * y + r[2] * z,
-        r[3] * x + r[4] * y + r[5] * z,
-        r[6] * x + r[7] * y + r[8] * z,
+        r00 * x + r01 * y + r02 * z,
+        r10 * x + r11 * y + r12 * z,
+        r20 * x + r21 * y + r22 * z,
     )
 
 

@@ -100,3 +100,11 @@ def test_relative_angle_is_the_angle_of_the_product_to_the_bit(
         )
     bad = (math.nan, *b[1:])
     assert math.isnan(rot3.relative_angle_deg(a, bad))
+
+
+@given(rotations, vectors)
+@settings(max_examples=300, deadline=None)
+def test_rotate_is_the_row_products(r: rot3.Rot, v: rot3.Vec3) -> None:
+    x, y, z = v
+    rows = [(r[3 * i] * x + r[3 * i + 1] * y) + r[3 * i + 2] * z for i in range(3)]
+    assert rot3.rotate(r, v) == tuple(rows)

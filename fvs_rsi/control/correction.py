@@ -47,11 +47,23 @@ def correction_frame(
 def step_to_rkorr(dp_m: Vec3, drot_rad: Vec3, to_frame: Rot, lever: Vec3) -> tuple[Vec3, Vec3]:
     """The RKorr increment ((X, Y, Z) mm, (A, B, C) deg) of the camera step, with F and ℓ from
     ``correction_frame``: R_Δ = Rot(F·ω), Δp = F·t + ℓ − R_Δ·ℓ. Plain floats (the 4 ms path)."""
-    r_delta = rot3.from_rotvec(*rot3.rotate(to_frame, drot_rad))
-    tx, ty, tz = rot3.rotate(to_frame, dp_m)
-    sx, sy, sz = rot3.rotate(r_delta, lever)
+    # The three products F·ω, F·t and R_Δ·ℓ written out (rot3.rotate's floats, in its order):
+    # this runs once or twice a packet, and three calls fewer are some 1,500 instructions.
+    f00, f01, f02, f10, f11, f12, f20, f21, f22 = to_frame
+    wx, wy, wz = drot_rad
+    r_delta = rot3.from_rotvec(
+        f00 * wx + f01 * wy + f02 * wz,
+        f10 * wx + f11 * wy + f12 * wz,
+        f20 * wx + f21 * wy + f22 * wz,
+    )
+    tx, ty, tz = dp_m
     lx, ly, lz = lever
-    dxyz = ((tx + lx - sx) * 1e3, (ty + ly - sy) * 1e3, (tz + lz - sz) * 1e3)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r_delta
+    dxyz = (
+        ((f00 * tx + f01 * ty + f02 * tz) + lx - (r00 * lx + r01 * ly + r02 * lz)) * 1e3,
+        ((f10 * tx + f11 * ty + f12 * tz) + ly - (r10 * lx + r11 * ly + r12 * lz)) * 1e3,
+        ((f20 * tx + f21 * ty + f22 * tz) + lz - (r20 * lx + r21 * ly + r22 * lz)) * 1e3,
+    )
     return dxyz, rot3.to_abc_deg(r_delta)
 
 

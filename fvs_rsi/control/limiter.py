@@ -36,11 +36,8 @@ import math
 from fvs_rsi.config import ControlConfig
 from fvs_rsi.control.features import Vec3
 
+_hypot = math.hypot  # |v| of a 3-vector as hypot(*v): no Python frame per norm
 _ZERO: Vec3 = (0.0, 0.0, 0.0)
-
-
-def _norm(v: Vec3) -> float:
-    return math.hypot(v[0], v[1], v[2])
 
 
 def _scaled(v: Vec3, k: float) -> Vec3:
@@ -49,10 +46,11 @@ def _scaled(v: Vec3, k: float) -> Vec3:
 
 def _paper_part(v: Vec3, gain: float, cap: float) -> Vec3:
     """β = min(β'·|v|, cap); β·v/|v| (zero stays zero)."""
-    n = _norm(v)
+    n = _hypot(*v)
     if n == 0.0:
         return _ZERO
-    return _scaled(v, min(gain * n, cap) / n)
+    k = min(gain * n, cap) / n
+    return (v[0] * k, v[1] * k, v[2] * k)  # _scaled, written out: twice a packet
 
 
 def _shrink_factor(n: float, cap: float) -> float:
@@ -126,8 +124,8 @@ class StepLimiter:
         u_t = _scaled(newton_dt_m, self._beta_p)
         u_r = _scaled(newton_dr_rad, self._beta_r)
         s = min(
-            _shrink_factor(_norm(u_t), self._max_dt_m),
-            _shrink_factor(_norm(u_r), self._max_dr_rad),
+            _shrink_factor(_hypot(*u_t), self._max_dt_m),
+            _shrink_factor(_hypot(*u_r), self._max_dr_rad),
         )
         return _scaled(u_t, s), _scaled(u_r, s)
 

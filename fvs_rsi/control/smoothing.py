@@ -26,6 +26,7 @@ import math
 
 from fvs_rsi.control.features import Vec3
 
+_hypot = math.hypot  # |v| of a 3-vector as hypot(*v): no Python frame per norm
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
@@ -58,8 +59,8 @@ class StepSmoother:
 
     def brake_cycles(self) -> int:
         """Cycles from the last step down to rest at the configured rate."""
-        n_t = _norm(self.last_dp_m) / self._dv_m
-        n_r = _norm(self.last_drot_rad) / self._dw_rad
+        n_t = _hypot(*self.last_dp_m) / self._dv_m
+        n_r = _hypot(*self.last_drot_rad) / self._dw_rad
         return math.ceil(max(n_t, n_r))
 
     def step(self, dp_m: Vec3, drot_rad: Vec3) -> tuple[Vec3, Vec3]:
@@ -68,7 +69,13 @@ class StepSmoother:
         lt, lr = self.last_dp_m, self.last_drot_rad
         d_t = (dp_m[0] - lt[0], dp_m[1] - lt[1], dp_m[2] - lt[2])
         d_r = (drot_rad[0] - lr[0], drot_rad[1] - lr[1], drot_rad[2] - lr[2])
-        s = min(1.0, _room(_norm(d_t), self._dv_m), _room(_norm(d_r), self._dw_rad))
+        # s = min(1, dv/|Δ_t|, dw/|Δ_r|), each ratio only where the change exceeds its bound
+        s = 1.0
+        change_t, change_r = _hypot(*d_t), _hypot(*d_r)
+        if change_t > self._dv_m:
+            s = self._dv_m / change_t
+        if change_r > self._dw_rad:
+            s = min(s, self._dw_rad / change_r)
         if s >= 1.0:
             out_t, out_r = dp_m, drot_rad
         else:
@@ -77,11 +84,3 @@ class StepSmoother:
         self.last_dp_m = out_t
         self.last_drot_rad = out_r
         return out_t, out_r
-
-
-def _norm(v: Vec3) -> float:
-    return math.hypot(v[0], v[1], v[2])
-
-
-def _room(change: float, bound: float) -> float:
-    return bound / change if change > bound else 1.0

@@ -63,6 +63,7 @@ class Decision(NamedTuple):
         return np.array(self.drot)
 
 
+_hypot = math.hypot  # |v| of a 3-vector as hypot(*v): no Python frame per norm
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
@@ -102,8 +103,9 @@ class Supervisor:
 
     def sent(self, dp_m: Vec3 | np.ndarray, drot_rad: Vec3 | np.ndarray) -> None:
         """The step that actually went out this cycle (what the next ramp continues from)."""
-        self._last_dp = _vec3(dp_m)
-        self._last_drot = _vec3(drot_rad)
+        # (the core passes tuples: the conversion only for a numpy vector)
+        self._last_dp = dp_m if dp_m.__class__ is tuple else _vec3(dp_m)
+        self._last_drot = drot_rad if drot_rad.__class__ is tuple else _vec3(drot_rad)
 
     @property
     def sending_stop(self) -> bool:
@@ -133,9 +135,11 @@ class Supervisor:
             return self._ramp_down(doubt or "no hole pose")
         self.state = State.TRACKING
         self.reason = None
-        dp = _ramped_towards(self._last_dp, _vec3(dp_m), self._dv_m)
-        drot = _ramped_towards(self._last_drot, _vec3(drot_rad), self._dw_rad)
-        return self._send(dp, drot)
+        if dp_m.__class__ is not tuple or drot_rad.__class__ is not tuple:
+            dp_m, drot_rad = _vec3(dp_m), _vec3(drot_rad)
+        dp = self._last_dp = _ramped_towards(self._last_dp, dp_m, self._dv_m)
+        drot = self._last_drot = _ramped_towards(self._last_drot, drot_rad, self._dw_rad)
+        return Decision(dp, drot, False, None)
 
     def _ramp_down(self, why: str) -> Decision:
         if self.state is not State.WAITING:
@@ -174,10 +178,6 @@ def _vec3(v: Vec3 | np.ndarray) -> Vec3:
     return (x, y, z)
 
 
-def _norm(v: Vec3) -> float:
-    return math.hypot(v[0], v[1], v[2])
-
-
 def _scaled(v: Vec3, k: float) -> Vec3:
     return (v[0] * k, v[1] * k, v[2] * k)
 
@@ -185,8 +185,8 @@ def _scaled(v: Vec3, k: float) -> Vec3:
 def _ramped_towards(last: Vec3, wanted: Vec3, max_growth: float) -> Vec3:
     """``wanted``, its magnitude capped at |last| + max_growth (it may shrink freely: the servo
     itself only shrinks smoothly, on the exponential tail)."""
-    wanted_norm = _norm(wanted)
-    cap = _norm(last) + max_growth
+    wanted_norm = _hypot(*wanted)
+    cap = _hypot(*last) + max_growth
     if wanted_norm <= cap:
         return wanted
     return _scaled(wanted, cap / wanted_norm)
@@ -195,7 +195,7 @@ def _ramped_towards(last: Vec3, wanted: Vec3, max_growth: float) -> Vec3:
 def _shrunk(last: Vec3, decrement: float) -> Vec3:
     if last is _ZERO3:  # at rest, as most cycles without a pose are: nothing to compute
         return last
-    n = _norm(last)
+    n = _hypot(*last)
     if n <= decrement:
         return _ZERO3
     return _scaled(last, (n - decrement) / n)

@@ -621,8 +621,8 @@ class ServiceCore:
 
     def _inside_box(self, p: Vec3) -> bool:
         """The position part of the envelope (metres, BASE)."""
-        lo, up = self._lower_m, self._upper_m
-        return lo[0] <= p[0] <= up[0] and lo[1] <= p[1] <= up[1] and lo[2] <= p[2] <= up[2]
+        (lx, ly, lz), (ux, uy, uz), (x, y, z) = self._lower_m, self._upper_m, p
+        return lx <= x <= ux and ly <= y <= uy and lz <= z <= uz
 
     @property
     def _acc_t(self) -> np.ndarray:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fvs_rsi import rot3
-from fvs_rsi.control.correction import camera_step_to_rkorr
+from fvs_rsi.control.correction import camera_step_to_rkorr, correction_frame, step_to_rkorr
 from fvs_rsi.control.rkorr import apply_correction, apply_relative_correction
 from fvs_rsi.pose import (
     make_transform,
@@ -88,3 +88,20 @@ def test_the_float_correction_is_the_numpy_reference(frame: str) -> None:
         rot, p = apply_correction(*rot3.of_rows(t.tolist()), tuple(dp), tuple(dabc), frame)
         got = np.array(rot3.transform_rows(rot, p))
         assert np.abs(got - _reference_applied(t, dp, dabc, frame)).max() < 1e-12
+
+
+@pytest.mark.parametrize("frame", ["base", "tool"])
+def test_the_written_out_conversion_is_rot3s_to_the_bit(frame: str) -> None:
+    # step_to_rkorr writes its three products out (issue 14); what is sent, and so the last
+    # check, depends on every bit: it must be the rot3 composition it stands for.
+    rng = np.random.default_rng(11 + (frame == "tool"))
+    mount = rot3.of_rows(random_pose(rng, 20.0).tolist())
+    for _ in range(300):
+        r_tcp = rot3.of_rows(random_pose(rng, rng.uniform(-90, 90)).tolist())[0]
+        to_frame, lever = correction_frame(r_tcp, mount[0], mount[1], frame)
+        dp = tuple(rng.normal(size=3) * 1e-4)
+        drot = tuple(rng.normal(size=3) * 1e-3)
+        r_delta = rot3.from_rotvec(*rot3.rotate(to_frame, drot))
+        t, swing = rot3.rotate(to_frame, dp), rot3.rotate(r_delta, lever)
+        dxyz = tuple((t[i] + lever[i] - swing[i]) * 1e3 for i in range(3))
+        assert step_to_rkorr(dp, drot, to_frame, lever) == (dxyz, rot3.to_abc_deg(r_delta))
