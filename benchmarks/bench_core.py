@@ -2,12 +2,17 @@
 the last check, build — ServiceCore.on_datagram on the paper's move, the robot following each
 answer exactly and the camera seeing the truth every 8th cycle.
 
+``--insertion``: the same move with ``[insertion]`` on (issue 16: the hook's per-cycle work,
+the hole lock; the approach and alignment at the standoff, then the start of the blind insert
+over the default 3000 cycles), the settings tests/service/test_insertion_core.py runs the task
+with.
+
 Printed: p50/p99 hot (back to back) and "cold" (after a 4 ms sleep, as in the service, where
 this VM's caches have gone cold), 3 runs and their medians; wall clock (perf_counter) and the
 thread's CPU time (thread_time: what another process on the same core does not add to it, so
 the figure to compare on a loaded machine).
 
-    python benchmarks/bench_core.py [--cycles 3000] [--runs 3]
+    python benchmarks/bench_core.py [--cycles 3000] [--runs 3] [--insertion]
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fvs_rsi.config import Settings
+from fvs_rsi.config import PoscorrLimits, Settings
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.pose import invert, matrix_to_pose
 from fvs_rsi.protocol import CartesianPose, RobotFrame, build_rob, parse_sen
@@ -28,21 +33,40 @@ from fvs_rsi.service.core import ServiceCore
 from sim import paper_scenario
 
 
-def drive(cycles: int, answer: Callable[[ServiceCore, bytes, float], bytes]) -> None:
-    """The paper's move through a fresh core: ``answer(core, packet, now_s)`` gives each
-    packet's answer (``core.on_datagram``, timed or recorded by the caller); the robot applies
-    it, and the camera sees the truth every 8th cycle."""
+def paper_settings(insertion: bool = False) -> Settings:
+    """The defaults with the paper's camera mount; ``insertion``: the task on, as its tests run
+    it (β' = 0.01, 45 mm/s, a POSCORR box wide enough for the way in)."""
     s = Settings()
     s = s.model_copy(
         update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})}
     )
-    core = ServiceCore(s)
+    if not insertion:
+        return s
+    wide = PoscorrLimits(lower_m=(-1.2, -1.2, -1.2), upper_m=(1.2, 1.2, 1.2))
+    return s.model_copy(
+        update={
+            "control": s.control.model_copy(update={"beta_p": 0.01, "beta_r": 0.01}),
+            "insertion": s.insertion.model_copy(update={"enabled": True, "speed_m_s": 0.045}),
+            "rsi": s.rsi.model_copy(update={"poscorr": wide}),
+        }
+    )
+
+
+def drive(
+    cycles: int, answer: Callable[[ServiceCore, bytes, float], bytes], insertion: bool = False
+) -> None:
+    """The paper's move through a fresh core: ``answer(core, packet, now_s)`` gives each
+    packet's answer (``core.on_datagram``, timed or recorded by the caller); the robot applies
+    it, and the camera sees the truth every 8th cycle (with ``insertion``: when it is at least
+    the D435's 0.3 m from the hole)."""
+    core = ServiceCore(paper_settings(insertion))
     mount = paper_scenario.mount_matrix()
     hole = paper_scenario.hole_in_base()
     t = paper_scenario.flange_start_matrix()
     for k in range(cycles):
-        if k % 8 == 0:
-            core.on_observation(k * 0.004, True, invert(t @ mount) @ hole, 0.95)
+        seen = invert(t @ mount) @ hole
+        if k % 8 == 0 and (not insertion or seen[2, 3] > 0.3):
+            core.on_observation(k * 0.004, True, seen, 0.95)
         x, y, z, a, b, c = matrix_to_pose(t)
         rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
         # IPOCs from 4 on: 0 is refused (not a cycle number)
@@ -53,7 +77,7 @@ def drive(cycles: int, answer: Callable[[ServiceCore, bytes, float], bytes]) -> 
         )
 
 
-def one_run(cycles: int, sleep_s: float) -> tuple[float, float, float, float]:
+def one_run(cycles: int, sleep_s: float, insertion: bool) -> tuple[float, float, float, float]:
     """p50, p99 wall and p50, p99 CPU (µs) of one packet through the core."""
     times_ns = []
     cpu_ns = []
@@ -69,7 +93,7 @@ def one_run(cycles: int, sleep_s: float) -> tuple[float, float, float, float]:
         assert reply is not None
         return reply.payload
 
-    drive(cycles, timed)
+    drive(cycles, timed, insertion)
     us = np.array(times_ns[100:]) / 1e3
     cpu_us = np.array(cpu_ns[100:]) / 1e3
     return (
@@ -84,11 +108,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=3000)
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--insertion", action="store_true", help="with [insertion] on")
     args = parser.parse_args()
     gc.collect()
     gc.freeze()
     for name, sleep_s in (("hot", 0.0), ("cold", 0.004)):
-        runs = [one_run(args.cycles, sleep_s) for _ in range(args.runs)]
+        runs = [one_run(args.cycles, sleep_s, args.insertion) for _ in range(args.runs)]
         for p50, p99, cpu50, cpu99 in runs:
             print(
                 f"{name:<5} p50 {p50:7.1f} us  p99 {p99:7.1f} us"

@@ -19,11 +19,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from bench_core import drive
+from bench_core import drive, paper_settings
 
-from fvs_rsi.config import Settings
 from fvs_rsi.service.core import ServiceCore
-from sim import paper_scenario
 
 Packet = tuple[list[tuple[float, bool, object, float]], bytes, float]
 
@@ -54,11 +52,7 @@ def record(cycles: int) -> list[Packet]:
 
 
 def replay(path: Path, count: int) -> None:
-    s = Settings()
-    s = s.model_copy(
-        update={"camera": s.camera.model_copy(update={"mount": paper_scenario.CAMERA_MOUNT})}
-    )
-    core = ServiceCore(s)
+    core = ServiceCore(paper_settings())
     with path.open("rb") as f:
         packets: list[Packet] = pickle.load(f)
     for observations, packet, now_s in packets[:count]:

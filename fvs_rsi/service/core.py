@@ -39,7 +39,7 @@ from fvs_rsi.config import (
     TargetConfig,
     VisionConfig,
 )
-from fvs_rsi.control.correction import camera_step_to_rkorr, correction_frame, step_to_rkorr
+from fvs_rsi.control.correction import correction_frame, step_to_rkorr
 from fvs_rsi.control.fusion import FusedPose, Fusion
 from fvs_rsi.control.new_hole import NewHoleGate
 from fvs_rsi.control.rist_gate import RistGate
@@ -76,6 +76,7 @@ _DEG_PER_RAD = 180.0 / math.pi
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 _REST: rot3.Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
+_copysign = math.copysign
 
 # The proposal is fitted this far inside v_max·τ / w_max·τ before smoothing, so the wire's
 # rounding (< 0.1 µm per component) never pushes the sent step over the limit: the last check
@@ -334,14 +335,13 @@ class ServiceCore:
             if self.insertion is None:
                 step = self.servo.step(None, cam_hole)
             else:  # issue 16: the goal moves along the hole axis
-                t_base_tcp = np.array(rot3.transform_rows(*tcp))
                 step, hole_doubt = self.insertion.step(
                     self.servo,
                     now_s,
                     np.array(rot3.transform_rows(*cam_hole)),
                     doubt,
                     hole_doubt,
-                    lambda dp: self.path_inside_envelope(dp, t_base_tcp),
+                    self.path_inside_envelope,
                 )
             error = step.error
             if step.problem is None:
@@ -607,13 +607,15 @@ class ServiceCore:
             acc[0], acc[1], (x * 1e-3, y * 1e-3, z * 1e-3), self._increment_rot(korr), self._frame
         )
 
-    def path_inside_envelope(self, dp_cam_m: np.ndarray, t_base_tcp: np.ndarray) -> bool:
+    def path_inside_envelope(self, dp_cam_m: np.ndarray) -> bool:
         """Whether a straight camera move by ``dp_cam_m`` (current camera frame, metres, no
-        turn) from the correction summed so far ends inside the POSCORR envelope (a box: a
-        straight path inside it iff its ends are; issue 16 plans the insertion with it)."""
-        dxyz_mm, dabc_deg = camera_step_to_rkorr(
-            dp_cam_m, np.zeros(3), t_base_tcp, self._t_tcp_cam, self._frame
-        )
+        turn) from this cycle's TCP pose and the correction summed so far ends inside the
+        POSCORR envelope (a box: a straight path inside it iff its ends are; issue 16 plans the
+        insertion with it). Converted with this cycle's F and ℓ (_korr_frame), the floats
+        camera_step_to_rkorr gives from the TCP pose as a 4x4, without building it."""
+        x, y, z = np.asarray(dp_cam_m, dtype=float).tolist()
+        to_frame, lever = self._korr_frame
+        dxyz_mm, dabc_deg = step_to_rkorr((x, y, z), _ZERO3, to_frame, lever)
         return self._inside_envelope(self._applied(self._acc, (*dxyz_mm, *dabc_deg)))
 
     def _inside_envelope(self, acc: rot3.Pose) -> bool:
@@ -692,15 +694,16 @@ def on_wire_grid(values: tuple[float, ...]) -> Pose6:
     1e-6 it is n. A zero keeps v's sign, as round's does. Near-ties, large and non-finite
     values take round itself (tests/service/test_core_bounds.py: bit for bit, ties included).
     """
-    out = []
+    out: list[float] = []
+    append = out.append
     for v in values:
         y = v * _WIRE_SCALE
         if -1e7 < y < 1e7:
             n = round(y)
-            if abs(y - n) < 0.499999:
-                out.append(n / _WIRE_SCALE if n else math.copysign(0.0, v))
+            if -0.499999 < y - n < 0.499999:  # |y − n| < 0.5 − 1e-6, without abs()'s call
+                append(n / _WIRE_SCALE if n else _copysign(0.0, v))
                 continue
-        out.append(round(v, _WIRE_DECIMALS))
+        append(round(v, _WIRE_DECIMALS))
     x, y, z, a, b, c = out
     return (x, y, z, a, b, c)
 
