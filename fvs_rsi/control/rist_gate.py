@@ -117,9 +117,12 @@ class RistGate:
 
     def _moved_too_far(self, pose0: rot3.Pose, s0: float, pose1: rot3.Pose, s1: float) -> bool:
         dt_s = max(0.0, s1 - s0) + self._cycle_s
-        d_m = math.dist(pose0[1], pose1[1])
-        d_deg = rot3.relative_angle_deg(pose0[0], pose1[0])
-        return d_m > self._max_m_s * dt_s or d_deg > self._max_deg_s * dt_s
+        if math.dist(pose0[1], pose1[1]) > self._max_m_s * dt_s:
+            return True
+        max_deg = self._max_deg_s * dt_s
+        if turn_bound_sq(pose0[0], pose1[0]) <= (0.999 * max_deg) ** 2:
+            return False  # the exact angle is within the limit too: not built (issue 14)
+        return rot3.relative_angle_deg(pose0[0], pose1[0]) > max_deg
 
     def _confirms(self, now_s: float, pose: rot3.Pose) -> bool:
         c = self._candidate
@@ -129,3 +132,23 @@ class RistGate:
             self._run = 1
         self._candidate, self._candidate_s = pose, now_s
         return self._run >= self._confirm
+
+
+def turn_bound_sq(a: rot3.Rot, b: rot3.Rot) -> float:
+    """The square of an upper bound (degrees) on the angle θ of aᵀ·b, from the entries'
+    differences alone: no product of the matrices.
+
+    For rotations ‖b − a‖²_F = 6 − 2·tr(aᵀ·b) = 4 − 4·cos θ = 8·sin²(θ/2), and sin x ≥ 2x/π on
+    [0, π/2] (Jordan), so θ ≤ π·sin(θ/2) = π·‖b − a‖_F/(2√2): in degrees θ ≤ (90/√2)·‖b − a‖_F,
+    whose square is 4050·‖b − a‖²_F. It is π/2 times θ near 0 (exact at 180°), and the gate's
+    limit (robot_turn_rate · 8 ms, 2.9° by default) is tens of times a cycle's turn. It is
+    taken only where it is 0.1 % inside the limit, far more than the float matrices' departure
+    from orthonormal (1e-15) and the exact angle's own rounding, so where it is inside,
+    relative_angle_deg is too and the gate decides as it would (tests/control/test_rist_gate.py).
+    NaN if not finite."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = b
+    d0, d1, d2, d3, d4 = b0 - a0, b1 - a1, b2 - a2, b3 - a3, b4 - a4
+    d5, d6, d7, d8 = b5 - a5, b6 - a6, b7 - a7, b8 - a8
+    squares = d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4 + d5 * d5 + d6 * d6 + d7 * d7
+    return 4050.0 * (squares + d8 * d8)
