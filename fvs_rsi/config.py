@@ -268,10 +268,15 @@ class VisionConfig(_Model):
     # The camera worker's CPU priority below the service's (realtime.background_priority) and
     # its session: "own" makes it a program of its own to the kernel's autogroup scheduler, so a
     # host load leaves it a share of its core; "service" keeps it in the service's session. The
-    # figures: benchmarks/bench_background.py, docs/service.md "The camera worker's CPU share".
-    worker_policy: Literal["idle", "batch", "other"] = "other"
-    worker_nice: Annotated[int, Field(ge=0, le=19)] = 10
-    worker_session: Literal["own", "service"] = "own"
+    # default keeps it below the service whatever the scheduler: on a quiet machine at the
+    # default scheduler (no SCHED_FIFO: a container without CAP_SYS_NICE) "other" at nice 10 in
+    # its own session took the service's answer p99 from 0.5 to 3.0 ms (a worker of its own
+    # session competes with the service as an equal). A loaded cell PC where vision starves runs
+    # "other", 10, "own" with SCHED_FIFO for the service. The figures:
+    # benchmarks/bench_background.py, docs/service.md "The camera worker's CPU share".
+    worker_policy: Literal["idle", "batch", "other"] = "idle"
+    worker_nice: Annotated[int, Field(ge=0, le=19)] = 19
+    worker_session: Literal["own", "service"] = "service"
     synthetic: SyntheticVisionConfig = SyntheticVisionConfig()
 
     @model_validator(mode="after")

@@ -54,9 +54,11 @@ def cpu_affinity(cpus: list[int]) -> Iterator[str | None]:
 # benchmarks/bench_background.py, docs/service.md). "idle" (SCHED_IDLE) runs it only on a core
 # that has nothing else to run: right on a quiet machine, but beside two busy programs at nice 0
 # it made 2-3 fps of 90 here, the hole pose goes stale and the servo stops. "other" at a nice
-# level keeps it below the service's own process yet, in a session of its own (own_session),
-# leaves it a share of the other core(s) under load; "batch" is SCHED_BATCH (no wake-up
-# preemption) at that nice level.
+# level in a session of its own (own_session) leaves it a share of the other core(s) under load,
+# but where the kernel groups by session it is then the service's equal: on a quiet machine at
+# the default scheduler the service's answer p99 went from 0.5 to 3.0 ms (docs/service.md), so
+# it is the choice for a loaded host with a SCHED_FIFO service, not the default; "batch" is
+# SCHED_BATCH (no wake-up preemption) at that nice level.
 BACKGROUND_POLICIES = ("idle", "batch", "other")
 BACKGROUND_NICE = 19  # the lowest CFS weight: what "idle" falls back to where it is refused
 

@@ -241,7 +241,7 @@ def _worker_main(
     params: DetectorParams,
     log: tuple[LogFormat, str],
     tap: DepthTap | None = None,
-    placement: tuple[list[int], str, int, bool] = ([], "other", 10, True),
+    placement: tuple[list[int], str, int, bool] = ([], "idle", 19, False),
 ) -> None:
     configure_logging(*log)
     logger = get_logger("fvs_rsi.vision.worker")
