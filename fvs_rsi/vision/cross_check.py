@@ -56,6 +56,7 @@ class CrossCheck(NamedTuple):
     centre: np.ndarray  # camera frame, metres
     sigma_m: float  # its predicted standard error on the wall (metres)
     trust: float  # in [0, 1]: 1 when the estimates agree within their sigmas
+    rim_weight: float  # in [0, 1]: the rim fit's share of the centre (1: the rim fit's alone)
 
 
 def cross_check(
@@ -73,7 +74,7 @@ def cross_check(
     pixel's size on the wall at the hole."""
     s_rim = math.hypot(_RIM_FLOOR_PX, _RIM_SCALE * rim_sigma_px)
     if area_centre is None or not math.isfinite(area_sigma_px):
-        return CrossCheck(rim_centre, s_rim * footprint_m, 1.0)
+        return CrossCheck(rim_centre, s_rim * footprint_m, 1.0, 1.0)
     s_area = math.hypot(_AREA_FLOOR_PX, _AREA_SCALE * area_sigma_px)
     w_area = s_rim * s_rim / (s_area * s_area + s_rim * s_rim)
     centre = w_area * area_centre + (1.0 - w_area) * rim_centre
@@ -81,4 +82,4 @@ def cross_check(
     apart_px = float(np.linalg.norm(area_centre - rim_centre)) / footprint_m
     apart = apart_px / math.hypot(s_area, s_rim)  # in combined sigmas
     trust = (_DISAGREE_SIGMAS - apart) / (_DISAGREE_SIGMAS - _AGREE_SIGMAS)
-    return CrossCheck(centre, sigma_px * footprint_m, min(max(trust, 0.0), 1.0))
+    return CrossCheck(centre, sigma_px * footprint_m, min(max(trust, 0.0), 1.0), 1.0 - w_area)

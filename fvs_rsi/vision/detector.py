@@ -604,7 +604,13 @@ class _Run:
                 cand.centre_cam, cand.rim_sigma_px, area_centre, area_sigma_px, footprint
             )
             known = _ramp(-check.sigma_m, -_SIGMA_BAD_M, -_SIGMA_GOOD_M)
-            score = cand.quality.score * check.trust * known
+            # The rim's ramps (near its checks' limits: a ragged or partly seen rim) doubt the
+            # rim fit's centre, and the reported centre only by the rim fit's share of it: where
+            # the area fit pins it (a small rim half in a dropout, 0.6-1.2 m) their doubt is in
+            # the rim's sigma, hence in that share, not in the area's centre. The checks
+            # themselves still reject (a blob that is no round hole is never a candidate).
+            rim_doubt = cand.quality.score**check.rim_weight
+            score = rim_doubt * check.trust * known
             cand = replace(
                 cand, centre_cam=check.centre, quality=replace(cand.quality, score=score)
             )

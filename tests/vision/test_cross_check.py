@@ -61,3 +61,15 @@ def test_the_sigma_is_on_the_wall_in_metres():
     near = cross_check(RIM, SHARP, _apart(0.3), LOOSE, FOOTPRINT_M).sigma_m
     far = cross_check(RIM, SHARP, _apart(0.3), LOOSE, 2.0 * FOOTPRINT_M).sigma_m
     assert far == pytest.approx(2.0 * near)
+
+
+def test_the_rim_weight_is_the_rim_fit_s_share_of_the_centre():
+    # The detector doubts the centre for the rim fit's ragged rim only by this share of it.
+    area = _apart(1.0)
+    for rim_s, area_s in ((LOOSE, SHARP), (SHARP, SHARP), (SHARP, LOOSE)):
+        check = cross_check(RIM, rim_s, area, area_s, FOOTPRINT_M)
+        expected = check.rim_weight * RIM + (1.0 - check.rim_weight) * area
+        assert np.allclose(check.centre, expected, rtol=0.0, atol=1e-12)
+    assert cross_check(RIM, LOOSE, area, SHARP, FOOTPRINT_M).rim_weight < 0.5
+    assert cross_check(RIM, SHARP, area, LOOSE, FOOTPRINT_M).rim_weight > 0.5
+    assert cross_check(RIM, LOOSE, None, math.inf, FOOTPRINT_M).rim_weight == 1.0

@@ -410,6 +410,26 @@ def test_a_small_hole_at_working_range_is_found_in_every_frame(dist):
         assert errors(det, frame.t_cam_hole)[0] < 2.0
 
 
+@pytest.mark.parametrize("b_deg", [0.0, 15.0])
+def test_a_small_rim_pinned_by_its_area_is_found_despite_a_ragged_rim_fit(b_deg):
+    # A 10 mm hole at 0.6 m (a rim of 7 px) with a surface 5 cm behind, tilted 30°: now and then
+    # a dropout and the mixed band leave the rim fit near its checks' limits (quality 0.03-0.4,
+    # its centre up to 5 mm off) while the area fit pins the centre to a fraction of a
+    # millimetre, and the reported centre is the area's. The rim's ramps used to sink the whole
+    # score all the same (seed 12 head-on, seed 4 at 15°: missed; every other frame within
+    # 1.4 mm).
+    scene = wall_ahead(
+        0.6, holes=(Hole(0.03, 0.0, 0.01),), b_deg=b_deg, back_wall_m=0.05, back_wall_tilt_deg=30.0
+    )
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
+    params = DetectorParams(expected_radius_m=0.01)
+    for seed in range(20):
+        frame = shot(scene, seed=seed, artifacts=arts)
+        det = detect(frame, params=params)
+        assert det.found and det.score >= MIN_QUALITY, (seed, det.reason, det.score)
+        assert errors(det, frame.t_cam_hole)[0] < 2.0, seed
+
+
 def test_a_sphere_too_near_to_measure_is_not_a_hole():
     # A sphere under the camera's minimum range (0.3 m) has no depth: a round blob without depth
     # in the wall, of the expected radius there (12 mm at 0.2 m looks like 21 mm at 0.36 m),
