@@ -413,11 +413,11 @@ def test_a_small_hole_at_working_range_is_found_in_every_frame(dist):
 @pytest.mark.parametrize("b_deg", [0.0, 15.0])
 def test_a_small_rim_pinned_by_its_area_is_found_despite_a_ragged_rim_fit(b_deg):
     # A 10 mm hole at 0.6 m (a rim of 7 px) with a surface 5 cm behind, tilted 30°: now and then
-    # a dropout and the mixed band leave the rim fit near its checks' limits (quality 0.03-0.4,
-    # its centre up to 5 mm off) while the area fit pins the centre to a fraction of a
-    # millimetre, and the reported centre is the area's. The rim's ramps used to sink the whole
-    # score all the same (seed 12 head-on, seed 4 at 15°: missed; every other frame within
-    # 1.4 mm).
+    # a dropout and the mixed band leave the rim fit near its checks' limits while the area fit
+    # pins the centre. Seed 4 at 15°: rim quality 0.15, the rim fit 4.0 mm off, the area fit
+    # 1.3 mm, the reported centre 1.4 mm, 98 % of it the area's; seed 12 head-on: 0.44, 2.1,
+    # 0.6 and 0.9 mm, 74 %. The rim's ramps sank the whole score all the same (0.15 and 0.44:
+    # missed; every other frame within 1.4 mm).
     scene = wall_ahead(
         0.6, holes=(Hole(0.03, 0.0, 0.01),), b_deg=b_deg, back_wall_m=0.05, back_wall_tilt_deg=30.0
     )
