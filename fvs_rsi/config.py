@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import math
 import os
 import re
 import tomllib
@@ -378,10 +379,22 @@ class InsertionConfig(_Model):
     aligned_mm: Annotated[float, _bounds("mm", 0.0, 50.0, above=True)] = 0.5
     aligned_deg: Annotated[float, _bounds("deg", 0.0, 10.0, above=True)] = 0.2
     aligned_s: Annotated[float, _bounds("s", 0.0, 60.0)] = 0.5
-    # Fused estimates taken at the standoff that must agree (within aligned_mm across the axis,
-    # aligned_deg of it) before the hole is locked in BASE as their mean and the tool steered
-    # in on it (control/insertion_lock.py): the close frames while moving in only check it.
-    lock_frames: Annotated[int, Field(ge=1, le=100)] = 10
+    # The hole lock at the standoff (control/insertion_lock.py): the frames taken there are
+    # averaged and the tool steered in on their mean once its standard error across the axis is
+    # within lock_error_mm and its axis's within lock_error_deg, over at least lock_frames and up
+    # to lock_max_frames (then the window slides), with no frame farther than lock_outlier_mm
+    # across the axis (or aligned_deg in its axis) from the others. lock_error_mm 0.1: at 3σ
+    # (0.3 mm) inside the 0.5 mm band, leaving 0.7 mm of the issue's 1.0 mm entry target for the
+    # camera's own bias at the standoff (≤ 0.25 mm measured) and the blind travel's mount error
+    # (0.35 m · 0.075°, 0.45 mm); lock_error_deg 0.05: 0.15° at 3σ over the 0.05 m depth moves
+    # the tip 0.13 mm; lock_outlier_mm 2: the lateral abort's threshold (a frame that far off
+    # would abort the insertion), the realistic D435's 99.9th percentile at the standoff.
+    # docs/insertion.md, "Lock".
+    lock_frames: Annotated[int, Field(ge=5, le=1000)] = 10
+    lock_max_frames: Annotated[int, Field(ge=5, le=1000)] = 90
+    lock_error_mm: Annotated[float, _bounds("mm", 0.0, 10.0, above=True)] = 0.1
+    lock_error_deg: Annotated[float, _bounds("deg", 0.0, 5.0, above=True)] = 0.05
+    lock_outlier_mm: Annotated[float, _bounds("mm", 0.0, 100.0, above=True)] = 2.0
     max_lateral_mm: Annotated[float, _bounds("mm", 0.0, 100.0, above=True)] = 2.0
     max_axis_deg: Annotated[float, _bounds("deg", 0.0, 45.0, above=True)] = 0.5
     # How far the tip may travel without a fresh camera pose (None: standoff + depth, all of it).
@@ -406,12 +419,48 @@ class InsertionConfig(_Model):
                 f"aligned_deg ({self.aligned_deg:g} deg) must not exceed max_axis_deg "
                 f"({self.max_axis_deg:g} deg): the insertion would abort as it starts"
             )
+        self._lock_ordered()
         if self.lock_timeout_s <= self.aligned_s:
             raise ValueError(
                 f"lock_timeout_s ({self.lock_timeout_s:g} s) must exceed aligned_s "
                 f"({self.aligned_s:g} s): the insertion would give up before it could start"
             )
         return self
+
+    def _lock_ordered(self) -> None:
+        if self.lock_max_frames < self.lock_frames:
+            raise ValueError(
+                f"lock_max_frames ({self.lock_max_frames}) must not be below lock_frames "
+                f"({self.lock_frames}): the window could never hold enough frames"
+            )
+        # The lock's 3σ must fit in the band the tool was aligned in, or a locked hole could
+        # lie outside the band the alignment was judged against.
+        if 3.0 * self.lock_error_mm > self.aligned_mm + 1e-12:
+            raise ValueError(
+                f"lock_error_mm ({self.lock_error_mm:g} mm) must not exceed aligned_mm / 3 "
+                f"({self.aligned_mm / 3.0:.3g} mm): the lock's 3σ must fit in the aligned band"
+            )
+        if 3.0 * self.lock_error_deg > self.aligned_deg + 1e-12:
+            raise ValueError(
+                f"lock_error_deg ({self.lock_error_deg:g} deg) must not exceed aligned_deg / 3 "
+                f"({self.aligned_deg / 3.0:.3g} deg): the lock's 3σ must fit in the aligned band"
+            )
+        if self.lock_outlier_mm > self.max_lateral_mm:
+            raise ValueError(
+                f"lock_outlier_mm ({self.lock_outlier_mm:g} mm) must not exceed max_lateral_mm "
+                f"({self.max_lateral_mm:g} mm): a frame that would abort the insertion must "
+                "not be averaged into the lock"
+            )
+        # The noisiest window that can lock scatters by error·√max_frames; two holes seen in
+        # turn scatter by half their distance: at most outlier / 2 keeps two holes outlier apart
+        # (whose lone frames are cut as outliers) from ever locking on their midpoint.
+        noisiest_mm = self.lock_error_mm * math.sqrt(self.lock_max_frames)
+        if noisiest_mm > self.lock_outlier_mm / 2.0 + 1e-12:
+            raise ValueError(
+                f"lock_error_mm x sqrt(lock_max_frames) ({noisiest_mm:.3g} mm) must not exceed "
+                f"lock_outlier_mm / 2 ({self.lock_outlier_mm / 2.0:g} mm): two holes "
+                "lock_outlier_mm apart seen in turn could lock on their midpoint"
+            )
 
     @property
     def blind_limit_m(self) -> float:

@@ -30,6 +30,14 @@ def test_defaults_are_the_issues() -> None:
     assert c.blind_max_m is None and c.blind_limit_m == pytest.approx(0.65)
 
 
+def test_the_lock_defaults_fit_the_aligned_band_and_the_abort() -> None:
+    # docs/insertion.md, "Lock": 3 standard errors inside the aligned band; the noisiest window
+    # that can lock (0.1 mm x sqrt(90) = 0.95 mm a frame) under half the outlier cap.
+    c = InsertionConfig()
+    assert (c.lock_frames, c.lock_max_frames) == (10, 90)
+    assert (c.lock_error_mm, c.lock_error_deg, c.lock_outlier_mm) == (0.1, 0.05, 2.0)
+
+
 def test_every_wait_is_bounded_by_default() -> None:
     # Approach and lock: about 4x the longest measured (docs/insertion.md, "Bounded waits").
     c = InsertionConfig()
@@ -90,6 +98,35 @@ def test_an_explicit_target_is_accepted_only_when_it_agrees(tmp_path: Path) -> N
             "lock_frames = 30\nlock_timeout_s = 0.9",
             "insertion.lock_timeout_s",
             "too short for lock_frames 30 at [vision] fps 30 (1 s of frames)",
+        ),
+        (
+            "lock_frames = 20\nlock_max_frames = 15",
+            "insertion",
+            "lock_max_frames (15) must not be below lock_frames (20)",
+        ),
+        ("lock_max_frames = 2000", "insertion.lock_max_frames", "less than or equal to 1000"),
+        ("lock_error_mm = 0.0", "insertion.lock_error_mm", "mm"),
+        (
+            "lock_error_mm = 0.2",
+            "insertion",
+            "lock_error_mm (0.2 mm) must not exceed aligned_mm / 3",
+        ),
+        ("lock_error_deg = -1.0", "insertion.lock_error_deg", "deg"),
+        (
+            "lock_error_deg = 0.1",
+            "insertion",
+            "lock_error_deg (0.1 deg) must not exceed aligned_deg / 3",
+        ),
+        ("lock_outlier_mm = 0.0", "insertion.lock_outlier_mm", "mm"),
+        (
+            "lock_outlier_mm = 3.0",
+            "insertion",
+            "lock_outlier_mm (3 mm) must not exceed max_lateral_mm (2 mm)",
+        ),
+        (
+            "lock_max_frames = 200",
+            "insertion",
+            "lock_error_mm x sqrt(lock_max_frames) (1.41 mm) must not exceed lock_outlier_mm / 2",
         ),
         ("tool = { y = 3.0 }", "insertion.tool.y", "m"),
         ("speed = 0.01", "insertion.speed", "unknown key"),

@@ -4,15 +4,42 @@ The D435 sees the hole best from the standoff (0.6 m): nearer, its speckle and m
 grow, and below about 0.3 m it sees nothing. While the tool moves in, the BASE-fused estimate
 (control/fusion.py, a short running mean) keeps following those close frames and is then
 frozen on the last of them when the camera goes blind, so the tool enters the wall on whatever
-those last frames said. The hole does not move in BASE: the aligned phase instead collects
-``frames`` estimates while the robot holds at the standoff, and once they agree (each within
-``spread_mm`` of their mean across the axis and ``spread_deg`` of its axis) locks the hole as
-their mean. Frames that disagree keep the window sliding (the insertion waits in aligned, it
-does not start on a doubtful lock).
+those last frames said. The hole does not move in BASE: the aligned phase instead collects the
+frames taken while the robot holds at the standoff and locks the hole as their mean once that
+mean is known well enough.
 
-Only the position across the axis decides the agreement: at the wall the tip is where the
-locked hole's origin is, so its distance from the true axis is the entry error; the depth
-along the axis only moves the end of the path a little.
+What decides the entry error is the mean's error, not the spread of single frames: n frames of
+per-frame scatter σ give a mean within σ/√n. So the lock is taken when, over a window of at
+least ``min_frames`` (growing up to ``max_frames``, then sliding):
+
+- the mean's standard error across the hole axis, √(λ_max(S)/n) with S the sample covariance
+  (over n − 1) of the frames' offsets across the axis (metres, in the plane of the mean hole's
+  x and y), is at most ``error_mm``; a camera twice as noisy locks after four times the frames;
+- the mean axis's standard error (the same, of the axes' tilt components, radians) at most
+  ``error_deg``;
+- no frame is an outlier: none farther across the axis than ``outlier_mm`` from the mean of the
+  others, none with its axis farther than ``outlier_deg`` from theirs. An outlier leaves the
+  window for good (never averaged in: a jump, a frame of another hole), and the window waits
+  for the next frame before it is judged again;
+- no more than one outlier in every 10 frames seen (else the window starts over);
+- the window does not drift: the slope of the least-squares line through its frames is within
+  2 of its standard errors (a moving estimate is not one hole at rest). A drift too slow for
+  that is not told from the noise: the mean then lags the newest frame by up to about 2·√3
+  standard errors.
+
+Two holes seen in turn: a few frames of the other hole are outliers (dropped); a window shared
+evenly between two holes ``d`` apart scatters by d/2, and the largest scatter that can ever
+lock is error_mm·√max_frames (config.py refuses it above outlier_mm / 2), so two holes
+``outlier_mm`` apart or more never lock on their midpoint.
+
+The frames are the fusion's running mean (``smoothing_frames`` N, control/fusion.py), whose
+successive values share frames: their scatter is √(2N − 1) times smaller than the frames' and
+σ/√n of them would claim far more than they know; two holes in turn average to a mean that
+barely moves. The running mean is undone first: x_k = x_{k−1} + (z_k − x_{k−1})/N gives back
+z_k = interpolate(x_{k−1}, x_k, N), exactly (position linear, rotation geodesic, as fusion does).
+The first estimate after a clear is only the start of that (not a frame); a frame the caller
+missed (two accepted between two calls) comes back as a wrong, noisier one: more scatter, a
+later lock, never an earlier one.
 
 Mean: position arithmetic; rotation the projection of the summed matrices onto SO(3) (the
 chordal mean; for estimates within a fraction of a degree it equals the geodesic one).
@@ -26,39 +53,142 @@ from collections import deque
 
 import numpy as np
 
-from fvs_rsi.pose import make_transform
+from fvs_rsi.pose import interpolate, make_transform
+
+# A window at rest fits a line whose slope is within this many of its standard errors but for
+# 5 % of windows (per direction; such a window just waits for more frames): beyond, the
+# estimate is moving. 3 let drifts of 1.5-3 mm/s under 0.3-0.5 mm of noise lock 0.5-0.8 mm
+# behind the newest frame (docs/insertion.md, "Lock").
+_DRIFT_SIGMAS = 2.0
+# A drift whose lag stays under this share of the error bound is let through untested.
+_NEGLIGIBLE_LAG = 0.1
+# At most one outlier in this many frames: more, and the frames are not one hole's (two holes
+# seen in turn would otherwise keep whichever the window began with and drop the other's).
+_FRAMES_PER_OUTLIER = 10
 
 
 class HoleLock:
-    def __init__(self, frames: int, spread_mm: float, spread_deg: float) -> None:
-        self.frames = frames
-        self._spread_m = spread_mm * 1e-3
-        self._cos_spread = math.cos(math.radians(spread_deg))
-        self._poses: deque[np.ndarray] = deque(maxlen=frames)
-        self.locked: np.ndarray | None = None  # T_base_hole, once the frames agreed
+    def __init__(
+        self,
+        min_frames: int,
+        max_frames: int,
+        error_mm: float,
+        error_deg: float,
+        outlier_mm: float,
+        outlier_deg: float,
+        smoothing_frames: int = 1,
+    ) -> None:
+        self.min_frames = min_frames
+        self._error_m = error_mm * 1e-3
+        self._error_rad = math.radians(error_deg)
+        self._outlier_m = outlier_mm * 1e-3
+        self._outlier_rad = math.radians(outlier_deg)
+        self._smoothing = smoothing_frames
+        self._frames: deque[np.ndarray] = deque(maxlen=max_frames)
+        self._outlier: deque[bool] = deque(maxlen=max_frames)  # each recent frame's verdict
+        self._fused: np.ndarray | None = None  # the last running-mean value seen
+        self.locked: np.ndarray | None = None  # T_base_hole, once the mean was known well enough
+
+    @property
+    def frames(self) -> int:
+        """Frames in the window now."""
+        return len(self._frames)
 
     def clear(self) -> None:
         """The robot left the standoff band: the frames no longer describe a rest pose."""
-        self._poses.clear()
+        self._frames.clear()
+        self._outlier.clear()
+        self._fused = None
         self.locked = None
 
     def add(self, t_base_hole: np.ndarray) -> np.ndarray | None:
-        """One new estimate taken at the standoff; returns the lock once there is one (then
-        it stays: later frames only check it, elsewhere)."""
+        """The fusion's next estimate (T_base_hole) taken at the standoff; returns the lock once
+        there is one (then it stays: later frames only check it, elsewhere)."""
         if self.locked is not None:
             return self.locked
-        self._poses.append(t_base_hole)
-        if len(self._poses) == self.frames:
-            mean = mean_pose(list(self._poses))
-            if all(self._agrees(mean, t) for t in self._poses):
-                self.locked = mean
+        before, self._fused = self._fused, t_base_hole
+        if before is None:
+            return None
+        self._frames.append(interpolate(before, t_base_hole, float(self._smoothing)))
+        stats = _WindowStats(list(self._frames))
+        outliers = stats.outliers(self._outlier_m, self._outlier_rad)
+        self._outlier.append(bool(outliers.any()))
+        if outliers.any():
+            # Out of the window for good, and the rest judged on its own next time; too many,
+            # and nothing in the window is trusted.
+            kept = [t for t, out in zip(self._frames, outliers, strict=True) if not out]
+            self._frames.clear()
+            seen = len(self._outlier)
+            if sum(self._outlier) <= -(-seen // _FRAMES_PER_OUTLIER):
+                self._frames.extend(kept)
+            else:
+                self._outlier.clear()
+            return None
+        if self.frames >= self.min_frames and stats.settled(self._error_m, self._error_rad):
+            self.locked = stats.mean
         return self.locked
 
-    def _agrees(self, mean: np.ndarray, t: np.ndarray) -> bool:
-        axis = mean[:3, 2]
-        d = t[:3, 3] - mean[:3, 3]
-        across_m = float(np.linalg.norm(d - float(d @ axis) * axis))
-        return across_m <= self._spread_m and float(t[:3, 2] @ axis) >= self._cos_spread
+
+class _WindowStats:
+    """A window's mean and, in frame order, each frame's offset from it across the mean axis
+    (metres, along the mean hole's x and y) and its axis's tilt (radians, the same components),
+    each with the least-squares line through it against the frame index (centred)."""
+
+    def __init__(self, frames: list[np.ndarray]) -> None:
+        self.mean = mean_pose(frames)
+        basis = self.mean[:3, :2]  # the mean hole's x and y: across its axis
+        positions = np.array([t[:3, 3] for t in frames])
+        x = np.arange(len(frames)) - 0.5 * (len(frames) - 1)
+        self.across = _Line(x, (positions - self.mean[:3, 3]) @ basis)
+        self.tilt = _Line(x, np.array([t[:3, 2] for t in frames]) @ basis)
+
+    def outliers(self, outlier_m: float, outlier_rad: float) -> np.ndarray:
+        """Which frames lie farther than the caps from the line through the others."""
+        return (self.across.deleted() > outlier_m) | (self.tilt.deleted() > outlier_rad)
+
+    def settled(self, error_m: float, error_rad: float) -> bool:
+        """The mean's standard errors within the bounds and no drift."""
+        return self.across.settled(error_m) and self.tilt.settled(error_rad)
+
+
+class _Line:
+    """n 2-vectors against the frame index x (centred): the least-squares line's slope and
+    the residuals from it."""
+
+    def __init__(self, x: np.ndarray, values: np.ndarray) -> None:
+        self.x = x
+        self.sxx = float(x @ x)
+        self.values = values
+        self.slope = (x @ values) / self.sxx if self.sxx > 0.0 else np.zeros(2)
+        self.residuals = values - values.mean(axis=0) - np.outer(x, self.slope)
+
+    def deleted(self) -> np.ndarray:
+        """Each frame's distance from the line fitted without it: its residual over 1 − h,
+        h = 1/n + x²/Σx² its leverage. Against the line, not the mean: a drift's oldest frames
+        are not outliers to be dropped (which would keep the window short and the drift
+        unseen), the drift test sees them."""
+        n = len(self.values)
+        if n < 3:
+            return np.zeros(n)
+        leverage = 1.0 / n + self.x**2 / self.sxx
+        return np.hypot(self.residuals[:, 0], self.residuals[:, 1]) / (1.0 - leverage)
+
+    def settled(self, error: float) -> bool:
+        """√(λ_max(S)/n) ≤ error, S the sample covariance over n − 1; and the slope within
+        _DRIFT_SIGMAS of its standard error √(λ_max(S_r)/Σx²), S_r the residuals' over n − 2
+        (or too small to matter)."""
+        n = len(self.values)
+        variance = float(np.linalg.eigvalsh(np.cov(self.values, rowvar=False))[-1])
+        if not variance / n <= error * error:
+            return False
+        slope_sq = float(self.slope @ self.slope)
+        # The mean lags the newest frame by b·(n − 1)/2: under a tenth of the bound it does not
+        # matter (and a noise-free window's slope is rounding, no test of it means anything).
+        if slope_sq * (0.5 * (n - 1)) ** 2 <= (_NEGLIGIBLE_LAG * error) ** 2:
+            return True
+        r = self.residuals
+        residual_var = float(np.linalg.eigvalsh(r.T @ r / (n - 2))[-1])
+        return slope_sq <= _DRIFT_SIGMAS**2 * residual_var / self.sxx
 
 
 def mean_pose(poses: list[np.ndarray]) -> np.ndarray:

@@ -82,7 +82,15 @@ class InsertionHook:
         self._last_driven: tuple[np.ndarray, np.ndarray] | None = None
         self._driven: tuple[np.ndarray, np.ndarray] | None = None
         self._anchor: np.ndarray | None = None  # the tip in BASE at the last fresh pose
-        self._lock = HoleLock(cfg.lock_frames, cfg.aligned_mm, cfg.aligned_deg)
+        self._lock = HoleLock(
+            cfg.lock_frames,
+            cfg.lock_max_frames,
+            cfg.lock_error_mm,
+            cfg.lock_error_deg,
+            cfg.lock_outlier_mm,
+            cfg.aligned_deg,
+            smoothing_frames=vision.average_frames if vision.fusion == "base" else 1,
+        )
         self._steer: np.ndarray | None = None  # the locked hole in camera, this cycle
         self._age_s: float | None = None  # the last cycle's pose age: a drop is a new frame
         self.blind_m = 0.0
