@@ -383,7 +383,12 @@ class InsertionConfig(_Model):
     # averaged and the tool steered in on their mean once its standard error across the axis is
     # within lock_error_mm and its axis's within lock_error_deg, over at least lock_frames and up
     # to lock_max_frames (then the window slides), with no frame farther than lock_outlier_mm
-    # across the axis (or aligned_deg in its axis) from the others. lock_error_mm 0.1: at 3σ
+    # across the axis (or aligned_deg in its axis) from the line through the others and no
+    # drift. At least 5 frames: fewer scatter too unsurely to bound anything (a window of n
+    # shows under a quarter of the true variance in 38 % of draws at n = 2, 9 % at 5, 1.3 % at
+    # the default 10: χ² with n − 1 degrees of freedom). lock_max_frames 90
+    # (3 s at 30 fps): the noisiest camera that still locks scatters 0.1 mm · √90 = 0.95 mm a
+    # frame (the realistic D435: 0.57 mm along its worse direction). lock_error_mm 0.1: at 3σ
     # (0.3 mm) inside the 0.5 mm band, leaving 0.7 mm of the 1.0 mm entry target for the
     # camera's own bias at the standoff (≤ 0.25 mm measured) and the blind travel's mount error
     # (0.35 m · 0.075°, 0.45 mm); lock_error_deg 0.05: 0.15° at 3σ over the 0.05 m depth moves

@@ -17,20 +17,21 @@ least ``min_frames`` (growing up to ``max_frames``, then sliding):
   x and y), is at most ``error_mm``; a camera twice as noisy locks after four times the frames;
 - the mean axis's standard error (the same, of the axes' tilt components, radians) at most
   ``error_deg``;
-- no frame is an outlier: none farther across the axis than ``outlier_mm`` from the mean of the
-  others, none with its axis farther than ``outlier_deg`` from theirs. An outlier leaves the
-  window for good (never averaged in: a jump, a frame of another hole), and the window waits
-  for the next frame before it is judged again;
-- no more than one outlier in every 10 frames seen (else the window starts over);
+- no frame is an outlier: none farther across the axis than ``outlier_mm`` from the line
+  (below) through the others, none with its axis farther than ``outlier_deg`` from theirs. An
+  outlier leaves the window for good (never averaged in: a jump, a frame of another hole), and
+  the window waits for the next frame before it is judged again; more than one outlier in
+  every 10 frames seen, and the window starts over (the frames are not one hole's);
 - the window does not drift: the slope of the least-squares line through its frames is within
   2 of its standard errors (a moving estimate is not one hole at rest). A drift too slow for
   that is not told from the noise: the mean then lags the newest frame by up to about 2·√3
   standard errors.
 
-Two holes seen in turn: a few frames of the other hole are outliers (dropped); a window shared
-evenly between two holes ``d`` apart scatters by d/2, and the largest scatter that can ever
-lock is error_mm·√max_frames (config.py refuses it above outlier_mm / 2), so two holes
-``outlier_mm`` apart or more never lock on their midpoint.
+Two holes seen in turn: if their frames are outliers to each other, there are too many of them
+and the window keeps starting over; if not (nearer than about ``outlier_mm``), a window shared
+between them scatters by up to half their distance, and the largest scatter a window can lock
+with is error_mm·√max_frames (config.py refuses it above outlier_mm / 2): two holes
+``outlier_mm`` apart never lock on their midpoint. A lone frame of another hole is dropped.
 
 The frames are the fusion's running mean (``smoothing_frames`` N, control/fusion.py), whose
 successive values share frames: their scatter is √(2N − 1) times smaller than the frames' and
@@ -38,8 +39,8 @@ successive values share frames: their scatter is √(2N − 1) times smaller tha
 barely moves. The running mean is undone first: x_k = x_{k−1} + (z_k − x_{k−1})/N gives back
 z_k = interpolate(x_{k−1}, x_k, N), exactly (position linear, rotation geodesic, as fusion does).
 The first estimate after a clear is only the start of that (not a frame); a frame the caller
-missed (two accepted between two calls) comes back as a wrong, noisier one: more scatter, a
-later lock, never an earlier one.
+missed (two accepted between two calls) comes back as a wrong, noisier one: more scatter and a
+later lock, or an outlier.
 
 Mean: position arithmetic; rotation the projection of the summed matrices onto SO(3) (the
 chordal mean; for estimates within a fraction of a degree it equals the geodesic one).
@@ -57,8 +58,7 @@ from fvs_rsi.pose import interpolate, make_transform
 
 # A window at rest fits a line whose slope is within this many of its standard errors but for
 # 5 % of windows (per direction; such a window just waits for more frames): beyond, the
-# estimate is moving. 3 let drifts of 1.5-3 mm/s under 0.3-0.5 mm of noise lock 0.5-0.8 mm
-# behind the newest frame (docs/insertion.md, "Lock").
+# estimate is moving (docs/insertion.md, "Lock", for the drifts it lets through).
 _DRIFT_SIGMAS = 2.0
 # A drift whose lag stays under this share of the error bound is let through untested.
 _NEGLIGIBLE_LAG = 0.1

@@ -217,6 +217,8 @@ class InsertionHook:
             "believed_max_lateral_error_mm": _r(self.max_lateral_mm, 3),
             "believed_max_axis_error_deg": _r(self.max_axis_deg, 3),
             "blind_travel_m": _r(self.max_blind_m, 4),
+            # The frames the hole was locked on (None: not locked): the camera's noise decides.
+            "lock_frames": None if self._lock.locked is None else self._lock.frames,
             "time_s": m.time_s(now_s),
         }
 
