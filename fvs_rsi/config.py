@@ -386,18 +386,20 @@ class InsertionConfig(_Model):
     # across the axis (or aligned_deg in its axis) from the line through the others and no
     # drift. At least 5 frames: fewer scatter too unsurely to bound anything (a window of n
     # shows under a quarter of the true variance in 38 % of draws at n = 2, 9 % at 5, 1.3 % at
-    # the default 10: χ² with n − 1 degrees of freedom). lock_max_frames 90
-    # (3 s at 30 fps): the noisiest camera that still locks scatters 0.1 mm · √90 = 0.95 mm a
-    # frame (the realistic D435: 0.57 mm along its worse direction). lock_error_mm 0.1: at 3σ
-    # (0.3 mm) inside the 0.5 mm band, leaving 0.7 mm of the issue's 1.0 mm entry target for the
-    # camera's own bias at the standoff (≤ 0.25 mm measured) and the blind travel's mount error
-    # (0.35 m · 0.075°, 0.45 mm); lock_error_deg 0.05: 0.15° at 3σ over the 0.05 m depth moves
-    # the tip 0.13 mm; lock_outlier_mm 2: the lateral abort's threshold (a frame that far off
-    # would abort the insertion), the realistic D435's 99.9th percentile at the standoff.
-    # docs/insertion.md, "Lock".
+    # the default 10: χ² with n − 1 degrees of freedom).
+    # lock_error_mm 0.15: the issue's entry target is 1.0 mm; the camera's own bias at the
+    # standoff (≤ 0.25 mm measured) and the blind travel's mount error (0.35 m · 0.075°,
+    # 0.45 mm, a calibrate-good mount) leave 0.3 mm, the lock's 2σ (and its 3σ, 0.45 mm, inside
+    # the 0.5 mm band). It is also what the previous lock's mean of 10 running-mean values knew
+    # (0.16 mm at the D435's 0.57 mm a frame), so the entry is no worse, and the D435 needs
+    # about 15 frames for it. lock_max_frames 40 (1.3 s at 30 fps): the noisiest camera that
+    # still locks scatters 0.15 mm · √40 = 0.95 mm a frame. lock_error_deg 0.05: 0.15° at 3σ
+    # over the 0.05 m depth moves the tip 0.13 mm (the D435's axis: 0.02° a frame).
+    # lock_outlier_mm 2: the lateral abort's threshold (a frame that far off would abort the
+    # insertion), the realistic D435's 99.9th percentile at the standoff. docs/insertion.md, "Lock".
     lock_frames: Annotated[int, Field(ge=5, le=1000)] = 10
-    lock_max_frames: Annotated[int, Field(ge=5, le=1000)] = 90
-    lock_error_mm: Annotated[float, _bounds("mm", 0.0, 10.0, above=True)] = 0.1
+    lock_max_frames: Annotated[int, Field(ge=5, le=1000)] = 40
+    lock_error_mm: Annotated[float, _bounds("mm", 0.0, 10.0, above=True)] = 0.15
     lock_error_deg: Annotated[float, _bounds("deg", 0.0, 5.0, above=True)] = 0.05
     lock_outlier_mm: Annotated[float, _bounds("mm", 0.0, 100.0, above=True)] = 2.0
     max_lateral_mm: Annotated[float, _bounds("mm", 0.0, 100.0, above=True)] = 2.0
@@ -457,8 +459,9 @@ class InsertionConfig(_Model):
                 "not be averaged into the lock"
             )
         # The noisiest window that can lock scatters by error·√max_frames; two holes seen in
-        # turn scatter by half their distance: at most outlier / 2 keeps two holes outlier apart
-        # (whose lone frames are cut as outliers) from ever locking on their midpoint.
+        # turn scatter by up to half their distance: at most outlier / 2 keeps two holes more
+        # than outlier apart (whose lone frames are dropped as outliers) from locking on their
+        # midpoint.
         noisiest_mm = self.lock_error_mm * math.sqrt(self.lock_max_frames)
         if noisiest_mm > self.lock_outlier_mm / 2.0 + 1e-12:
             raise ValueError(

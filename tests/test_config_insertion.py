@@ -32,10 +32,10 @@ def test_defaults_are_the_issues() -> None:
 
 def test_the_lock_defaults_fit_the_aligned_band_and_the_abort() -> None:
     # docs/insertion.md, "Lock": 3 standard errors inside the aligned band; the noisiest window
-    # that can lock (0.1 mm x sqrt(90) = 0.95 mm a frame) under half the outlier cap.
+    # that can lock (0.15 mm x sqrt(40) = 0.95 mm a frame) under half the outlier cap.
     c = InsertionConfig()
-    assert (c.lock_frames, c.lock_max_frames) == (10, 90)
-    assert (c.lock_error_mm, c.lock_error_deg, c.lock_outlier_mm) == (0.1, 0.05, 2.0)
+    assert (c.lock_frames, c.lock_max_frames) == (10, 40)
+    assert (c.lock_error_mm, c.lock_error_deg, c.lock_outlier_mm) == (0.15, 0.05, 2.0)
 
 
 def test_every_wait_is_bounded_by_default() -> None:
@@ -126,7 +126,7 @@ def test_an_explicit_target_is_accepted_only_when_it_agrees(tmp_path: Path) -> N
         (
             "lock_max_frames = 200",
             "insertion",
-            "lock_error_mm x sqrt(lock_max_frames) (1.41 mm) must not exceed lock_outlier_mm / 2",
+            "lock_error_mm x sqrt(lock_max_frames) (2.12 mm) must not exceed lock_outlier_mm / 2",
         ),
         ("tool = { y = 3.0 }", "insertion.tool.y", "m"),
         ("speed = 0.01", "insertion.speed", "unknown key"),

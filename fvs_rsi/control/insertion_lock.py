@@ -22,16 +22,18 @@ least ``min_frames`` (growing up to ``max_frames``, then sliding):
   outlier leaves the window for good (never averaged in: a jump, a frame of another hole), and
   the window waits for the next frame before it is judged again; more than one outlier in
   every 10 frames seen, and the window starts over (the frames are not one hole's);
-- the window does not drift: the slope of the least-squares line through its frames is within
-  2 of its standard errors (a moving estimate is not one hole at rest). A drift too slow for
-  that is not told from the noise: the mean then lags the newest frame by up to about 2·√3
-  standard errors.
+- the window does not drift: on the least-squares line through its frames the mean lags the
+  newest frame by at most 2 error bounds, and the line's slope is within 2 of its standard
+  errors (a moving estimate is not one hole at rest). A drift too slow for that is not told
+  from the noise: the slope of n frames is known to √(12/n³) σ, so in the 11-20 frames a
+  lock takes under the D435's 0.5 mm, drifts up to about 3 mm/s at 30 fps can pass.
 
 Two holes seen in turn: if their frames are outliers to each other, there are too many of them
 and the window keeps starting over; if not (nearer than about ``outlier_mm``), a window shared
 between them scatters by up to half their distance, and the largest scatter a window can lock
-with is error_mm·√max_frames (config.py refuses it above outlier_mm / 2): two holes
-``outlier_mm`` apart never lock on their midpoint. A lone frame of another hole is dropped.
+with is error_mm·√max_frames (config.py refuses it above outlier_mm / 2): two holes more than
+``outlier_mm`` apart never lock on their midpoint (at outlier_mm the window's sample scatter
+is on the edge). A lone frame of another hole is dropped.
 
 The frames are the fusion's running mean (``smoothing_frames`` N, control/fusion.py), whose
 successive values share frames: their scatter is √(2N − 1) times smaller than the frames' and
@@ -60,7 +62,9 @@ from fvs_rsi.pose import interpolate, make_transform
 # 5 % of windows (per direction; such a window just waits for more frames): beyond, the
 # estimate is moving (docs/insertion.md, "Lock", for the drifts it lets through).
 _DRIFT_SIGMAS = 2.0
-# A drift whose lag stays under this share of the error bound is let through untested.
+# The mean's lag behind the newest frame (on the line through the window), in error bounds:
+# above the most, no lock; under the least, no test.
+_MAX_LAG = 2.0
 _NEGLIGIBLE_LAG = 0.1
 # At most one outlier in this many frames: more, and the frames are not one hole's (two holes
 # seen in turn would otherwise keep whichever the window began with and drop the other's).
@@ -182,9 +186,15 @@ class _Line:
         if not variance / n <= error * error:
             return False
         slope_sq = float(self.slope @ self.slope)
-        # The mean lags the newest frame by b·(n − 1)/2: under a tenth of the bound it does not
-        # matter (and a noise-free window's slope is rounding, no test of it means anything).
-        if slope_sq * (0.5 * (n - 1)) ** 2 <= (_NEGLIGIBLE_LAG * error) ** 2:
+        # The mean lags the newest frame by b·(n − 1)/2 on the line: over _MAX_LAG bounds, the
+        # lock would be that far behind the estimate (a short window cannot tell a slow drift
+        # from the noise, but it can bound what the drift would cost); under a tenth of the
+        # bound it does not matter (and a noise-free window's slope is rounding, no test of it
+        # means anything).
+        lag_sq = slope_sq * (0.5 * (n - 1)) ** 2
+        if lag_sq > (_MAX_LAG * error) ** 2:
+            return False
+        if lag_sq <= (_NEGLIGIBLE_LAG * error) ** 2:
             return True
         r = self.residuals
         residual_var = float(np.linalg.eigvalsh(r.T @ r / (n - 2))[-1])

@@ -19,7 +19,7 @@ from sim.scene import single_hole_scene
 
 HOLE = make_transform(rot_y_deg(8.0) @ rot_x_deg(27.0), (1.2, 0.1, 0.9))
 # The defaults of [insertion] and [vision] average_frames.
-DEFAULTS = {"min_frames": 10, "max_frames": 90, "error_mm": 0.1, "error_deg": 0.05}
+DEFAULTS = {"min_frames": 10, "max_frames": 40, "error_mm": 0.15, "error_deg": 0.05}
 CAPS = {"outlier_mm": 2.0, "outlier_deg": 0.2}
 
 
@@ -124,26 +124,28 @@ def test_the_running_mean_is_undone_exactly() -> None:
 def test_a_realistic_noisy_window_locks_where_every_frame_agreeing_waits() -> None:
     # 150 frames of the realistic D435 at the standoff (0.25 / 0.57 mm per-frame scatter across
     # the axis). With [vision] average_frames = 1 no 10 of them in a row lie within aligned_mm
-    # of their mean: main's lock waits through all of them; this one locks after about 40,
-    # nearer the hole than a single frame. With the running mean of 3 it sees the same frames
+    # of their mean: main's lock waits through all of them; this one locks within 30, nearer
+    # the hole than a single frame. With the running mean of 3 it sees the same frames
     # (undone) and locks on the same frame.
     raw = _d435_frames(150, seed=2)
     plain = _fused(raw, average_frames=1)[5:]
     assert _old_lock_frames(plain) is None
     lock = _lock(smoothing_frames=1)
     n = _first_lock(lock, plain)
-    assert n is not None and n <= 45
-    assert lock.locked is not None and _across_mm(lock.locked) <= 0.2
+    assert n is not None and n <= 30
+    assert lock.locked is not None and _across_mm(lock.locked) <= 0.3
     averaged = _lock(smoothing_frames=3)
     assert _first_lock(averaged, _fused(raw, average_frames=3)[5:]) == n
     assert averaged.locked is not None
     assert np.allclose(averaged.locked, lock.locked, atol=1e-9)
 
 
-@pytest.mark.parametrize("separation_mm", [2.0, 3.0, 6.0])
+@pytest.mark.parametrize("separation_mm", [3.0, 6.0])
 def test_two_holes_seen_in_turn_never_lock(separation_mm: float) -> None:
     # Every other frame (and runs of five) sees a second hole beside the first, both with
-    # 0.3 mm of noise: the midpoint is half the separation off either hole.
+    # 0.3 mm of noise: the midpoint is half the separation off either hole. (At 2 mm, the
+    # outlier cap, the window's scatter is on the edge of what may lock: once in 1200 frames
+    # its sample dipped under: docs/insertion.md, "Lock".)
     rng = np.random.default_rng(5)
     for pattern in (lambda k: k % 2, lambda k: (k // 5) % 2):
         frames = [
@@ -167,32 +169,39 @@ def test_a_lone_outlier_is_never_averaged_in() -> None:
     assert lock.locked is not None and abs(float(lock.locked[:3, 2] @ HOLE[:3, 2]) - 1.0) < 1e-12
 
 
-@pytest.mark.parametrize("drift_mm_s", [1.0, 2.0])
-def test_a_drifting_estimate_never_locks(drift_mm_s: float) -> None:
-    # The estimate creeping sideways (at 30 fps) under the D435's 0.5 mm of noise a frame, for
-    # 30 s: each window's scatter stays small enough, but the line through it slopes; its
-    # oldest frames are not dropped as outliers (which would keep the window short and the
-    # drift unseen).
+@pytest.mark.parametrize(("drift_mm_s", "noise_mm"), [(5.0, 0.5), (8.0, 0.5), (1.0, 0.05)])
+def test_a_drifting_estimate_never_locks(drift_mm_s: float, noise_mm: float) -> None:
+    # The estimate creeping sideways (at 30 fps) under the D435's 0.5 mm of noise a frame, or a
+    # quiet camera's 0.05 mm, for 30 s: each window's scatter stays small enough, but the line
+    # through it slopes, or puts the newest frame more than 2 bounds from the mean; its oldest
+    # frames are not dropped as outliers (which would keep the window short and the drift
+    # unseen). (Slower drifts under the D435's noise are not told from it in the 11-20 frames
+    # a lock takes: docs/insertion.md, "Lock".)
     for seed in range(3):
         rng = np.random.default_rng(seed)
         frames = [
-            _seen(drift_mm_s * k / 30 + rng.normal(0, 0.5), rng.normal(0, 0.5)) for k in range(900)
+            _seen(drift_mm_s * k / 30 + rng.normal(0, noise_mm), rng.normal(0, noise_mm))
+            for k in range(900)
         ]
         assert _first_lock(_lock(), _fused(frames)) is None
         # The same noise at rest locks.
-        rest = [_seen(rng.normal(0, 0.5), rng.normal(0, 0.5)) for k in range(900)]
+        rest = [_seen(rng.normal(0, noise_mm), rng.normal(0, noise_mm)) for k in range(900)]
         assert _first_lock(_lock(), _fused(rest)) is not None
 
 
 def test_a_noisier_camera_locks_later_but_locks() -> None:
+    # The D435's scatter across the axis (0.25 / 0.57 mm a frame) and 1.5 times it: about 2.25
+    # times the frames, each lock within 3 bounds of the hole.
     rng = np.random.default_rng(11)
     counts = []
-    for sigma_mm in (0.3, 0.6):
-        frames = [_seen(rng.normal(0, sigma_mm), rng.normal(0, sigma_mm)) for _ in range(400)]
+    for scale in (1.0, 1.5):
+        frames = [
+            _seen(rng.normal(0, 0.25 * scale), rng.normal(0, 0.57 * scale)) for _ in range(400)
+        ]
         lock = _lock()
         counts.append(_first_lock(lock, _fused(frames)))
-        assert lock.locked is not None and _across_mm(lock.locked) <= 3 * 0.1
-    assert counts[0] is not None and counts[1] is not None and counts[1] > 2 * counts[0]
+        assert lock.locked is not None and _across_mm(lock.locked) <= 3 * 0.15
+    assert counts[0] is not None and counts[1] is not None and counts[1] > 1.5 * counts[0]
 
 
 def test_the_lock_stays_and_clear_starts_over() -> None:

@@ -90,22 +90,22 @@ def test_close_frames_biased_sideways_do_not_steer_the_entry() -> None:
 
 
 def test_a_noisy_camera_is_locked_on_enough_of_its_frames_not_of_their_running_mean() -> None:
-    # Every frame sees the hole with 0.45 mm of noise across its axis (the realistic D435:
-    # 0.25 / 0.57 mm): the fusion's running mean of 3 scatters by only 0.2 mm. The lock undoes
-    # it and waits for the frames' own scatter over √n to come within lock_error_mm (0.1 mm):
-    # 25 frames here (seed 4); on the running mean's scatter it locked on 14.
+    # Every frame sees the hole with 0.6 mm of noise across its axis (the realistic D435:
+    # 0.25 / 0.57 mm): the fusion's running mean of 3 scatters by only 0.27 mm. The lock undoes
+    # it and waits for the frames' own scatter over √n to come within lock_error_mm (0.15 mm):
+    # 16 frames here (seed 4); on the running mean's scatter it locked on its first 10.
     rng = np.random.default_rng(4)
 
     def hole(k: int) -> np.ndarray:
-        return HOLE @ make_transform(np.eye(3), (*rng.normal(0.0, 0.00045, 2), 0.0))
+        return HOLE @ make_transform(np.eye(3), (*rng.normal(0.0, 0.0006, 2), 0.0))
 
     loop = Loop(_settings(), visible=_in_range, hole=hole)
-    loop.run(round(45.0 / CYCLE_S))
+    loop.run(round(55.0 / CYCLE_S))
     hook = loop.core.insertion
     assert hook is not None and hook.phase is Phase.DONE and hook.machine.reason is None
-    summary = hook.summary(45.0)
-    assert summary["result"] == "inserted" and summary["lock_frames"] >= 20
-    assert _entry_lateral_mm(_truth(loop)) <= 0.3  # 3 standard errors
+    summary = hook.summary(55.0)
+    assert summary["result"] == "inserted" and summary["lock_frames"] >= 14
+    assert _entry_lateral_mm(_truth(loop)) <= 3 * 0.15
     loop.assert_smooth()
 
 
