@@ -6,7 +6,7 @@ standoff) for the fast profile (β' = 0.01) and the paper's (β' = 0.001), each 
 at 30 fps, at 15 fps, and at 30 fps with a 2 s camera outage while the tool moves in. One row
 per case: the result, the entry lateral error, the largest lateral and axis errors while
 inserting (all from the scene's ground truth), collided, blind travel, the largest flange step
-the emulator saw, the phase times.
+the emulator saw, the phase times, the frames the hole was locked on.
 
     python benchmarks/bench_insertion.py [--cases fast,paper] [--json FILE]
 
@@ -59,6 +59,8 @@ def row(name: str, s: dict) -> dict:
         and s["service"]["vetoed"] == 0,
         "late_packets": s["late_packets"],
         "time_s": ins["time_s"],
+        # The frames the hole was locked on (control/insertion_lock.py; None: not locked).
+        "lock_frames": s["insertion_believed"].get("lock_frames"),
         "exit_code": s["exit_code"],
     }
 

@@ -110,27 +110,37 @@ class HoleLock:
         there is one (then it stays: later frames only check it, elsewhere)."""
         if self.locked is not None:
             return self.locked
+        if not np.isfinite(t_base_hole).all():
+            # Nothing to average, nor to undo the running mean from: an outlier, and the next
+            # estimate starts the undoing again.
+            self._fused = None
+            self._drop(np.zeros(self.frames, dtype=bool))
+            return None
         before, self._fused = self._fused, t_base_hole
         if before is None:
             return None
         self._frames.append(interpolate(before, t_base_hole, float(self._smoothing)))
         stats = _WindowStats(list(self._frames))
         outliers = stats.outliers(self._outlier_m, self._outlier_rad)
-        self._outlier.append(bool(outliers.any()))
         if outliers.any():
-            # Out of the window for good, and the rest judged on its own next time; too many,
-            # and nothing in the window is trusted.
-            kept = [t for t, out in zip(self._frames, outliers, strict=True) if not out]
-            self._frames.clear()
-            seen = len(self._outlier)
-            if sum(self._outlier) <= -(-seen // _FRAMES_PER_OUTLIER):
-                self._frames.extend(kept)
-            else:
-                self._outlier.clear()
+            self._drop(outliers)
             return None
+        self._outlier.append(False)
         if self.frames >= self.min_frames and stats.settled(self._error_m, self._error_rad):
             self.locked = stats.mean
         return self.locked
+
+    def _drop(self, outliers: np.ndarray) -> None:
+        """An outlier came: the window's outliers leave it for good, the rest is judged on its
+        own next time; too many in the frames seen, and nothing in the window is trusted."""
+        self._outlier.append(True)
+        kept = [t for t, out in zip(self._frames, outliers, strict=True) if not out]
+        self._frames.clear()
+        seen = len(self._outlier)
+        if sum(self._outlier) <= -(-seen // _FRAMES_PER_OUTLIER):
+            self._frames.extend(kept)
+        else:
+            self._outlier.clear()
 
 
 class _WindowStats:

@@ -169,6 +169,19 @@ def test_a_lone_outlier_is_never_averaged_in() -> None:
     assert lock.locked is not None and abs(float(lock.locked[:3, 2] @ HOLE[:3, 2]) - 1.0) < 1e-12
 
 
+def test_a_non_finite_estimate_is_left_out_without_a_crash() -> None:
+    # NaN anywhere in an estimate (the sample covariance of NaN is silently 0 to eigvalsh, and
+    # the mean's SVD raises): it is an outlier; the lock that follows is the finite hole.
+    bad = _seen()
+    bad[0, 3] = np.nan
+    fused = _fused([_seen()] * 20)
+    lock = _lock()
+    for t in [*fused[2:5], bad, *fused[2:8], np.full((4, 4), np.inf), *fused[2:20]]:
+        lock.add(t)
+    assert lock.locked is not None and np.isfinite(lock.locked).all()
+    assert _across_mm(lock.locked) < 1e-9
+
+
 @pytest.mark.parametrize(("drift_mm_s", "noise_mm"), [(5.0, 0.5), (8.0, 0.5), (1.0, 0.05)])
 def test_a_drifting_estimate_never_locks(drift_mm_s: float, noise_mm: float) -> None:
     # The estimate creeping sideways (at 30 fps) under the D435's 0.5 mm of noise a frame, or a
