@@ -82,7 +82,15 @@ class InsertionHook:
         self._last_driven: tuple[np.ndarray, np.ndarray] | None = None
         self._driven: tuple[np.ndarray, np.ndarray] | None = None
         self._anchor: np.ndarray | None = None  # the tip in BASE at the last fresh pose
-        self._lock = HoleLock(cfg.lock_frames, cfg.aligned_mm, cfg.aligned_deg)
+        self._lock = HoleLock(
+            cfg.lock_frames,
+            cfg.lock_max_frames,
+            cfg.lock_error_mm,
+            cfg.lock_error_deg,
+            cfg.lock_outlier_mm,
+            cfg.aligned_deg,
+            smoothing_frames=vision.average_frames if vision.fusion == "base" else 1,
+        )
         self._steer: np.ndarray | None = None  # the locked hole in camera, this cycle
         self._age_s: float | None = None  # the last cycle's pose age: a drop is a new frame
         self.blind_m = 0.0
@@ -209,6 +217,8 @@ class InsertionHook:
             "believed_max_lateral_error_mm": _r(self.max_lateral_mm, 3),
             "believed_max_axis_error_deg": _r(self.max_axis_deg, 3),
             "blind_travel_m": _r(self.max_blind_m, 4),
+            # The frames the hole was locked on (None: not locked): the camera's noise decides.
+            "lock_frames": None if self._lock.locked is None else self._lock.frames,
             "time_s": m.time_s(now_s),
         }
 
