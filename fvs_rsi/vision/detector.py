@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from scipy import ndimage
@@ -63,7 +64,7 @@ from fvs_rsi.vision.rim_circle import (
     robust_circle,
 )
 from fvs_rsi.vision.rim_sides import interior, rim_edges
-from fvs_rsi.vision.small_solve import lstsq_small, solve_small
+from fvs_rsi.vision.small_solve import lstsq_small, median, planes_through, solve_small
 from fvs_rsi.vision.tracking import tracking_roi
 from fvs_rsi.vision.vec3 import cross3, norm3
 
@@ -254,26 +255,42 @@ def detect_hole(
                 u1 - u0, v1 - v0, intrinsics.fx, intrinsics.fy,
                 intrinsics.ppx - u0, intrinsics.ppy - v0,
             )  # fmt: skip
-            tracked = _detect(depth[v0:v1, u0:u1], crop, ref, depth_units_m, prev, params)
+            # The crop's rays are the frame's, sliced: (i − (ppx − u0))/fx and (u0 + i − ppx)/fx
+            # are the same one rounding of the same number (ppx − u0 is exact).
+            xn, yn = _rays(intrinsics)
+            tracked = _detect(
+                depth[v0:v1, u0:u1], crop, (xn[u0:u1], yn[v0:v1]), ref, depth_units_m, prev, params
+            )
             if tracked.found and tracked.score >= _TRACK_MIN_SCORE:
                 return replace(tracked, selection="tracked")
-            full = _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+            full = _detect(depth, intrinsics, (xn, yn), ref, depth_units_m, prev, params)
             if tracked.found and tracked.score > full.score:
                 return replace(tracked, selection="tracked")
             return full
-    return _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+    return _detect(depth, intrinsics, _rays(intrinsics), ref, depth_units_m, prev, params)
+
+
+@lru_cache(maxsize=8)
+def _rays(intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """The image's xn per column and yn per row (float32), built once per camera mode: read-only,
+    shared by every frame."""
+    xn, yn = intrinsics.ray_coordinates(np.float32)
+    xn.flags.writeable = False
+    yn.flags.writeable = False
+    return xn, yn
 
 
 def _detect(
     depth: np.ndarray,
     intrinsics: Intrinsics,
+    rays: tuple[np.ndarray, np.ndarray],
     ref: np.ndarray,
     depth_units_m: float,
     previous: np.ndarray | None,
     params: DetectorParams,
 ) -> HoleDetection:
-    run = _Run(depth, intrinsics, depth_units_m, params)
-    if run.valid_count == 0:
+    run = _Run(depth, intrinsics, rays, depth_units_m, params)
+    if not run.has_depth:
         return _not_found("no_valid_depth", None)
     accepted: list[_Candidate] = []
     rejected: list[_Candidate] = []
@@ -334,18 +351,23 @@ class _Run:
     """One detection: the image at the working resolutions and the noise model for it."""
 
     def __init__(
-        self, depth: np.ndarray, intrinsics: Intrinsics, units_m: float, params: DetectorParams
+        self,
+        depth: np.ndarray,
+        intrinsics: Intrinsics,
+        rays: tuple[np.ndarray, np.ndarray],
+        units_m: float,
+        params: DetectorParams,
     ) -> None:
         self.depth = depth
         self.intr = intrinsics
         self.units_m = units_m
         self.p = params
         self.rng = np.random.default_rng(params.seed)
-        self.xn, self.yn = intrinsics.ray_coordinates(np.float32)
+        self.xn, self.yn = rays  # intrinsics.ray_coordinates(np.float32), read-only
         s = _SEARCH_STRIDE
         self.xs, self.ys = self.xn[::s], self.yn[::s]
         self.ws = self._inverse_depth(depth[::s, ::s])
-        self.valid_count = int(np.count_nonzero(self.ws))
+        self.has_depth = bool(self.ws.any())
         # Noise in w (1/m): matching noise, Z16 rounding and wall unevenness (these two grow as
         # w² because they are fixed in depth): tol(w)² = k²·(σ_w² + (q²/12 + flat²)·w⁴).
         sigma_w = params.subpixel_rms_px / (intrinsics.fx * params.baseline_m)
@@ -404,7 +426,7 @@ class _Run:
             resid = pts @ coef - wv
             near = remaining & (resid**2 < 9.0 * tol2)
             z = np.abs(resid[near]) / np.sqrt(tol2[near] / self.p.inlier_sigmas**2)
-            scale = float(min(max(1.4826 * np.median(z), 1.0), _MAX_NOISE_SCALE))
+            scale = float(min(max(1.4826 * median(z), 1.0), _MAX_NOISE_SCALE))
             inl = remaining & (resid**2 < tol2 * scale**2)
             if np.count_nonzero(inl) >= 3:
                 coef = lstsq_small(pts.compress(inl, axis=0), wv[inl])
@@ -446,18 +468,16 @@ class _Run:
         tri = tri[ok]
         if tri.shape[0] == 0:
             return None
-        a = pts[tri]  # (k, 3, 3)
-        det = np.linalg.det(a)
-        good = np.abs(det) > 1e-6
-        if not np.any(good):
+        coefs = planes_through(pts, wv, tri)
+        if coefs.shape[0] == 0:
             return None
-        coefs = np.linalg.solve(a[good], wv[tri[good]][..., None])[..., 0]  # (k', 3)
         # Score on a random subset of the remaining points (the refit uses all of them).
         sub = idx if idx.size <= 1500 else idx[self.rng.choice(idx.size, 1500, replace=False)]
-        resid2 = pts[sub] @ coefs.T  # (points, hypotheses): in place, no more temporaries
-        resid2 -= wv[sub, None]
+        # (hypotheses, points), in place: each hypothesis's residuals contiguous for its count.
+        resid2 = coefs @ pts[sub].T
+        resid2 -= wv[sub]
         np.square(resid2, out=resid2)
-        score = np.count_nonzero(resid2 < tol2[sub, None], axis=0)
+        score = np.count_nonzero(resid2 < tol2[sub], axis=1)
         return coefs[int(np.argmax(score))]
 
     # -- step 2: candidates -----------------------------------------------------------------------
@@ -484,7 +504,8 @@ class _Run:
         if count == 0:
             return [], [], False
         sizes = np.bincount(labels.ravel(), minlength=count + 1)
-        front_counts = np.bincount(labels[in_front], minlength=count + 1)
+        # (a boolean index of a 2-D array costs several times a 1-D compress: the same labels)
+        front_counts = np.bincount(labels.ravel().compress(in_front.ravel()), minlength=count + 1)
         boxes = ndimage.find_objects(labels)
         hs, ws_ = labels.shape
         fx = self.intr.fx

@@ -13,9 +13,10 @@ from fvs_rsi.vision.detector import (
     REASONS,
     SELECTIONS,
     DetectorParams,
+    _rays,
     detect_hole,
 )
-from fvs_rsi.vision.intrinsics import D435_848X480
+from fvs_rsi.vision.intrinsics import D435_848X480, Intrinsics
 from fvs_rsi.vision.tracking import tracking_roi
 from sim.d435 import IDEAL, DepthArtifacts, SyntheticD435
 from sim.scene import Hole, Sphere
@@ -486,3 +487,24 @@ def test_speckle_at_the_minimum_range_is_refused_quickly():
     assert time.perf_counter() - t0 < 1.0
     if det.found:  # if the hole is found among the speckle, it is found right
         assert errors(det, frame.t_cam_hole)[0] < 2.0
+
+
+def test_the_tracked_crops_rays_are_the_frames_sliced():
+    # The tracked region's rays are taken from the frame's (cached, read-only), not rebuilt from
+    # its crop intrinsics: they must be the crop's own to the last bit, wherever the crop lies.
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        intr = replace(
+            D435_848X480,
+            fx=rng.uniform(380.0, 650.0),
+            fy=rng.uniform(380.0, 650.0),
+            ppx=rng.uniform(400.0, 450.0),
+            ppy=rng.uniform(220.0, 260.0),
+        )
+        xn, yn = _rays(intr)
+        assert not xn.flags.writeable and not yn.flags.writeable
+        for u0, v0 in rng.integers(0, (700, 380), (30, 2)).tolist():
+            u1, v1 = u0 + 100, v0 + 90
+            crop = Intrinsics(u1 - u0, v1 - v0, intr.fx, intr.fy, intr.ppx - u0, intr.ppy - v0)
+            cx, cy = crop.ray_coordinates(np.float32)
+            assert np.array_equal(xn[u0:u1], cx) and np.array_equal(yn[v0:v1], cy)
