@@ -471,13 +471,19 @@ class _Run:
         coefs = planes_through(pts, wv, tri)
         if coefs.shape[0] == 0:
             return None
-        # Score on a random subset of the remaining points (the refit uses all of them).
-        sub = idx if idx.size <= 1500 else idx[self.rng.choice(idx.size, 1500, replace=False)]
+        # Score on a random subset of the remaining points (the refit uses all of them); all
+        # the points are taken as they are (no gather) when none is used yet and they are few.
+        pts_s, wv_s, tol2_s = pts, wv, tol2
+        if idx.size > 1500:
+            sub = idx[self.rng.choice(idx.size, 1500, replace=False)]
+            pts_s, wv_s, tol2_s = pts[sub], wv[sub], tol2[sub]
+        elif idx.size < remaining.size:
+            pts_s, wv_s, tol2_s = pts[idx], wv[idx], tol2[idx]
         # (hypotheses, points), in place: each hypothesis's residuals contiguous for its count.
-        resid2 = coefs @ pts[sub].T
-        resid2 -= wv[sub]
+        resid2 = coefs @ pts_s.T
+        resid2 -= wv_s
         np.square(resid2, out=resid2)
-        score = np.count_nonzero(resid2 < tol2[sub], axis=1)
+        score = np.count_nonzero(resid2 < tol2_s, axis=1)
         return coefs[int(np.argmax(score))]
 
     # -- step 2: candidates -----------------------------------------------------------------------
@@ -495,7 +501,8 @@ class _Run:
         s = _SEARCH_STRIDE
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
-        tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
+        tol2 = self._tol2(wp)
+        tol2 *= np.float32(plane.noise_scale**2)
         near = diff * diff < tol2
         wall = vote_wall(near & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
         in_front = ~near  # off the plane (diff² >= tol²: both finite) ...
@@ -678,7 +685,10 @@ class _Run:
         self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
     ) -> tuple[np.ndarray | None, int, float]:
         # Wall pixels with depth (the vote also calls speckle inside the wall "wall").
-        vy, vx = np.nonzero(wall_win & (self.ws[win] > 0.0))
+        ws_win = self.ws[win]
+        mask = ws_win > 0.0
+        mask &= wall_win
+        vy, vx = np.nonzero(mask)
         if vy.size < 20:
             return None, 0, 0.0
         if vy.size > _LOCAL_PLANE_MAX_POINTS:
@@ -686,24 +696,30 @@ class _Run:
             # more than with the number of points in it (and each point costs time).
             keep = slice(None, None, vy.size // _LOCAL_PLANE_MAX_POINTS + 1)
             vy, vx = vy[keep], vx[keep]
-        xn = self.xs[win[1]][vx].astype(np.float64)
-        yn = self.ys[win[0]][vy].astype(np.float64)
-        wv = self.ws[win][vy, vx].astype(np.float64)
-        a = np.column_stack((xn, yn, np.ones_like(xn)))
+        # The rows (xn, yn, 1) in float64, gathered straight into their columns.
+        a = np.empty((vy.size, 3))
+        a[:, 0] = self.xs[win[1]][vx]
+        a[:, 1] = self.ys[win[0]][vy]
+        a[:, 2] = 1.0
+        wv = ws_win[vy, vx].astype(np.float64)
         inl = np.ones(vy.size, dtype=bool)
+        count = vy.size
         for refit in (False, True):
             # The first fit takes every point (no copy), the second the first's inliers.
             ai, wi = (a.compress(inl, axis=0), wv[inl]) if refit else (a, wv)
             coef = solve_small(ai.T @ ai, ai.T @ wi)  # normal equations: 3x3
             wa = a @ coef
             resid = wa - wv
-            inl = resid**2 < self._tol2(np.abs(wa)) * scale2
-            if np.count_nonzero(inl) < 20:
+            tol2 = self._tol2(np.abs(wa))
+            tol2 *= scale2
+            inl = np.square(resid) < tol2
+            count = int(np.count_nonzero(inl))
+            if count < 20:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
-        # n·p − d = (w_plane − w)/(w·|coef|).
+        # n·p − d = (w_plane − w)/(w·|coef|). Its mean square as np.mean takes it (one sum).
         dist = resid[inl] / (wv[inl] * norm3(coef))
-        return coef, int(np.count_nonzero(inl)), float(np.sqrt(np.mean(dist**2)))
+        return coef, count, math.sqrt(float(np.add.reduce(dist * dist)) / count)
 
     def _fit_circle(
         self,
