@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from scipy import ndimage
@@ -63,7 +64,7 @@ from fvs_rsi.vision.rim_circle import (
     robust_circle,
 )
 from fvs_rsi.vision.rim_sides import interior, rim_edges
-from fvs_rsi.vision.small_solve import lstsq_small, solve_small
+from fvs_rsi.vision.small_solve import lstsq_small, median, planes_through, solve_small
 from fvs_rsi.vision.tracking import tracking_roi
 from fvs_rsi.vision.vec3 import cross3, norm3
 
@@ -254,26 +255,42 @@ def detect_hole(
                 u1 - u0, v1 - v0, intrinsics.fx, intrinsics.fy,
                 intrinsics.ppx - u0, intrinsics.ppy - v0,
             )  # fmt: skip
-            tracked = _detect(depth[v0:v1, u0:u1], crop, ref, depth_units_m, prev, params)
+            # The crop's rays are the frame's, sliced: (i − (ppx − u0))/fx and (u0 + i − ppx)/fx
+            # are the same one rounding of the same number (ppx − u0 is exact).
+            xn, yn = _rays(intrinsics)
+            tracked = _detect(
+                depth[v0:v1, u0:u1], crop, (xn[u0:u1], yn[v0:v1]), ref, depth_units_m, prev, params
+            )
             if tracked.found and tracked.score >= _TRACK_MIN_SCORE:
                 return replace(tracked, selection="tracked")
-            full = _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+            full = _detect(depth, intrinsics, (xn, yn), ref, depth_units_m, prev, params)
             if tracked.found and tracked.score > full.score:
                 return replace(tracked, selection="tracked")
             return full
-    return _detect(depth, intrinsics, ref, depth_units_m, prev, params)
+    return _detect(depth, intrinsics, _rays(intrinsics), ref, depth_units_m, prev, params)
+
+
+@lru_cache(maxsize=8)
+def _rays(intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """The image's xn per column and yn per row (float32), built once per camera mode: read-only,
+    shared by every frame."""
+    xn, yn = intrinsics.ray_coordinates(np.float32)
+    xn.flags.writeable = False
+    yn.flags.writeable = False
+    return xn, yn
 
 
 def _detect(
     depth: np.ndarray,
     intrinsics: Intrinsics,
+    rays: tuple[np.ndarray, np.ndarray],
     ref: np.ndarray,
     depth_units_m: float,
     previous: np.ndarray | None,
     params: DetectorParams,
 ) -> HoleDetection:
-    run = _Run(depth, intrinsics, depth_units_m, params)
-    if run.valid_count == 0:
+    run = _Run(depth, intrinsics, rays, depth_units_m, params)
+    if not run.has_depth:
         return _not_found("no_valid_depth", None)
     accepted: list[_Candidate] = []
     rejected: list[_Candidate] = []
@@ -334,18 +351,23 @@ class _Run:
     """One detection: the image at the working resolutions and the noise model for it."""
 
     def __init__(
-        self, depth: np.ndarray, intrinsics: Intrinsics, units_m: float, params: DetectorParams
+        self,
+        depth: np.ndarray,
+        intrinsics: Intrinsics,
+        rays: tuple[np.ndarray, np.ndarray],
+        units_m: float,
+        params: DetectorParams,
     ) -> None:
         self.depth = depth
         self.intr = intrinsics
         self.units_m = units_m
         self.p = params
         self.rng = np.random.default_rng(params.seed)
-        self.xn, self.yn = intrinsics.ray_coordinates(np.float32)
+        self.xn, self.yn = rays  # intrinsics.ray_coordinates(np.float32), read-only
         s = _SEARCH_STRIDE
         self.xs, self.ys = self.xn[::s], self.yn[::s]
         self.ws = self._inverse_depth(depth[::s, ::s])
-        self.valid_count = int(np.count_nonzero(self.ws))
+        self.has_depth = bool(self.ws.any())
         # Noise in w (1/m): matching noise, Z16 rounding and wall unevenness (these two grow as
         # w² because they are fixed in depth): tol(w)² = k²·(σ_w² + (q²/12 + flat²)·w⁴).
         sigma_w = params.subpixel_rms_px / (intrinsics.fx * params.baseline_m)
@@ -404,7 +426,7 @@ class _Run:
             resid = pts @ coef - wv
             near = remaining & (resid**2 < 9.0 * tol2)
             z = np.abs(resid[near]) / np.sqrt(tol2[near] / self.p.inlier_sigmas**2)
-            scale = float(min(max(1.4826 * np.median(z), 1.0), _MAX_NOISE_SCALE))
+            scale = float(min(max(1.4826 * median(z), 1.0), _MAX_NOISE_SCALE))
             inl = remaining & (resid**2 < tol2 * scale**2)
             if np.count_nonzero(inl) >= 3:
                 coef = lstsq_small(pts.compress(inl, axis=0), wv[inl])
@@ -446,18 +468,22 @@ class _Run:
         tri = tri[ok]
         if tri.shape[0] == 0:
             return None
-        a = pts[tri]  # (k, 3, 3)
-        det = np.linalg.det(a)
-        good = np.abs(det) > 1e-6
-        if not np.any(good):
+        coefs = planes_through(pts, wv, tri)
+        if coefs.shape[0] == 0:
             return None
-        coefs = np.linalg.solve(a[good], wv[tri[good]][..., None])[..., 0]  # (k', 3)
-        # Score on a random subset of the remaining points (the refit uses all of them).
-        sub = idx if idx.size <= 1500 else idx[self.rng.choice(idx.size, 1500, replace=False)]
-        resid2 = pts[sub] @ coefs.T  # (points, hypotheses): in place, no more temporaries
-        resid2 -= wv[sub, None]
+        # Score on a random subset of the remaining points (the refit uses all of them); all
+        # the points are taken as they are (no gather) when none is used yet and they are few.
+        pts_s, wv_s, tol2_s = pts, wv, tol2
+        if idx.size > 1500:
+            sub = idx[self.rng.choice(idx.size, 1500, replace=False)]
+            pts_s, wv_s, tol2_s = pts[sub], wv[sub], tol2[sub]
+        elif idx.size < remaining.size:
+            pts_s, wv_s, tol2_s = pts[idx], wv[idx], tol2[idx]
+        # (hypotheses, points), in place: each hypothesis's residuals contiguous for its count.
+        resid2 = coefs @ pts_s.T
+        resid2 -= wv_s
         np.square(resid2, out=resid2)
-        score = np.count_nonzero(resid2 < tol2[sub, None], axis=0)
+        score = np.count_nonzero(resid2 < tol2_s, axis=1)
         return coefs[int(np.argmax(score))]
 
     # -- step 2: candidates -----------------------------------------------------------------------
@@ -475,7 +501,8 @@ class _Run:
         s = _SEARCH_STRIDE
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp
-        tol2 = self._tol2(wp) * np.float32(plane.noise_scale**2)
+        tol2 = self._tol2(wp)
+        tol2 *= np.float32(plane.noise_scale**2)
         near = diff * diff < tol2
         wall = vote_wall(near & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
         in_front = ~near  # off the plane (diff² >= tol²: both finite) ...
@@ -484,7 +511,8 @@ class _Run:
         if count == 0:
             return [], [], False
         sizes = np.bincount(labels.ravel(), minlength=count + 1)
-        front_counts = np.bincount(labels[in_front], minlength=count + 1)
+        # (a boolean index of a 2-D array costs several times a 1-D compress: the same labels)
+        front_counts = np.bincount(labels.ravel().compress(in_front.ravel()), minlength=count + 1)
         boxes = ndimage.find_objects(labels)
         hs, ws_ = labels.shape
         fx = self.intr.fx
@@ -663,7 +691,10 @@ class _Run:
         self, win: tuple[slice, slice], wall_win: np.ndarray, scale2: np.float32
     ) -> tuple[np.ndarray | None, int, float]:
         # Wall pixels with depth (the vote also calls speckle inside the wall "wall").
-        vy, vx = np.nonzero(wall_win & (self.ws[win] > 0.0))
+        ws_win = self.ws[win]
+        mask = ws_win > 0.0
+        mask &= wall_win
+        vy, vx = np.nonzero(mask)
         if vy.size < 20:
             return None, 0, 0.0
         if vy.size > _LOCAL_PLANE_MAX_POINTS:
@@ -671,24 +702,30 @@ class _Run:
             # more than with the number of points in it (and each point costs time).
             keep = slice(None, None, vy.size // _LOCAL_PLANE_MAX_POINTS + 1)
             vy, vx = vy[keep], vx[keep]
-        xn = self.xs[win[1]][vx].astype(np.float64)
-        yn = self.ys[win[0]][vy].astype(np.float64)
-        wv = self.ws[win][vy, vx].astype(np.float64)
-        a = np.column_stack((xn, yn, np.ones_like(xn)))
+        # The rows (xn, yn, 1) in float64, gathered straight into their columns.
+        a = np.empty((vy.size, 3))
+        a[:, 0] = self.xs[win[1]][vx]
+        a[:, 1] = self.ys[win[0]][vy]
+        a[:, 2] = 1.0
+        wv = ws_win[vy, vx].astype(np.float64)
         inl = np.ones(vy.size, dtype=bool)
+        count = vy.size
         for refit in (False, True):
             # The first fit takes every point (no copy), the second the first's inliers.
             ai, wi = (a.compress(inl, axis=0), wv[inl]) if refit else (a, wv)
             coef = solve_small(ai.T @ ai, ai.T @ wi)  # normal equations: 3x3
             wa = a @ coef
             resid = wa - wv
-            inl = resid**2 < self._tol2(np.abs(wa)) * scale2
-            if np.count_nonzero(inl) < 20:
+            tol2 = self._tol2(np.abs(wa))
+            tol2 *= scale2
+            inl = np.square(resid) < tol2
+            count = int(np.count_nonzero(inl))
+            if count < 20:
                 return None, 0, 0.0
         # Distance from the plane n·p = d (n = coef/|coef|, d = 1/|coef|) of p = r/w:
-        # n·p − d = (w_plane − w)/(w·|coef|).
+        # n·p − d = (w_plane − w)/(w·|coef|). Its mean square as np.mean takes it (one sum).
         dist = resid[inl] / (wv[inl] * norm3(coef))
-        return coef, int(np.count_nonzero(inl)), float(np.sqrt(np.mean(dist**2)))
+        return coef, count, math.sqrt(float(np.add.reduce(dist * dist)) / count)
 
     def _fit_circle(
         self,
