@@ -2,6 +2,10 @@
 the last check, build — ServiceCore.on_datagram on the paper's move, the robot following each
 answer exactly and the camera seeing the truth every 8th cycle.
 
+``--no-hole``: the same packets with the camera never seeing the hole (what ``serve`` without
+vision does: parse, session, RIst gate, a zero answer from the waiting supervisor), against
+which the servo's cycles tell what the control work costs.
+
 ``--insertion``: the same move with ``[insertion]`` on (issue 16: the hook's per-cycle work,
 the hole lock; the approach and alignment at the standoff, then the start of the blind insert
 over the default 3000 cycles), the settings tests/service/test_insertion_core.py runs the task
@@ -12,7 +16,7 @@ this VM's caches have gone cold), 3 runs and their medians; wall clock (perf_cou
 thread's CPU time (thread_time: what another process on the same core does not add to it, so
 the figure to compare on a loaded machine).
 
-    python benchmarks/bench_core.py [--cycles 3000] [--runs 3] [--insertion]
+    python benchmarks/bench_core.py [--cycles 3000] [--runs 3] [--insertion | --no-hole]
 """
 
 from __future__ import annotations
@@ -53,19 +57,22 @@ def paper_settings(insertion: bool = False) -> Settings:
 
 
 def drive(
-    cycles: int, answer: Callable[[ServiceCore, bytes, float], bytes], insertion: bool = False
+    cycles: int,
+    answer: Callable[[ServiceCore, bytes, float], bytes],
+    insertion: bool = False,
+    sees_hole: bool = True,
 ) -> None:
     """The paper's move through a fresh core: ``answer(core, packet, now_s)`` gives each
     packet's answer (``core.on_datagram``, timed or recorded by the caller); the robot applies
     it, and the camera sees the truth every 8th cycle (with ``insertion``: when it is at least
-    the D435's 0.3 m from the hole)."""
+    the D435's 0.3 m from the hole; ``sees_hole`` False: never)."""
     core = ServiceCore(paper_settings(insertion))
     mount = paper_scenario.mount_matrix()
     hole = paper_scenario.hole_in_base()
     t = paper_scenario.flange_start_matrix()
     for k in range(cycles):
         seen = invert(t @ mount) @ hole
-        if k % 8 == 0 and (not insertion or seen[2, 3] > 0.3):
+        if sees_hole and k % 8 == 0 and (not insertion or seen[2, 3] > 0.3):
             core.on_observation(k * 0.004, True, seen, 0.95)
         x, y, z, a, b, c = matrix_to_pose(t)
         rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
@@ -77,7 +84,9 @@ def drive(
         )
 
 
-def one_run(cycles: int, sleep_s: float, insertion: bool) -> tuple[float, float, float, float]:
+def one_run(
+    cycles: int, sleep_s: float, insertion: bool, sees_hole: bool = True
+) -> tuple[float, float, float, float]:
     """p50, p99 wall and p50, p99 CPU (µs) of one packet through the core."""
     times_ns = []
     cpu_ns = []
@@ -93,7 +102,7 @@ def one_run(cycles: int, sleep_s: float, insertion: bool) -> tuple[float, float,
         assert reply is not None
         return reply.payload
 
-    drive(cycles, timed, insertion)
+    drive(cycles, timed, insertion, sees_hole)
     us = np.array(times_ns[100:]) / 1e3
     cpu_us = np.array(cpu_ns[100:]) / 1e3
     return (
@@ -108,12 +117,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=3000)
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--insertion", action="store_true", help="with [insertion] on")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--insertion", action="store_true", help="with [insertion] on")
+    which.add_argument("--no-hole", action="store_true", help="the camera never sees the hole")
     args = parser.parse_args()
     gc.collect()
     gc.freeze()
     for name, sleep_s in (("hot", 0.0), ("cold", 0.004)):
-        runs = [one_run(args.cycles, sleep_s, args.insertion) for _ in range(args.runs)]
+        runs = [
+            one_run(args.cycles, sleep_s, args.insertion, not args.no_hole)
+            for _ in range(args.runs)
+        ]
         for p50, p99, cpu50, cpu99 in runs:
             print(
                 f"{name:<5} p50 {p50:7.1f} us  p99 {p99:7.1f} us"

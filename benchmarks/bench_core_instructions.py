@@ -6,7 +6,12 @@ cycle) are recorded once, natively; then a fresh core answers the first N and th
 them under callgrind, and the difference over 2·N packets is the cost of one (start-up, imports
 and the replay's own loop cancel out but for a few instructions a packet).
 
-    python benchmarks/bench_core_instructions.py [--cycles 1000]   (about a minute; needs valgrind)
+    python benchmarks/bench_core_instructions.py [--cycles 1000] [--no-hole]
+        (about a minute; needs valgrind)
+
+``--cycles 300`` counts packets 300–900, all with the step capped at v_max·τ (the approach's
+linear phase, packets 28–901); the default's 1000–3000 are the exponential tail. ``--no-hole``:
+the camera never sees the hole (bench_core's ``--no-hole``: ``serve`` without vision).
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from fvs_rsi.service.core import ServiceCore
 Packet = tuple[list[tuple[float, bool, object, float]], bytes, float]
 
 
-def record(cycles: int) -> list[Packet]:
+def record(cycles: int, sees_hole: bool = True) -> list[Packet]:
     """Each packet with the camera observations handed in before it."""
     packets: list[Packet] = []
     observations: list[tuple[float, bool, object, float]] = []
@@ -45,7 +50,7 @@ def record(cycles: int) -> list[Packet]:
 
     ServiceCore.on_observation = spy  # type: ignore[method-assign]
     try:
-        drive(cycles, answer)
+        drive(cycles, answer, sees_hole=sees_hole)
     finally:
         ServiceCore.on_observation = observe  # type: ignore[method-assign]
     return packets
@@ -76,6 +81,7 @@ def instructions(path: Path, count: int) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=1000)
+    parser.add_argument("--no-hole", action="store_true", help="the camera never sees the hole")
     parser.add_argument("--replay", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--count", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -85,7 +91,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "packets.pickle"
         with path.open("wb") as f:
-            pickle.dump(record(3 * args.cycles), f)
+            pickle.dump(record(3 * args.cycles, not args.no_hole), f)
         n, n3 = (instructions(path, k * args.cycles) for k in (1, 3))
     print(f"instructions a packet: {(n3 - n) / (2 * args.cycles):,.0f}")
 

@@ -77,6 +77,7 @@ _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 _REST: rot3.Pose = (rot3.IDENTITY, (0.0, 0.0, 0.0))
 _copysign = math.copysign
+_ROUNDER = 1.5 * 2.0**52  # (y + _ROUNDER) − _ROUNDER is round(y) for |y| < 2⁵¹ (_on_grid)
 
 # The proposal is fitted this far inside v_max·τ / w_max·τ before smoothing, so the wire's
 # rounding (< 0.1 µm per component) never pushes the sent step over the limit: the last check
@@ -178,6 +179,9 @@ class ServiceCore:
         # for the rounding (|ℓ| is |t_M| in either correction frame).
         self._last_increment: tuple[tuple[float, ...] | None, Rot] = (None, rot3.IDENTITY)
         self._fit_slack_mm = 1e-6 * (1.0 + math.hypot(*self._lever_tcp))
+        self._lever_mm = math.hypot(*self._lever_tcp) * 1e3
+        self._fit_mm = _FIT * self._max_step_mm
+        self._fit_rad = math.radians(_FIT * self._max_step_deg)
         self._last_packet_s: float | None = None
         self.last_error_norm: float | None = None
         self.last_vision_age_s: float | None = None
@@ -465,10 +469,17 @@ class ServiceCore:
         self._fitted = None
         if not (any(dp) or any(drot)):
             return _ZERO3, _ZERO3
+        # The camera's motion at scale 1: |t| (mm) and |ω| (rad), see _fit_bound.
+        t_mm = math.hypot(dp[0], dp[1], dp[2]) * 1e3
+        w_rad = math.hypot(drot[0], drot[1], drot[2])
         scale = 1.0
+        # The TCP moves |t + (I − R_Δ)·ℓ| ≤ |t| + 2·sin(θ/2)·|ℓ| ≤ |t| + θ·|ℓ|: within both
+        # limits the step fits (or nearly: the loop tells), and nothing is predicted.
+        if t_mm + w_rad * self._lever_mm > self._fit_mm or w_rad > self._fit_rad:
+            scale = self._first_scale(dp, drot, t_mm, w_rad)
         for _ in range(4):
             values = self._rkorr(dp, drot, scale)
-            worst = self._fit_bound(values, dp, drot, scale)
+            worst = self._fit_bound(values, t_mm * scale, w_rad * scale)
             if not worst <= _FIT:  # (NaN too) the bound cannot tell: the exact motion
                 worst = self._worst(values)[0]
             if worst <= _FIT:
@@ -482,10 +493,49 @@ class ServiceCore:
             scale *= _FIT * 0.999 / worst
         return None
 
-    def _fit_bound(self, values: tuple[float, ...], dp: Vec3, drot: Vec3, scale: float) -> float:
+    def _first_scale(self, dp: Vec3, drot: Vec3, t_mm: float, theta: float) -> float:
+        """The scale _fit tries first for a step that may be over the fit (``t_mm``: |dp| in
+        mm, ``theta``: |drot|): 1, or where it surely is (capped at v_max·τ, the linear phase
+        of the approach), the scale the exact test would take after converting the step at 1
+        (_FIT·0.999 over its worst motion), without that conversion.
+
+        The worst motion is predicted as _worst gives it, to rounding: the camera moves |t| and
+        turns |ω| (see _fit_bound), the TCP moves Δp = F·t + (I − R_Δ)·ℓ with R_Δ = Rot(φ),
+        φ = F·ω, θ = |φ| = |ω|, k = φ/θ, and by Rodrigues on the vector
+        (I − R_Δ)·ℓ = (1 − cos θ)·(ℓ − k·(k·ℓ)) − sin θ·(k × ℓ): the matrix, its A B C and
+        R(A, B, C) are not built. That differs from the exact worst by the float order only
+        (some 1e-15·(1 + |ℓ|) mm of 0.2 mm, 1e-16 rad of 7e-4: below 1e-11 of it; the Euler
+        round trip's 1e-16 is in the same range), so it is taken only where it is over _FIT by
+        1e-9: there the exact worst is over _FIT too, and the scales differ by some 1e-12, which
+        moves the answer by 1e-13 mm / 1e-13°, a wire digit only at a half-way value (within
+        1e-13 of it). The fit itself is still tested on the step converted at this scale, and
+        the last check on the wire values stays exact (tests/service/test_core_bounds.py)."""
+        (f00, f01, f02, f10, f11, f12, f20, f21, f22), (lx, ly, lz) = self._korr_frame
+        wx, wy, wz = drot
+        tx, ty, tz = dp
+        ftx = f00 * tx + f01 * ty + f02 * tz
+        fty = f10 * tx + f11 * ty + f12 * tz
+        ftz = f20 * tx + f21 * ty + f22 * tz
+        if theta > 0.0:
+            kx = (f00 * wx + f01 * wy + f02 * wz) / theta
+            ky = (f10 * wx + f11 * wy + f12 * wz) / theta
+            kz = (f20 * wx + f21 * wy + f22 * wz) / theta
+            s, v = math.sin(theta), 2.0 * math.sin(0.5 * theta) ** 2
+            kl = kx * lx + ky * ly + kz * lz
+            ftx += v * (lx - kx * kl) - s * (ky * lz - kz * ly)
+            fty += v * (ly - ky * kl) - s * (kz * lx - kx * lz)
+            ftz += v * (lz - kz * kl) - s * (kx * ly - ky * lx)
+        moved_mm = max(t_mm, math.hypot(ftx, fty, ftz) * 1e3)
+        worst = max(moved_mm / self._max_step_mm, theta * _DEG_PER_RAD / self._max_step_deg)
+        if worst > _FIT * (1.0 + 1e-9) and math.isfinite(worst):
+            return _FIT * 0.999 / worst
+        return 1.0
+
+    def _fit_bound(self, values: tuple[float, ...], t_mm: float, w_rad: float) -> float:
         """An upper bound on ``_worst(values)[0]`` for ``values = _rkorr(dp, drot, scale)``,
-        without building R(A, B, C): where it is within _FIT the exact value is too, so _fit
-        takes the step as the exact test would (the last check, on the wire values, is exact).
+        ``t_mm`` = |scale·dp| in mm and ``w_rad`` = |scale·drot|, without building R(A, B,
+        C): where it is within _FIT the exact value is too, so _fit takes the step as the exact
+        test would (the last check, on the wire values, is exact).
 
         Why it holds: with t = scale·dp and ω = scale·drot, step_to_rkorr gives Δp = F·t + ℓ −
         R_Δ·ℓ and A B C read off R_Δ = Rot(F·ω); _camera_motion moves the camera by Δp +
@@ -496,11 +546,9 @@ class ServiceCore:
         metres and 1e-15 rad: the slack below (1e-6·(1 + |ℓ|) mm, 1e-9°) is 10⁵ times that
         (tests/service/test_core_bounds.py checks the bound against the exact value). The TCP
         moves |Δp|, computed as _worst computes it."""
-        t_mm = math.hypot(dp[0], dp[1], dp[2]) * scale * 1e3
-        w_deg = math.hypot(drot[0], drot[1], drot[2]) * scale * _DEG_PER_RAD
         camera_mm = t_mm + self._fit_slack_mm
         moved_mm = max(camera_mm, math.hypot(values[0], values[1], values[2]))
-        return max(moved_mm / self._max_step_mm, (w_deg + 1e-9) / self._max_step_deg)
+        return max(moved_mm / self._max_step_mm, (w_rad * _DEG_PER_RAD + 1e-9) / self._max_step_deg)
 
     def _worst(self, korr: tuple[float, ...]) -> tuple[float, float, float]:
         """The largest of camera, TCP and rotation motion of ``korr`` (X Y Z mm, A B C deg) over
@@ -682,8 +730,14 @@ class ServiceCore:
 
 
 def on_wire_grid(values: tuple[float, ...]) -> Pose6:
-    """``round(v, 4)`` of each of the six values, the very same floats, mostly without round's
-    two decimal-string conversions (half a microsecond each, six a cycle).
+    """``round(v, 4)`` of each of the six values, the very same floats (see _on_grid)."""
+    x, y, z, a, b, c = values
+    return (_on_grid(x), _on_grid(y), _on_grid(z), _on_grid(a), _on_grid(b), _on_grid(c))
+
+
+def _on_grid(v: float) -> float:
+    """``round(v, 4)``, the very same float, mostly without round's two decimal-string
+    conversions (half a microsecond each, six a cycle) and without an int.
 
     round(v, 4) is the double nearest to n·10⁻⁴, n the exact value of v·10⁴ rounded half-even
     (CPython: correctly rounded dtoa, then strtod). n / 1e4 is the double nearest to n·10⁻⁴ too
@@ -691,21 +745,18 @@ def on_wire_grid(values: tuple[float, ...]) -> Pose6:
     n·10⁻⁴ has at most 53 significant bits where it is dyadic). So only n can differ, and
     round(y), y = fl(v·1e4), is n unless a half-integer lies between y and the exact v·10⁴,
     which are within half an ulp of y (< 1e-9 for |y| < 1e7): where |y − round(y)| < 0.5 −
-    1e-6 it is n. A zero keeps v's sign, as round's does. Near-ties, large and non-finite
-    values take round itself (tests/service/test_core_bounds.py: bit for bit, ties included).
-    """
-    out: list[float] = []
-    append = out.append
-    for v in values:
-        y = v * _WIRE_SCALE
-        if -1e7 < y < 1e7:
-            n = round(y)
-            if -0.499999 < y - n < 0.499999:  # |y − n| < 0.5 − 1e-6, without abs()'s call
-                append(n / _WIRE_SCALE if n else _copysign(0.0, v))
-                continue
-        append(round(v, _WIRE_DECIMALS))
-    x, y, z, a, b, c = out
-    return (x, y, z, a, b, c)
+    1e-6 it is n. round(y) itself is (y + 1.5·2⁵²) − 1.5·2⁵² in floats: the sum lies in
+    [2⁵², 2⁵³), where the doubles are the integers, so IEEE's round-to-nearest-even makes it
+    the integer nearest to y, ties to even, as round's (1.5·2⁵² is even), and the difference is
+    exact; float(round(y)) without building the int. A zero keeps v's sign, as round's does.
+    Near-ties, large and non-finite values take round itself (tests/service/test_core_bounds.py:
+    bit for bit, ties included)."""
+    y = v * _WIRE_SCALE
+    if -1e7 < y < 1e7:
+        n = (y + _ROUNDER) - _ROUNDER
+        if -0.499999 < y - n < 0.499999:  # |y − n| < 0.5 − 1e-6, without abs()'s call
+            return n / _WIRE_SCALE if n else _copysign(0.0, v)
+    return round(v, _WIRE_DECIMALS)
 
 
 def _wire_pose(tcp: rot3.Pose) -> tuple[float, float, float, float, float, float]:

@@ -3,7 +3,8 @@
 _fit_bound lets _fit skip building R(A, B, C) for the camera's motion, and the braked check
 of the POSCORR envelope skips the rotation R(k·A, k·B, k·C); both are sound only if the bound
 is never below the exact value (then a bound within the limit proves the exact value is), and
-the decisions must be those of the exact computation.
+the decisions must be those of the exact computation. _first_scale lets _fit convert a capped
+step once instead of twice: its scale must be the one the exact test takes, to rounding.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from hypothesis import strategies as st
 from fvs_rsi import rot3
 from fvs_rsi.config import MountConfig, PoscorrLimits
 from fvs_rsi.control.correction import correction_frame
-from fvs_rsi.service.core import ServiceCore, on_wire_grid
+from fvs_rsi.service.core import _FIT, ServiceCore, on_wire_grid
 from tests.helpers import paper_settings
 
 angles = st.floats(-180.0, 180.0)
@@ -61,7 +62,7 @@ def test_the_fit_bound_is_never_below_the_exact_motion(
     core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
     dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
     values = core._rkorr(dp, drot, scale)
-    bound = core._fit_bound(values, dp, drot, scale)
+    bound = core._fit_bound(values, math.hypot(*dp) * 1e3 * scale, math.hypot(*drot) * scale)
     exact = core._worst(values)[0]
     assert bound >= exact
     # and it is a useful bound: the slack is rounding-sized, not a factor
@@ -80,6 +81,56 @@ def test_fit_takes_the_step_the_exact_test_takes(
     fitted = core._fit(dp, drot)
     core._fit_bound = lambda *args: math.inf  # type: ignore[method-assign]
     assert core._fit(dp, drot) == fitted
+
+
+@given(mounts, frames, rotations, units, lengths, units, turns)
+@settings(max_examples=600, deadline=None)
+def test_the_first_scale_is_the_one_the_exact_test_takes(
+    mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len
+) -> None:
+    # Skipping the conversion at scale 1 is right only where the exact worst motion of that
+    # conversion is over the fit, and the scale is then the exact test's own, to rounding.
+    core = core_with(mount, frame)
+    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
+    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    exact = core._worst(core._rkorr(dp, drot, 1.0))[0]
+    scale = core._first_scale(dp, drot, math.hypot(*dp) * 1e3, math.hypot(*drot))
+    if scale != 1.0:
+        assert exact > _FIT
+        assert math.isclose(scale, _FIT * 0.999 / exact, rel_tol=1e-10)
+    else:  # and it skips wherever the exact worst is clearly over
+        assert exact <= _FIT * (1.0 + 1e-8)
+
+
+@given(mounts, frames, rotations, units, st.floats(1.5e-4, 1e-3), units, st.floats(0.0, 3e-3))
+@settings(max_examples=300, deadline=None)
+def test_a_capped_step_is_converted_once(
+    mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len
+) -> None:
+    # At and over v_max·τ (0.2 mm) or w_max·τ (0.04°): one conversion, the fitted step within
+    # the fit and as long as the two-conversion fit's to rounding (and so the same wire values
+    # but at a half-way value).
+    core = core_with(mount, frame)
+    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
+    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    convert = core._rkorr
+    calls = []
+    core._rkorr = lambda *args: calls.append(args) or convert(*args)  # type: ignore[method-assign]
+    fitted = core._fit(dp, drot)
+    assert fitted is not None and core._fitted is not None
+    values = core._fitted[2]
+    exact = core._worst(values)[0]
+    assert exact <= _FIT
+    if core._worst(convert(dp, drot, 1.0))[0] > _FIT * (1.0 + 1e-8):
+        assert len(calls) == 1
+        assert exact >= _FIT * 0.999 * 0.999  # not slowed more than the exact fit slows it
+    core._first_scale = lambda *args: 1.0  # type: ignore[method-assign]
+    two_step = core._fit(dp, drot)
+    assert two_step is not None and core._fitted is not None
+    for a, b in zip(values, core._fitted[2], strict=True):
+        assert abs(a - b) <= 1e-12
+    for a, b in zip((*fitted[0], *fitted[1]), (*two_step[0], *two_step[1]), strict=True):
+        assert abs(a - b) <= 1e-12 * max(t_len, w_len)
 
 
 korrs = st.tuples(
