@@ -169,6 +169,9 @@ class ServiceCore:
         # what the robot applied (see _discount_late_answer). Rotation and translation (m), floats.
         self._acc: rot3.Pose = _REST
         self._acc_before: rot3.Pose | None = None  # _acc before the last non-zero answer
+        # An upper bound (deg) on _acc's angle, and how far it may be above it (see _turn_bound).
+        self._acc_turn: tuple[rot3.Pose, float, float] = (_REST, 0.0, 0.0)
+        self._korr_deg = 0.0  # the angle of R(A, B, C) of the RKorr the last check passed
         # This cycle's F and ℓ (correction.correction_frame), and the last conversion _fit made
         # (the step's floats and its RKorr), which _to_wire reuses when the smoother passes the
         # fitted step through unchanged.
@@ -359,7 +362,7 @@ class ServiceCore:
         korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop)
         if korr is not _ZERO_KORR:
             acc_t = self._applied(self._acc, korr)
-            acc_deg = rot3.angle_deg(acc_t[0])
+            acc_deg, drift_deg = self._turn_bound(acc_t)
             if not self._braked_inside_envelope(acc_t, acc_deg, korr):
                 # Brake now: the braking distance from this step no longer fits; the one from
                 # the last step was reserved a cycle ago.
@@ -371,9 +374,14 @@ class ServiceCore:
                 decision = self.supervisor.decide(None, None, None)
                 korr = self._smooth_to_wire(decision.dp, decision.drot, decision.stop)
                 acc_t = self._applied(self._acc, korr)
-                acc_deg = rot3.angle_deg(acc_t[0])
-            if self._inside_box(acc_t[1]) and acc_deg <= self._max_rot_deg:
+                acc_deg, drift_deg = rot3.angle_deg(acc_t[0]), 0.0
+            max_deg = self._max_rot_deg
+            # (the bound within the limit proves the angle is; above it, the angle decides)
+            if self._inside_box(acc_t[1]) and (
+                acc_deg <= max_deg or (acc_deg := rot3.angle_deg(acc_t[0])) <= max_deg
+            ):
                 self._acc_before, self._acc = self._acc, acc_t
+                self._acc_turn = (acc_t, acc_deg, drift_deg)
             else:  # the reserve did not hold (the step turned): refuse the step outright
                 korr = self._hard_fault("POSCORR envelope exceeded while braking")
                 decision = self.supervisor.decide(None, None, None)
@@ -558,12 +566,29 @@ class ServiceCore:
         worst = max(moved_mm / self._max_step_mm, step_deg / self._max_step_deg)
         return worst, moved_mm, step_deg
 
+    def _turn_bound(self, acc_t: rot3.Pose) -> tuple[float, float]:
+        """An upper bound (deg) on the angle of ``acc_t``, _acc after this cycle's RKorr, and
+        how far above that angle it may be; the exact angle where the bound has drifted 0.01°.
+
+        The angle of a product is at most the sum of the angles (a rotation's angle is a
+        distance on SO(3)), so _acc's angle grows by at most the RKorr's own, which the last
+        check computed (_korr_deg), plus 1e-9° for the floats (the angles' rounding is some
+        1e-13°). The bound stands in for the angle only where it is within a limit (then the
+        angle is too: the same decision); it adds up every turn, also those that come back,
+        so it is taken fresh from the matrix once it may be 0.01° above the angle, and where it
+        is not known for this _acc (a discounted answer, a new session)."""
+        acc, bound_deg, drift_deg = self._acc_turn
+        step_deg = self._korr_deg + 1e-9
+        if acc is self._acc and drift_deg + step_deg <= 0.01:
+            return bound_deg + step_deg, drift_deg + step_deg
+        return rot3.angle_deg(acc_t[0]), 0.0
+
     def _braked_inside_envelope(self, acc_t: rot3.Pose, acc_deg: float, korr: Pose6) -> bool:
         """Whether the accumulated correction stays inside the envelope if the ramps brake from
-        this step on (``acc_t``: after it; ``acc_deg``: its angle). The step shrinks by
-        decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel about (n + 1)/2
-        steps more (small rotations add up linearly): the end is ``acc_t`` after the increment
-        k·korr, k = (n + 1)/2.
+        this step on (``acc_t``: after it; ``acc_deg``: its angle, or an upper bound on it).
+        The step shrinks by decel·τ² a cycle, so its n = |step|/(decel·τ²) more cycles travel
+        about (n + 1)/2 steps more (small rotations add up linearly): the end is ``acc_t`` after
+        the increment k·korr, k = (n + 1)/2.
 
         Its position is computed as apply_correction computes it. Its rotation, R(k·A, k·B,
         k·C) applied to acc_t's, is turned from the identity by at most acc_deg + k·(|A| + |B|
@@ -610,6 +635,7 @@ class ServiceCore:
                 counters = self.counters
                 counters.max_step_mm = max(counters.max_step_mm, moved_mm)
                 counters.max_step_deg = max(counters.max_step_deg, step_deg)
+                self._korr_deg = step_deg
                 self._wire_rest = list(map(operator.sub, wanted, rounded))
                 return rounded
             if not math.isfinite(worst):

@@ -184,6 +184,32 @@ def test_the_bound_holds_on_a_long_mirror() -> None:
     assert max(abs(g - i) for g, i in zip(gram, rot3.IDENTITY, strict=True)) < 1e-10
 
 
+@given(frames, st.lists(korrs, min_size=1, max_size=40), st.integers(1, 400))
+@settings(max_examples=150, deadline=None)
+def test_the_turn_bound_is_never_below_the_mirrors_angle(frame, steps, cycles) -> None:
+    # The mirror turned by RKorrs that go on and come back (the steps repeat, some reversed):
+    # the bound the envelope checks take must never be below the exact angle, and never far
+    # above it (it is taken fresh once it may have drifted 0.01°).
+    core = ServiceCore(paper_settings(rsi={"correction_frame": frame}))
+    for n in range(cycles):
+        korr = steps[n % len(steps)]
+        if n // len(steps) % 2:
+            korr = tuple(-v for v in korr)
+        core._korr_deg = rot3.angle_deg(core._increment_rot(korr))  # as the last check gives it
+        acc_t = core._applied(core._acc, korr)
+        bound, drift = core._turn_bound(acc_t)
+        exact = rot3.angle_deg(acc_t[0])
+        assert exact <= bound <= exact + 0.02 + 1e-6
+        core._acc_before, core._acc = core._acc, acc_t
+        core._acc_turn = (acc_t, bound, drift)
+    # A mirror set from elsewhere (a discounted answer): its angle is not assumed.
+    core._acc = core._acc_before
+    korr = steps[0]
+    core._korr_deg = rot3.angle_deg(core._increment_rot(korr))
+    acc_t = core._applied(core._acc, korr)
+    assert core._turn_bound(acc_t) == (rot3.angle_deg(acc_t[0]), 0.0)
+
+
 def test_the_check_and_the_mirror_share_one_rotation() -> None:
     # R(A, B, C) of the RKorr the last check passed is built once and applied by the mirror:
     # it must be the rotation of that very RKorr, and a new tuple gets its own.
