@@ -196,27 +196,8 @@ def compose(a: Pose, b: Pose) -> Pose:
 
 
 def relative(a: Pose, b: Pose) -> Pose:
-    """a⁻¹·b of two rigid transforms (transpose, no general inverse).
-
-    ``mul(transpose(ra), rb), rotate(transpose(ra), pb − pa)`` written out: the same products
-    summed in the same order (so the same floats, tested), without building the transpose and
-    two more calls (fusion's re-expression, every packet)."""
-    (a00, a01, a02, a10, a11, a12, a20, a21, a22), (pax, pay, paz) = a
-    (b00, b01, b02, b10, b11, b12, b20, b21, b22), (pbx, pby, pbz) = b
-    dx, dy, dz = pbx - pax, pby - pay, pbz - paz
-    # (aᵀ·b)_ij = a_0i·b_0j + a_1i·b_1j + a_2i·b_2j, (aᵀ·d)_i = a_0i·dx + a_1i·dy + a_2i·dz
-    return (
-        a00 * b00 + a10 * b10 + a20 * b20,
-        a00 * b01 + a10 * b11 + a20 * b21,
-        a00 * b02 + a10 * b12 + a20 * b22,
-        a01 * b00 + a11 * b10 + a21 * b20,
-        a01 * b01 + a11 * b11 + a21 * b21,
-        a01 * b02 + a11 * b12 + a21 * b22,
-        a02 * b00 + a12 * b10 + a22 * b20,
-        a02 * b01 + a12 * b11 + a22 * b21,
-        a02 * b02 + a12 * b12 + a22 * b22,
-    ), (
-        a00 * dx + a10 * dy + a20 * dz,
-        a01 * dx + a11 * dy + a21 * dz,
-        a02 * dx + a12 * dy + a22 * dz,
-    )
+    """a⁻¹·b of two rigid transforms (transpose, no general inverse)."""
+    ra, pa = a
+    rb, pb = b
+    ra_t = transpose(ra)
+    return mul(ra_t, rb), rotate(ra_t, (pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]))

@@ -102,17 +102,6 @@ def test_relative_angle_is_the_angle_of_the_product_to_the_bit(
     assert math.isnan(rot3.relative_angle_deg(a, bad))
 
 
-@given(poses, poses)
-@settings(max_examples=500, deadline=None)
-def test_relative_is_the_transposed_product_to_the_bit(a: rot3.Pose, b: rot3.Pose) -> None:
-    # Written out, it must give the very floats of the transpose's product (fusion's cam_hole,
-    # and so the servo's step and the answer's bytes, come from it).
-    (ra, pa), (rb, pb) = a, b
-    ra_t = rot3.transpose(ra)
-    d = (pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2])
-    assert rot3.relative(a, b) == (rot3.mul(ra_t, rb), rot3.rotate(ra_t, d))
-
-
 @given(rotations, vectors)
 @settings(max_examples=300, deadline=None)
 def test_rotate_is_the_row_products(r: rot3.Rot, v: rot3.Vec3) -> None:

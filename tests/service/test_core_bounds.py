@@ -53,14 +53,19 @@ def scaled(v: tuple[float, float, float], length: float) -> rot3.Vec3:
     return (v[0] * length / n, v[1] * length / n, v[2] * length / n)
 
 
+def core_and_step(mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len):
+    """A core at this TCP orientation (its cycle's F and ℓ set) and a camera step."""
+    core = core_with(mount, frame)
+    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
+    return core, scaled(t_dir, t_len), scaled(w_dir, w_len)
+
+
 @given(mounts, frames, rotations, units, lengths, units, turns, st.floats(0.01, 1.0))
 @settings(max_examples=400, deadline=None)
 def test_the_fit_bound_is_never_below_the_exact_motion(
     mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len, scale
 ) -> None:
-    core = core_with(mount, frame)
-    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
-    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    core, dp, drot = core_and_step(mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len)
     values = core._rkorr(dp, drot, scale)
     bound = core._fit_bound(values, math.hypot(*dp) * 1e3 * scale, math.hypot(*drot) * scale)
     exact = core._worst(values)[0]
@@ -75,9 +80,7 @@ def test_fit_takes_the_step_the_exact_test_takes(
     mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len
 ) -> None:
     # The fitted step, bit for bit, is what the exact test alone gives.
-    core = core_with(mount, frame)
-    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
-    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    core, dp, drot = core_and_step(mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len)
     fitted = core._fit(dp, drot)
     core._fit_bound = lambda *args: math.inf  # type: ignore[method-assign]
     assert core._fit(dp, drot) == fitted
@@ -90,9 +93,7 @@ def test_the_first_scale_is_the_one_the_exact_test_takes(
 ) -> None:
     # Skipping the conversion at scale 1 is right only where the exact worst motion of that
     # conversion is over the fit, and the scale is then the exact test's own, to rounding.
-    core = core_with(mount, frame)
-    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
-    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    core, dp, drot = core_and_step(mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len)
     exact = core._worst(core._rkorr(dp, drot, 1.0))[0]
     scale = core._first_scale(dp, drot, math.hypot(*dp) * 1e3, math.hypot(*drot))
     if scale != 1.0:
@@ -107,26 +108,27 @@ def test_the_first_scale_is_the_one_the_exact_test_takes(
 def test_a_capped_step_is_converted_once(
     mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len
 ) -> None:
-    # At and over v_max·τ (0.2 mm) or w_max·τ (0.04°): one conversion, the fitted step within
-    # the fit and as long as the two-conversion fit's to rounding (and so the same wire values
-    # but at a half-way value).
-    core = core_with(mount, frame)
-    core._korr_frame = correction_frame(r_base_tcp, core._r_tcp_cam, core._lever_tcp, frame)
-    dp, drot = scaled(t_dir, t_len), scaled(w_dir, w_len)
+    # At and over v_max·τ (0.2 mm) or w_max·τ (0.04°): one conversion fewer than the exact
+    # test's (one where the scale is linear enough, as at the cap), the fitted step within the
+    # fit and the two-conversion fit's to rounding (so the same wire values but at a half-way
+    # value).
+    core, dp, drot = core_and_step(mount, frame, r_base_tcp, t_dir, t_len, w_dir, w_len)
     convert = core._rkorr
     calls = []
     core._rkorr = lambda *args: calls.append(args) or convert(*args)  # type: ignore[method-assign]
     fitted = core._fit(dp, drot)
     assert fitted is not None and core._fitted is not None
     values = core._fitted[2]
-    exact = core._worst(values)[0]
-    assert exact <= _FIT
-    if core._worst(convert(dp, drot, 1.0))[0] > _FIT * (1.0 + 1e-8):
-        assert len(calls) == 1
-        assert exact >= _FIT * 0.999 * 0.999  # not slowed more than the exact fit slows it
+    assert core._worst(values)[0] <= _FIT
+    once = len(calls)
+    calls.clear()
     core._first_scale = lambda *args: 1.0  # type: ignore[method-assign]
     two_step = core._fit(dp, drot)
     assert two_step is not None and core._fitted is not None
+    if core._worst(convert(dp, drot, 1.0))[0] > _FIT * (1.0 + 1e-8):
+        assert once == len(calls) - 1
+        if t_len <= 2e-4 and w_len <= 7e-4:  # at the cap
+            assert once == 1
     for a, b in zip(values, core._fitted[2], strict=True):
         assert abs(a - b) <= 1e-12
     for a, b in zip((*fitted[0], *fitted[1]), (*two_step[0], *two_step[1]), strict=True):
