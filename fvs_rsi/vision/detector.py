@@ -65,7 +65,7 @@ from fvs_rsi.vision.rim_circle import (
 )
 from fvs_rsi.vision.rim_sides import interior, rim_edges
 from fvs_rsi.vision.small_solve import lstsq_small, median, planes_through, solve_small
-from fvs_rsi.vision.tracking import tracking_roi
+from fvs_rsi.vision.tracking import ransac_trials, tracking_roi, wall_from_pose
 from fvs_rsi.vision.vec3 import cross3, norm3
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
@@ -90,6 +90,9 @@ _SEARCH_STRIDE = 2  # px: candidates are searched at half resolution
 _PLANE_STRIDE = 8  # in search pixels: the RANSAC grid is every 16th image pixel
 _MIN_COHERENCE = 0.5  # a plane's inliers must be a surface, not scattered points
 _TRACK_MIN_SCORE = 0.5  # a doubtful find in the tracked region: the full frame is searched too
+# The fewest random wall hypotheses in a tracked region, however well the previous wall fits:
+# some triplets fall off the grid or on another surface and are dropped.
+_MIN_TRACKED_HYPOTHESES = 8
 _MAX_WALL_M = 0.02  # the thickest wall whose bore the rim model allows for
 _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 # The quality score's core: the reported centre's predicted standard error on the wall
@@ -258,8 +261,9 @@ def detect_hole(
             # The crop's rays are the frame's, sliced: (i − (ppx − u0))/fx and (u0 + i − ppx)/fx
             # are the same one rounding of the same number (ppx − u0 is exact).
             xn, yn = _rays(intrinsics)
+            crop_rays = (xn[u0:u1], yn[v0:v1])
             tracked = _detect(
-                depth[v0:v1, u0:u1], crop, (xn[u0:u1], yn[v0:v1]), ref, depth_units_m, prev, params
+                depth[v0:v1, u0:u1], crop, crop_rays, ref, depth_units_m, prev, params, hint=prev
             )
             if tracked.found and tracked.score >= _TRACK_MIN_SCORE:
                 return replace(tracked, selection="tracked")
@@ -288,8 +292,11 @@ def _detect(
     depth_units_m: float,
     previous: np.ndarray | None,
     params: DetectorParams,
+    hint: np.ndarray | None = None,
 ) -> HoleDetection:
-    run = _Run(depth, intrinsics, rays, depth_units_m, params)
+    """One search of ``depth``; ``hint`` (a tracked region only: the previous T_cam_hole) lends
+    the wall's RANSAC its wall as a hypothesis."""
+    run = _Run(depth, intrinsics, rays, depth_units_m, params, hint)
     if not run.has_depth:
         return _not_found("no_valid_depth", None)
     accepted: list[_Candidate] = []
@@ -357,6 +364,7 @@ class _Run:
         rays: tuple[np.ndarray, np.ndarray],
         units_m: float,
         params: DetectorParams,
+        hint: np.ndarray | None = None,
     ) -> None:
         self.depth = depth
         self.intr = intrinsics
@@ -377,6 +385,8 @@ class _Run:
         self.tol_b = np.float32(k2 * (quant_m**2 / 12.0 + params.flatness_m**2))
         self.deep_share2 = np.float32((params.rim_deeper_sigmas / params.inlier_sigmas) ** 2)
         self.beside_share2 = np.float32((_BESIDE_NONE_SIGMAS / params.inlier_sigmas) ** 2)
+        # Tracking: the previous pose's wall, a hypothesis for the plane RANSAC.
+        self.hint_plane = None if hint is None else wall_from_pose(hint)
 
     # -- conversions ------------------------------------------------------------------------------
     def _inverse_depth(self, raw: np.ndarray) -> np.ndarray:
@@ -452,6 +462,17 @@ class _Run:
         if idx.size < 30:
             return None
         k = self.p.ransac_hypotheses
+        hint = self.hint_plane
+        used = k
+        if hint is not None:
+            # Tracking: the previous wall is a hypothesis too, and only as many of the random
+            # ones are tried as its support leaves needed (a stale or wrong one: all of them).
+            # All k are still drawn: the generator then goes on as it would without the hint.
+            r2 = pts[idx] @ hint
+            r2 -= wv[idx]
+            np.square(r2, out=r2)
+            share = np.count_nonzero(r2 < tol2[idx]) / idx.size
+            used = ransac_trials(share, 3, k, _MIN_TRACKED_HYPOTHESES)
         anchor = idx[self.rng.integers(0, idx.size, k)]
         # Partners within ±6 grid cells (about ±100 px): nearby points share a plane far more
         # often than random ones when a second surface is in view.
@@ -463,12 +484,12 @@ class _Run:
             py = np.minimum(np.maximum(gy[anchor] + self.rng.integers(-6, 7, k), 0), h - 1)
             px = np.minimum(np.maximum(gx[anchor] + self.rng.integers(-6, 7, k), 0), w - 1)
             tri[:, j] = cell[py, px]
+        tri = tri[:used]
         ok = np.all(tri >= 0, axis=1)
         ok[ok] &= remaining[tri[ok]].all(axis=1)
-        tri = tri[ok]
-        if tri.shape[0] == 0:
-            return None
-        coefs = planes_through(pts, wv, tri)
+        coefs = planes_through(pts, wv, tri[ok])
+        if hint is not None:
+            coefs = np.vstack((coefs, hint))
         if coefs.shape[0] == 0:
             return None
         # Score on a random subset of the remaining points (the refit uses all of them); all

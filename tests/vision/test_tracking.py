@@ -10,10 +10,10 @@ must come back to the full image's (a wrong offset would put the hole many mm of
 import numpy as np
 import pytest
 
-from fvs_rsi.pose import angle_between_deg
+from fvs_rsi.pose import abc_to_matrix, angle_between_deg, make_transform
 from fvs_rsi.vision.detector import detect_hole
 from fvs_rsi.vision.intrinsics import D435_848X480
-from fvs_rsi.vision.tracking import tracking_roi
+from fvs_rsi.vision.tracking import ransac_trials, tracking_roi, wall_from_pose
 from sim.scene import Hole
 from tests.vision.scenes import CAMERA_DOWN, shot, wall_ahead
 
@@ -69,3 +69,39 @@ def test_a_frame_without_the_previous_hole_nearby_is_searched_in_full():
     assert tracked.found and tracked.selection == "only"
     np.testing.assert_array_equal(tracked.t_cam_hole, full.t_cam_hole)
     assert tracked.radius_m == full.radius_m and tracked.quality == full.quality
+
+
+def test_ransac_trials_is_the_textbook_bound():
+    # log(1 − 0.999)/log(1 − ε³): 51.7 samples for half the points inliers, 9.6 for 0.8.
+    assert ransac_trials(0.5, 3, 100, 1) == 52
+    assert ransac_trials(0.8, 3, 100, 1) == 10
+    assert ransac_trials(0.8, 2, 100, 1) == 7  # log(0.001)/log(0.36)
+    # Clamped; no usable share (none, non-finite) is the fixed count.
+    assert ransac_trials(0.5, 3, 40, 1) == 40
+    assert ransac_trials(0.99, 3, 64, 8) == 8
+    assert ransac_trials(1.0, 3, 64, 8) == 8
+    for share in (0.0, -0.1, float("nan"), float("inf")):
+        assert ransac_trials(share, 3, 64, 8) == 64
+    # More inliers never ask for more samples.
+    counts = [ransac_trials(e, 3, 10**6, 1) for e in np.linspace(0.05, 1.0, 40)]
+    assert counts == sorted(counts, reverse=True)
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_the_wall_from_a_pose_is_the_walls_inverse_depth(flip):
+    # A wall 0.6 m off, turned 20° and -10°: w = a·xn + b·yn + c is 1/z of its points, whichever
+    # way the pose's axis points.
+    t = make_transform(abc_to_matrix(0.0, 20.0, -10.0), (0.05, -0.03, 0.6))
+    if flip:
+        t[:3, :3] = t[:3, :3] @ np.diag([1.0, -1.0, -1.0])
+    coef = wall_from_pose(t)
+    assert coef is not None
+    rng = np.random.default_rng(0)
+    pts = t[:3, 3] + rng.uniform(-0.2, 0.2, (20, 2)) @ t[:3, :2].T  # on the wall
+    rays = pts / pts[:, 2:3]
+    np.testing.assert_allclose(rays @ coef, 1.0 / pts[:, 2], rtol=1e-12)
+
+
+def test_no_wall_from_a_pose_whose_plane_holds_the_camera():
+    t = make_transform(abc_to_matrix(0.0, 90.0, 0.0), (0.0, 0.0, 0.6))  # axis along x
+    assert wall_from_pose(t) is None
