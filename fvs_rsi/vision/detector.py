@@ -65,7 +65,12 @@ from fvs_rsi.vision.rim_circle import (
 )
 from fvs_rsi.vision.rim_sides import interior, rim_edges
 from fvs_rsi.vision.small_solve import lstsq_small, median, planes_through, solve_small
-from fvs_rsi.vision.tracking import ransac_trials, tracking_roi, wall_from_pose
+from fvs_rsi.vision.tracking import (
+    TRACK_MARGIN_PX,
+    ransac_trials,
+    tracking_roi,
+    wall_from_pose,
+)
 from fvs_rsi.vision.vec3 import cross3, norm3
 
 # Why a frame has no hole. The handoff to the service carries the index into this tuple.
@@ -385,8 +390,10 @@ class _Run:
         self.tol_b = np.float32(k2 * (quant_m**2 / 12.0 + params.flatness_m**2))
         self.deep_share2 = np.float32((params.rim_deeper_sigmas / params.inlier_sigmas) ** 2)
         self.beside_share2 = np.float32((_BESIDE_NONE_SIGMAS / params.inlier_sigmas) ** 2)
-        # Tracking: the previous pose's wall, a hypothesis for the plane RANSAC.
+        # Tracking: the previous pose's wall, a hypothesis for the plane RANSAC, and its centre,
+        # around which the hole's region is looked for.
         self.hint_plane = None if hint is None else wall_from_pose(hint)
+        self.hint_centre = None if hint is None else hint[:3, 3]
 
     # -- conversions ------------------------------------------------------------------------------
     def _inverse_depth(self, raw: np.ndarray) -> np.ndarray:
@@ -516,6 +523,30 @@ class _Run:
         """The plane's w at one half-resolution pixel."""
         return float(plane.coef @ (float(self.xs[col]), float(self.ys[row]), 1.0))
 
+    def _longest_px(self, w: float) -> float:
+        """The longest image extent (px) of a hole's region at inverse depth ``w``: the rim's
+        2·r·f/z, widened for what joins it (dropouts, the shadow), and a search pixel each side."""
+        return 2.0 * self.p.max_radius_m * self.intr.fx * w * 1.6 + 2 * _SEARCH_STRIDE
+
+    def _search_window(self, wp: np.ndarray) -> tuple[slice, slice]:
+        """Where regions are labelled (half resolution): everywhere, or when tracking the window
+        in which a region lies whole when it comes within the motion margin of the previous
+        centre's image and is no longer than a hole there can be (the rest of the region is
+        searched for the local plane's wall only)."""
+        whole = (slice(0, wp.shape[0]), slice(0, wp.shape[1]))
+        if self.hint_centre is None:
+            return whole
+        s = _SEARCH_STRIDE
+        u, v = self.intr.project(self.hint_centre[None, :])[0] / s
+        row, col = int(v), int(u)
+        if not (0 <= row < wp.shape[0] and 0 <= col < wp.shape[1]) or not wp[row, col] > 0.0:
+            return whole
+        half = (self._longest_px(float(wp[row, col])) + TRACK_MARGIN_PX) / s + 1
+        return (
+            slice(max(0, int(v - half)), min(wp.shape[0], int(v + half) + 1)),
+            slice(max(0, int(u - half)), min(wp.shape[1], int(u + half) + 1)),
+        )
+
     def holes_in(self, plane: _Plane) -> tuple[list[_Candidate], list[_Candidate], bool]:
         """Accepted and rejected candidates on this plane, and whether a hole-sized region
         off the plane touches the image border."""
@@ -528,12 +559,17 @@ class _Run:
         wall = vote_wall(near & (wp > 0.0), self.ws > 0.0, self.p.wall_votes)
         in_front = ~near  # off the plane (diff² >= tol²: both finite) ...
         in_front &= diff > 0.0  # ... and nearer than it
-        labels, count = label4(~wall)
+        # Regions are labelled in the search window: the whole image, or when tracking only
+        # where the previous hole's region can lie (one that crosses its edge counts as cut).
+        look = self._search_window(wp)
+        off0, off1 = look[0].start, look[1].start
+        labels, count = label4(~wall[look])
         if count == 0:
             return [], [], False
         sizes = np.bincount(labels.ravel(), minlength=count + 1)
         # (a boolean index of a 2-D array costs several times a 1-D compress: the same labels)
-        front_counts = np.bincount(labels.ravel().compress(in_front.ravel()), minlength=count + 1)
+        front = in_front[look].ravel()
+        front_counts = np.bincount(labels.ravel().compress(front), minlength=count + 1)
         boxes = ndimage.find_objects(labels)
         hs, ws_ = labels.shape
         fx = self.intr.fx
@@ -541,20 +577,19 @@ class _Run:
         rejected: list[_Candidate] = []
         regions: list[int] = []
         cut = False
-        for i in np.nonzero((sizes >= 3) & (sizes <= hs * ws_ // 4))[0].tolist():
+        for i in np.nonzero((sizes >= 3) & (sizes <= wall.size // 4))[0].tolist():
             if i == 0:
                 continue
             box = boxes[i - 1]
-            cy = (box[0].start + box[0].stop - 1) // 2
-            cx = (box[1].start + box[1].stop - 1) // 2
+            cy = (box[0].start + box[0].stop - 1) // 2 + off0
+            cx = (box[1].start + box[1].stop - 1) // 2 + off1
             w_c = float(wp[cy, cx])
             if w_c <= 0.0:
                 continue
             # The rim's image is an ellipse whose long axis is about 2·r·f/z pixels.
             long_px = max(box[0].stop - box[0].start, box[1].stop - box[1].start) * s
             lo_px = 2.0 * self.p.min_radius_m * fx * w_c - 2 * s
-            hi_px = 2.0 * self.p.max_radius_m * fx * w_c * 1.6 + 2 * s
-            if not lo_px <= long_px <= hi_px:
+            if not lo_px <= long_px <= self._longest_px(w_c):
                 continue
             if box[0].start == 0 or box[1].start == 0 or box[0].stop == hs or box[1].stop == ws_:
                 cut = True
@@ -564,22 +599,23 @@ class _Run:
             regions.append(int(i))
         largest = set(sorted(regions, key=lambda j: -sizes[j])[:_MAX_CANDIDATES])
         for label in (j for j in regions if j in largest):  # in label order, as RANSAC draws
-            cand = self._fit_candidate(plane, labels, label, boxes[label - 1], wall)
+            box = boxes[label - 1]
+            at = (
+                slice(box[0].start + off0, box[0].stop + off0),
+                slice(box[1].start + off1, box[1].stop + off1),
+            )
+            cand = self._fit_candidate(plane, labels[box] == label, at, wall)
             if cand is not None:
                 (accepted if cand.reason is None else rejected).append(cand)
         return accepted, rejected, cut
 
     # -- step 3: one candidate at full resolution -------------------------------------------------
     def _fit_candidate(
-        self,
-        plane: _Plane,
-        labels: np.ndarray,
-        label: int,
-        box: tuple[slice, slice],
-        wall: np.ndarray,
+        self, plane: _Plane, found: np.ndarray, box: tuple[slice, slice], wall: np.ndarray
     ) -> _Candidate | None:
+        """The candidate whose half-resolution pixels in ``box`` (of the image) are ``found``."""
         s = _SEARCH_STRIDE
-        hs, ws_ = labels.shape
+        hs, ws_ = wall.shape
         bh, bw = box[0].stop - box[0].start, box[1].stop - box[1].start
         # Local plane: wall pixels in a window reaching 1.5 box sizes, and at least
         # _LOCAL_PLANE_M, beyond the candidate (the normal's error falls with the window's size).
@@ -626,7 +662,7 @@ class _Run:
         if n_f == 0:
             return None
         # The full-resolution region that the half-resolution candidate falls on.
-        cand_v, cand_u = np.nonzero(labels[box] == label)
+        cand_v, cand_u = np.nonzero(found)
         fv = (cand_v + box[0].start) * s - v0
         fu = (cand_u + box[1].start) * s - u0
         hits = lab_f[fv, fu]

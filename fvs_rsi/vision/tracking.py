@@ -20,7 +20,7 @@ from fvs_rsi.vision.intrinsics import Intrinsics
 
 # The region's margin for the motion between frames, its smallest half-size, and the share of
 # the image above which it is not worth it (the full frame is searched).
-_TRACK_MARGIN_PX = 24.0
+TRACK_MARGIN_PX = 24.0
 _TRACK_MIN_HALF_PX = 48.0
 _TRACK_MAX_SHARE = 0.6
 
@@ -69,7 +69,7 @@ def tracking_roi(
         return None
     u, v = intrinsics.project(centre[None, :])[0]
     px_per_m = intrinsics.fx / z
-    half = reach_m * px_per_m + _TRACK_MARGIN_PX
+    half = reach_m * px_per_m + TRACK_MARGIN_PX
     half = max(half, _TRACK_MIN_HALF_PX)
     u0, u1 = max(0, int(u - half)), min(intrinsics.width, int(u + half) + 1)
     v0, v1 = max(0, int(v - half)), min(intrinsics.height, int(v + half) + 1)

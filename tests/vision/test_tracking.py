@@ -105,3 +105,32 @@ def test_the_wall_from_a_pose_is_the_walls_inverse_depth(flip):
 def test_no_wall_from_a_pose_whose_plane_holds_the_camera():
     t = make_transform(abc_to_matrix(0.0, 90.0, 0.0), (0.0, 0.0, 0.6))  # axis along x
     assert wall_from_pose(t) is None
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_second_hole_in_the_region_away_from_the_previous_one_is_not_fitted(seed):
+    # Two holes 0.14 m apart at 0.6 m, both inside the tracked region (its reach is the local
+    # plane's, 0.18 m here): only the window the previous hole's region can lie in (0.12 m) is
+    # searched, so the other hole is neither fitted nor counted, and the previous one is found.
+    frame = shot(wall_ahead(0.6, holes=(Hole(-0.06, 0.0, 0.02), Hole(0.08, 0.0, 0.02))), seed=seed)
+    assert detect(frame).candidates == 2
+    previous = np.eye(4)
+    previous[:3, 3] = (-0.06, 0.0, 0.6)
+    tracked = detect(frame, previous=previous)
+    assert tracked.found and tracked.selection == "tracked" and tracked.candidates == 1
+    assert np.linalg.norm(tracked.t_cam_hole[:3, 3] - (-0.06, 0.0, 0.6)) < 0.001
+
+
+def test_a_hole_beyond_the_motion_margin_is_searched_in_full():
+    # The previous pose 0.11 m off (stale): the hole lies in the tracked region but crosses the
+    # edge of the window its region is looked for in. It is not fitted there (a region cut by
+    # the window could give a biased pose): the full frame's answer, exactly.
+    frame = shot(wall_ahead(0.6, holes=(Hole(-0.05, 0.02, 0.02),)), seed=3)
+    full = detect(frame)
+    previous = full.t_cam_hole.copy()
+    previous[:3, 3] += (0.11, 0.0, 0.0)
+    assert tracking_roi(previous, D435_848X480, 0.15) is not None
+    tracked = detect(frame, previous=previous)
+    assert tracked.found and tracked.selection == "only"
+    np.testing.assert_array_equal(tracked.t_cam_hole, full.t_cam_hole)
+    assert tracked.radius_m == full.radius_m and tracked.quality == full.quality
