@@ -299,8 +299,9 @@ def _detect(
     params: DetectorParams,
     hint: np.ndarray | None = None,
 ) -> HoleDetection:
-    """One search of ``depth``; ``hint`` (a tracked region only: the previous T_cam_hole) lends
-    the wall's RANSAC its wall as a hypothesis."""
+    """One search of ``depth``. ``hint`` (a tracked region only: the previous T_cam_hole) lends
+    the wall's RANSAC its wall as a hypothesis and bounds where the hole's region is looked for
+    (_Run._search_window)."""
     run = _Run(depth, intrinsics, rays, depth_units_m, params, hint)
     if not run.has_depth:
         return _not_found("no_valid_depth", None)
@@ -529,10 +530,10 @@ class _Run:
         return 2.0 * self.p.max_radius_m * self.intr.fx * w * 1.6 + 2 * _SEARCH_STRIDE
 
     def _search_window(self, wp: np.ndarray) -> tuple[slice, slice]:
-        """Where regions are labelled (half resolution): everywhere, or when tracking the window
-        in which a region lies whole when it comes within the motion margin of the previous
-        centre's image and is no longer than a hole there can be (the rest of the region is
-        searched for the local plane's wall only)."""
+        """Where regions are labelled (half-resolution rows, columns): the whole image, or when
+        tracking the window around the previous centre's image that holds whole any region
+        reaching within the motion margin of it and no longer than a hole's there can be (the
+        rest of the tracked region serves the local plane's wall only)."""
         whole = (slice(0, wp.shape[0]), slice(0, wp.shape[1]))
         if self.hint_centre is None:
             return whole
@@ -549,7 +550,7 @@ class _Run:
 
     def holes_in(self, plane: _Plane) -> tuple[list[_Candidate], list[_Candidate], bool]:
         """Accepted and rejected candidates on this plane, and whether a hole-sized region
-        off the plane touches the image border."""
+        off the plane touches the image border (or the tracked search window's edge)."""
         s = _SEARCH_STRIDE
         wp = self._plane_w(plane.coef, self.xs, self.ys)
         diff = self.ws - wp

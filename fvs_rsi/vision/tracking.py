@@ -4,10 +4,10 @@ With a recent pose the hole can only have moved a few pixels between frames (at 
 0.25 m/s about 10 px at 0.6 m), so the detector runs first on the region around its image: a
 tenth of the frame at the working distance, a few milliseconds instead of the full frame.
 
-There the previous pose is also a hypothesis for the wall plane and the rim circle, and it
-bounds how many random ones the RANSACs draw (``ransac_trials``): a hint only ever adds a
-candidate and cuts the count when it is itself well supported, so a stale or wrong one leaves
-the search as it is.
+There the previous pose's wall is also a hypothesis for the wall's RANSAC (``wall_from_pose``),
+and its support bounds how many random ones are tried (``ransac_trials``): a hint only adds a
+hypothesis, and cuts the count only when it is itself well supported, so a stale or wrong one
+leaves the search as it was.
 """
 
 from __future__ import annotations
