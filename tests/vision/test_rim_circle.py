@@ -162,8 +162,10 @@ def _irls_straightforward(q, start, far_dir, scale, prior, bore_max_m, side=None
         if band is not None:
             params[4] = max(params[4], 0.0)
         change = float(np.abs(params - before).max())
-        if not math.isfinite(change) or change < 1e-4 * scale:
+        if not math.isfinite(change) or change < 1e-3 * scale:
             break
+    if params[3] < 1e-3 * scale:  # a bore pull under the stop's resolution is none
+        params[3] = 0.0
     return params
 
 
