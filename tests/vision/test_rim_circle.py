@@ -194,3 +194,60 @@ def test_irls_circle_is_bit_for_bit_the_straightforward_fit(seed):
         want = _irls_straightforward(*band, ones, 0.003, side)
         assert np.array_equal(irls_circle(*band, None, 0.003, side), want)
         assert np.array_equal(irls_circle(*band, ones, 0.003, side), want)
+
+
+def _run_to_fixed_point(q, start, far_dir, scale, bore_max_m, side=None):
+    """irls_circle run on until its parameters stop moving at 1e-9 px: its state is the
+    parameters alone (the weights are recomputed from them), so a restart from its result goes
+    on where it stopped, at least one iteration each."""
+    params = irls_circle(q, start, far_dir, scale, None, bore_max_m, side)
+    for _ in range(200):
+        more = irls_circle(q, params, far_dir, scale, None, bore_max_m, side)
+        if np.max(np.abs(more - params)) < 1e-9 * scale:
+            return more
+        params = more
+    raise AssertionError("no fixed point")
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_irls_circle_stops_within_a_thousandth_of_a_pixel_of_its_fixed_point(seed):
+    # The stop promises every parameter within 1e-3 px of where the iteration converges, on
+    # rims as the detector fits them (seen most of the way round): 60-300 points with 0.3 px
+    # noise, ragged mixed pixels inside, a bore pulling the far side in, head-on and oblique,
+    # from a start up to a pixel off (a RANSAC circle); and across the band (the wall's points
+    # δ = 1.5 px outside the rim or on it, the interior's δ inside). A stop ten times looser
+    # leaves some a few thousandths of a pixel off.
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(60, 300))
+    ang = rng.uniform(-np.pi, np.pi, n)
+    far = np.array([math.cos(seed), math.sin(seed)])
+    pull = 0.002 * rng.uniform() * np.maximum(np.cos(ang - seed), 0.0)
+    r = 0.02 + rng.normal(0.0, 0.0003, n) - pull
+    r[rng.uniform(size=n) < 0.1] -= 0.004
+    q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
+    start = np.array((0.001, -0.002, 0.02, 0.0)) + rng.uniform(-0.001, 0.001, 4) * (1, 1, 1, 0)
+    side = np.where(rng.uniform(size=n) < 0.7, 1, 0).astype(np.int8)
+    side[: n // 3] = -1
+    band_q = q + (0.0015 * side)[:, None] * np.column_stack((np.cos(ang), np.sin(ang)))
+    band_start = np.array((0.001, -0.002, *start[2:], 0.0))
+    for far_dir in (None, far):
+        for pts, fit_start, fit_side in ((q, start, None), (band_q, band_start, side)):
+            got = irls_circle(pts, fit_start, far_dir, 0.001, None, 0.003, fit_side)
+            want = _run_to_fixed_point(pts, fit_start, far_dir, 0.001, 0.003, fit_side)
+            assert np.max(np.abs(got - want)) <= 1e-3 * 0.001
+
+
+def test_a_bore_pull_under_the_stops_resolution_is_none():
+    # A noise-free oblique rim (1 px = 1 mm) whose far side is pulled in by s: the fit converges
+    # onto s, but s under 1e-3 px is reported as exactly 0 (the detector reads s > 0 as a bore
+    # seen, which widens the centre's doubt by half the pull the wall allows, or not); above the
+    # resolution it is kept.
+    ang = np.linspace(-np.pi, np.pi, 120, endpoint=False)
+    far = np.array([1.0, 0.0])
+    start = np.array((0.0013, -0.0017, 0.0198, 0.0))
+    for pull_px, want in ((5e-4, 0.0), (0.05, 0.05)):
+        r = 0.02 - pull_px * 0.001 * np.maximum(np.cos(ang), 0.0)
+        q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
+        cx, cy, radius, s = irls_circle(q, start, far, 0.001, None, 0.003)
+        assert abs(s / 0.001 - want) < 1e-3 and (s == 0.0) == (want == 0.0)
+        assert math.hypot(cx - 0.001, cy + 0.002) < 1e-6 and abs(radius - 0.02) < 1e-6
