@@ -21,15 +21,15 @@ RIM_BINS = 24  # angular bins for the seen fraction of the rim
 RIM_INLIER_PX = 1.5  # an edge point within this many pixels of the circle is on the rim
 _MIN_RANSAC_SHARE = 0.5  # below this share on the best RANSAC circle a candidate is dropped early
 _IRLS_ITERATIONS = 12
-# The IRLS stops when no parameter moved by more than this (px of the wall's footprint). Each
-# iteration at least halves the distance to the fixed point, so the stop leaves every parameter
-# within this of it (0.91 of it at most over 4,052 fits of bench_vision's frames). That is a
-# fixed fraction of a pixel, not of each fit's own standard error: the smallest that error gets
-# is the centre's rms·sqrt(2/n) of a large rim seen close (0.3 px rms over 600 edge points:
-# 0.017 px; 0.023 px the least measured), and 1e-3 px is under a tenth of it, so it adds under
-# 0.5 % to the fit's doubt, in quadrature, and 1/350 of the error actually left (the cross
-# check's 0.35 px floor). Scaling it by each fit's own rms/sqrt(n) was measured to save no more
-# iterations at the same worst ratio to that error, for a sum a step.
+# The IRLS stops when no parameter moved by more than this (px of the wall's footprint). Near
+# the fixed point an iteration more than halves the distance left, so the stop leaves every
+# parameter within this of it (0.91 of it at most over 4,052 converged fits of bench_vision's
+# frames; a fit at the iteration cap is not converged either way). A fixed fraction of a pixel
+# rather than of each fit's own standard error: the least that error gets is the centre's
+# rms·sqrt(2/n) of a large rim seen close (0.3 px rms over 600 edge points: 0.017 px; 0.023 px
+# the least measured), and 1e-3 px is under a tenth of it (under 0.5 % more doubt, in
+# quadrature) and 1/350 of the error actually left (the cross check's 0.35 px floor). Scaled by
+# each fit's rms/sqrt(n) it saved no more iterations at the same worst ratio (docs/vision_speed.md).
 _IRLS_STOP_PX = 1e-3
 _UNSEEN_OUTER_PX = 0.75  # an unseen point outside the circle counts only within this many px
 _UNSEEN_WEIGHT = 0.2  # ... and weighs this much where the seen points span _SEEN_SPAN
@@ -254,9 +254,10 @@ def irls_circle(
         )  # fmt: skip
         if change < _IRLS_STOP_PX * scale or not all(map(math.isfinite, (cx, cy, r, s, delta))):
             break
-    # A fit whose bore pull converges onto its bound 0 stops up to the stop's resolution above
-    # it, and the detector reads s > 0 as the bore seen (frame 906 of the fixed set: s = 6e-5 px
-    # left its centre's doubt at 0.09 px instead of 0.95): under the resolution s is 0.
+    # A bore pull converging onto its bound 0 stops up to the stop's resolution above it, and the
+    # detector reads s > 0 as the bore seen and doubts the centre less (a tracked view at 0.6 m:
+    # s = 6e-5 px, its doubt 0.09 px instead of 0.95). Under the resolution s is 0: the
+    # cautious reading, as a fit that found no bore.
     if s < _IRLS_STOP_PX * scale:
         s = 0.0
     return np.array((cx, cy, r, s, delta)[: len(p0)])
