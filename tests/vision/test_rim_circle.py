@@ -169,19 +169,30 @@ def _irls_straightforward(q, start, far_dir, scale, prior, bore_max_m, side=None
     return params
 
 
-@pytest.mark.parametrize("seed", range(40))
-def test_irls_circle_is_bit_for_bit_the_straightforward_fit(seed):
-    # Rims of 10-300 points with noise, ragged outliers and a bore pulling one side in, fitted
-    # head-on and oblique, with and without a prior, from a start a little off; and across the
-    # band (radius and δ only, sides ±1 and 0).
+def _bored_rim(
+    seed: int, min_points: int
+) -> tuple[np.random.Generator, np.ndarray, np.ndarray, np.ndarray]:
+    """A 20 mm rim at (1, -2) mm (1 px = 1 mm) of min_points-300 points at random angles, 0.3 px
+    noise, a tenth of them ragged 4 px inside, its far side (at angle ``seed``) pulled in by a
+    bore of up to 2 px. Returns the generator (to draw on), the points, their angles and the far
+    direction."""
     rng = np.random.default_rng(seed)
-    n = int(rng.integers(10, 300))
+    n = int(rng.integers(min_points, 300))
     ang = rng.uniform(-np.pi, np.pi, n)
     far = np.array([math.cos(seed), math.sin(seed)])
     bore = 0.002 * rng.uniform() * np.maximum(np.cos(ang - seed), 0.0)
     r = 0.02 + rng.normal(0.0, 0.0003, n) - bore
     r[rng.uniform(size=n) < 0.1] -= 0.004
-    q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
+    return rng, np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang))), ang, far
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_irls_circle_is_bit_for_bit_the_straightforward_fit(seed):
+    # Rims of 10-300 points with noise, ragged outliers and a bore pulling one side in, fitted
+    # head-on and oblique, with and without a prior, from a start a little off; and across the
+    # band (radius and δ only, sides ±1 and 0).
+    rng, q, _, far = _bored_rim(seed, 10)
+    n = len(q)
     prior = np.where(rng.uniform(size=n) < 0.3, 0.2, 1.0) if seed % 2 else None
     ones = np.ones(n)
     start = (0.0012, -0.0018, 0.0195, 0.0005 * (seed % 3))
@@ -217,14 +228,8 @@ def test_irls_circle_stops_within_a_thousandth_of_a_pixel_of_its_fixed_point(see
     # from a start up to a pixel off (a RANSAC circle); and across the band (the wall's points
     # δ = 1.5 px outside the rim or on it, the interior's δ inside). A stop ten times looser
     # leaves some a few thousandths of a pixel off.
-    rng = np.random.default_rng(seed)
-    n = int(rng.integers(60, 300))
-    ang = rng.uniform(-np.pi, np.pi, n)
-    far = np.array([math.cos(seed), math.sin(seed)])
-    pull = 0.002 * rng.uniform() * np.maximum(np.cos(ang - seed), 0.0)
-    r = 0.02 + rng.normal(0.0, 0.0003, n) - pull
-    r[rng.uniform(size=n) < 0.1] -= 0.004
-    q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
+    rng, q, ang, far = _bored_rim(seed, 60)
+    n = len(q)
     start = np.array((0.001, -0.002, 0.02, 0.0)) + rng.uniform(-0.001, 0.001, 4) * (1, 1, 1, 0)
     side = np.where(rng.uniform(size=n) < 0.7, 1, 0).astype(np.int8)
     side[: n // 3] = -1
