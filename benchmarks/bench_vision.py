@@ -152,6 +152,9 @@ def measure(
     if det.found and det.t_cam_hole is not None and frame.t_cam_hole is not None:
         truth = frame.t_cam_hole
         out["centre_mm"] = float(np.linalg.norm(det.t_cam_hole[:3, 3] - truth[:3, 3])) * 1e3
+        # Signed error along camera x (image right, the stereo baseline's direction): where the
+        # stereo shadow and the mixed band are not alike on both sides of the rim.
+        out["x_mm"] = float(det.t_cam_hole[0, 3] - truth[0, 3]) * 1e3
         out["axis_deg"] = angle_between_deg(det.t_cam_hole[:3, 2], truth[:3, 2])
         out["wrong"] = out["used"] and (out["centre_mm"] > WRONG_MM or out["axis_deg"] > WRONG_DEG)
     return out
@@ -172,6 +175,7 @@ def matrix(plan: dict, seed: int) -> tuple[list[float], list[float]]:
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     totals: dict[str, list[int]] = {}
     goal: dict[str, tuple[list[float], list[float]]] = {}  # 0.5-0.7 m: centre mm, axis deg
+    x_bias: dict[tuple[str, float], list[float]] = {}  # signed camera-x error of the finds, mm
     for name in plan["sets"]:
         arts = SETS[name]
         cam = SyntheticD435(artifacts=arts.artifacts, seed=seed)
@@ -204,6 +208,7 @@ def matrix(plan: dict, seed: int) -> tuple[list[float], list[float]]:
                     tot[0] += len(vis)
                     tot[1] += len(found)
                     tot[2] += wrong
+                    x_bias.setdefault((name, dist), []).extend(r["x_mm"] for r in found)
                     if 0.5 <= dist <= 0.7:
                         g = goal.setdefault(name, ([], []))
                         g[0].extend(c)
@@ -225,6 +230,16 @@ def matrix(plan: dict, seed: int) -> tuple[list[float], list[float]]:
         print(
             f"| {name} | {len(c)} | {_pct(c, 50)} / {_pct(c, 95)} | {_pct(a, 50)} / {_pct(a, 95)} |"
         )
+    dists = sorted({d for _, d in x_bias})
+    print(
+        "\n| artifacts: camera-x error median, mm | "
+        + " | ".join(f"{d:.2f} m" for d in dists)
+        + " |"
+    )
+    print("|---|" + "---|" * len(dists))
+    for name in plan["sets"]:
+        cells = (_pct(x_bias.get((name, d), []), 50) for d in dists)
+        print(f"| {name} | " + " | ".join(cells) + " |")
     return times, cpu
 
 
