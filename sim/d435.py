@@ -21,6 +21,8 @@ or what lies behind), the back wall, spheres. Then, as a D435 gives it:
 - rim dropouts: per frame and hole, an arc of up to ``rim_dropout_max`` of the rim (dark,
   chamfered or shiny edge; half the time centred on the rim's left side, where the IR
   projector's shadow falls) has no depth in a band of a few pixels around it;
+- ``mixed_across_shadow`` (off by default): the mixed pixels beside the stereo shadow span the
+  wall to the surface the shadow falls on, as at any other depth edge;
 - close range (below ``close_range_m``, worst at the minimum range): speckle, i.e. up to
   ``close_speckle_max`` of the pixels drop out and the matching noise doubles, and more invalid
   patches;
@@ -69,6 +71,16 @@ class DepthArtifacts:
     stereo_occlusion: bool = True  # the left band and the shadows beside foreground edges
     close_range_m: float = 0.45  # below this depth speckle and invalid patches grow
     close_speckle_max: float = 0.15  # share of pixels dropped at the minimum range
+    # Mixed pixels beside the stereo shadow (inside a hole's image-right rim): the reference
+    # (kr120_d435.md) has them "between the two surfaces, or beyond them", the wall and the
+    # surface behind, which the left imager sees there though the right one does not. Off, the
+    # shadow is a strip without depth several px wide (f·B·(1/z_wall − 1/z_behind): 18 px at
+    # 0.55 m, 6 px at 1.1 m) and the edge band, 2 px, sees only the wall across it: the mixed
+    # pixels at the image-right rim take the wall's depth −30 to +60 mm, those at the left rim
+    # the wall's to the surface behind. Neither side of a real rim knows which imager it is on:
+    # that one-sidedness is most of the detector's camera-x bias (docs/vision.md, sixth wave).
+    # Off by default while the detector is tuned on it (the far-range bound, ibid.).
+    mixed_across_shadow: bool = False
 
     def __post_init__(self) -> None:
         lo, hi = self.flying_pixel_share
@@ -210,10 +222,13 @@ class SyntheticD435:
             np.divide(np.float32(h_m), nb, out=depth, where=beyond)
         edge_boxes = []
         hole_boxes = []
+        # The depth of what the stereo shadow hides from the right imager (0 elsewhere).
+        across = self.artifacts.flying and self.artifacts.mixed_across_shadow
+        hidden = np.zeros_like(depth) if across else None
         for index in range(len(scene.holes)):
             box = self._hole_box(scene, geo, index)
             if box is not None:
-                self._cast_hole(scene, geo, index, box, depth)
+                self._cast_hole(scene, geo, index, box, depth, hidden)
                 edge_boxes.append(box)
                 hole_boxes.append((index, box))
         for sphere in scene.clutter:
@@ -226,7 +241,7 @@ class SyntheticD435:
         if self.artifacts.flying:
             share = float(self._rng.uniform(*self.artifacts.flying_pixel_share))
             for box in edge_boxes:
-                self._fly_pixels(depth[box], share)
+                self._fly_pixels(depth[box], share, None if hidden is None else hidden[box])
         if self.artifacts.rim_dropout_max > 0.0:
             for index, box in hole_boxes:
                 self._drop_rim_arc(scene, geo, index, box, depth)
@@ -291,8 +306,10 @@ class SyntheticD435:
         index: int,
         box: tuple[slice, slice],
         depth: np.ndarray,
+        hidden: np.ndarray | None = None,
     ) -> None:
-        """Rays through hole ``index``'s front disc hit its cylinder wall or what lies behind."""
+        """Rays through hole ``index``'s front disc hit its cylinder wall or what lies behind;
+        the depth of what the right imager cannot see goes to ``hidden`` (when given)."""
         hole = scene.holes[index]
         xn, yn, nd, a, b = self._wall_hits(geo, box)
         in_disc = (a - hole.x_m) ** 2 + (b - hole.y_m) ** 2 < hole.radius_m**2
@@ -326,7 +343,10 @@ class SyntheticD435:
         t_hit = np.nan_to_num(t_hit, nan=0.0)
         if self.artifacts.stereo_occlusion:
             points_w = c + t_hit[:, None] * d
-            t_hit[~self._right_imager_sees(scene, geo, points_w) & (t_hit > 0.0)] = 0.0
+            shadowed = ~self._right_imager_sees(scene, geo, points_w) & (t_hit > 0.0)
+            if hidden is not None:
+                hidden[box][vv[shadowed], uu[shadowed]] = t_hit[shadowed]
+            t_hit[shadowed] = 0.0
         sub[vv, uu] = t_hit.astype(np.float32)
 
     def _wall_hits(
@@ -441,15 +461,16 @@ class SyntheticD435:
         return bool(np.all(inside & seen_right))
 
     # -- the camera's imperfections ---------------------------------------------------------------
-    def _fly_pixels(self, box: np.ndarray, share: float) -> None:
+    def _fly_pixels(self, box: np.ndarray, share: float, hidden: np.ndarray | None = None) -> None:
         """Mixed pixels: a ``share`` of the pixels within ``flying_band_px`` of a depth edge (a
         jump between surfaces, or depth next to no depth) take a depth between the two sides or
-        up to ``flying_beyond_m`` beyond them."""
+        up to ``flying_beyond_m`` beyond them. ``hidden``: the depth the stereo shadow hides
+        (mixed_across_shadow): the far side of an edge is then what the left imager sees."""
         size = 2 * self.artifacts.flying_band_px + 1
         beyond = self.artifacts.flying_beyond_m
         valid = box > 0.0
         near = ndimage.minimum_filter(np.where(valid, box, np.inf), size=size)
-        far = ndimage.maximum_filter(box, size=size)
+        far = ndimage.maximum_filter(box if hidden is None else np.maximum(box, hidden), size=size)
         next_to_nothing = ndimage.minimum_filter(box, size=size) == 0.0
         has_near = np.isfinite(near)
         jump = has_near & (far - np.where(has_near, near, 0.0) > _EDGE_JUMP_M)
