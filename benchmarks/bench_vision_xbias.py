@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from bench_vision import MIN_QUALITY, T_WORLD_HOLE, view
@@ -56,15 +57,12 @@ _seen: list[tuple[np.ndarray, np.ndarray | None, np.ndarray]] = []
 _cross_check = detector.cross_check
 
 
-def _recording_cross_check(
-    rim_centre: np.ndarray,
-    rim_sigma_px: float,
-    area_centre: np.ndarray | None,
-    area_sigma_px: float,
-    footprint_m: float,
-) -> CrossCheck:
-    """vision/cross_check.cross_check itself, its two estimates and its answer kept."""
-    out = _cross_check(rim_centre, rim_sigma_px, area_centre, area_sigma_px, footprint_m)
+def _recording_cross_check(*args: Any) -> CrossCheck:
+    """vision/cross_check.cross_check itself (its arguments passed on as they come), its two
+    estimates (the rim fit's and the area fit's centre, the first and third) and its answer
+    kept."""
+    out = _cross_check(*args)
+    rim_centre, area_centre = args[0], args[2]
     _seen.append((np.array(rim_centre), None if area_centre is None else np.array(area_centre),
                   np.array(out.centre)))  # fmt: skip
     return out
