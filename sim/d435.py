@@ -21,7 +21,7 @@ or what lies behind), the back wall, spheres. Then, as a D435 gives it:
 - rim dropouts: per frame and hole, an arc of up to ``rim_dropout_max`` of the rim (dark,
   chamfered or shiny edge; half the time centred on the rim's left side, where the IR
   projector's shadow falls) has no depth in a band of a few pixels around it;
-- ``mixed_across_shadow`` (off by default): the mixed pixels beside the stereo shadow span the
+- ``mixed_across_shadow`` (on by default): the mixed pixels beside the stereo shadow span the
   wall to the surface the shadow falls on, as at any other depth edge;
 - close range (below ``close_range_m``, worst at the minimum range): speckle, i.e. up to
   ``close_speckle_max`` of the pixels drop out and the matching noise doubles, and more invalid
@@ -58,8 +58,9 @@ class DepthArtifacts:
     ``REALISTIC`` switches the realistic set on.
 
     The defaults are what a D435 shows (issue #11): noise, invalid patches, the stereo shadow,
-    and flying pixels in 10-50 % of the edge band, rim dropouts of up to a quarter of the rim,
-    speckle of up to 15 % at the minimum range. ``REALISTIC`` is the defaults, by name."""
+    and flying pixels in 10-50 % of the edge band (beside the shadow as at any other edge), rim
+    dropouts of up to a quarter of the rim, speckle of up to 15 % at the minimum range.
+    ``REALISTIC`` is the defaults, by name."""
 
     subpixel_rms_px: float = 0.08  # σ_d of stereo matching
     flying_pixel_share: tuple[float, float] = (0.1, 0.5)  # of the edge band, drawn per frame
@@ -79,8 +80,8 @@ class DepthArtifacts:
     # pixels at the image-right rim take the wall's depth −30 to +60 mm, those at the left rim
     # the wall's to the surface behind. Neither side of a real rim knows which imager it is on:
     # that one-sidedness is most of the detector's camera-x bias (docs/vision.md, sixth wave).
-    # Off by default while the detector is tuned on it (the far-range bound, ibid.).
-    mixed_across_shadow: bool = False
+    # On by default: a camera kinder than a real one hides what a user will meet.
+    mixed_across_shadow: bool = True
 
     def __post_init__(self) -> None:
         lo, hi = self.flying_pixel_share

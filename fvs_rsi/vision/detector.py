@@ -785,9 +785,14 @@ class _Run:
         hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir, side) > 0.0)
         share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
-        # The centre's predicted standard error (px): rms·sqrt(2/n) for a whole rim, growing as
-        # 1/fraction² when only an arc is seen (vision/cross_check.py weighs it).
-        rim_sigma_px = rms_m / footprint * math.sqrt(2.0 / max(n_in, 1))
+        # The centre's predicted standard error (px): rms·sqrt(2/n) for a whole rim of n
+        # independent points, growing as 1/fraction² when only an arc is seen
+        # (vision/cross_check.py weighs it). The points are not independent: a stretch of mixed
+        # pixels or a dropout's edge moves a whole arc of them off the circle together, and a
+        # centre pulled along that arc leaves runs of like-signed residuals around the rim. n is
+        # the effective number of independent points those runs leave (_effective_points).
+        n_eff = _effective_points(resid, ang)
+        rim_sigma_px = rms_m / footprint * math.sqrt(2.0 / n_eff)
         rim_sigma_px /= max(rim_fraction, 1e-3) ** 2
         if far_dir is not None and bore_m <= 0.0:
             # Seen obliquely, a bore pulls the rim in on the far side by up to bore_max_m; a fit
@@ -881,6 +886,23 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
     nbrs[:, 1:] += m[:, :-1]
     nbrs[:, :-1] += m[:, 1:]
     return float(np.count_nonzero(m & (nbrs >= 2))) / max(1, gy.size)
+
+
+def _effective_points(resid: np.ndarray, ang: np.ndarray) -> float:
+    """How many independent points the rim residuals ``resid`` (at angles ``ang``, rad) are
+    worth: n·(1 − ρ)/(1 + ρ), ρ the correlation of neighbours around the rim (lag 1, the ring
+    closed, about their mean: an offset all round is the radius's, not the centre's), the
+    variance of a mean of n AR(1) samples; n for ρ ≤ 0, at least 1."""
+    n = resid.size
+    if n < 3:
+        return float(max(n, 1))
+    r = resid[np.argsort(ang)]
+    r = r - r.mean()
+    power = float(r @ r)
+    if power <= 0.0:
+        return float(n)
+    rho = float(r @ np.roll(r, 1)) / power
+    return max(1.0, n * (1.0 - rho) / (1.0 + rho)) if rho > 0.0 else float(n)
 
 
 def _score(

@@ -118,30 +118,50 @@ def test_flying_pixels_fill_the_edge_band_on_both_sides():
     assert np.count_nonzero(changed) > 0.8 * 2 * np.pi * 14.2 * 4
 
 
+def rim_bands(arts: DepthArtifacts) -> tuple[np.ndarray, np.ndarray]:
+    """Wall at 0.6 m, back wall at 1.1 m: the wall's side of the edge band (2 px) at the left
+    and at the right rim, rows about the centre (mm)."""
+    d = render(wall(0.6, thickness_m=0.0, back_wall_m=0.5), artifacts=arts).depth
+    rows = slice(235, 245)
+    rim_px = FX * 0.02 / 0.6  # 14.2 px about column 423.5
+    left = d[rows, round(423.5 - rim_px) - 2 : round(423.5 - rim_px)].astype(float)
+    right = d[rows, round(423.5 + rim_px) + 1 : round(423.5 + rim_px) + 3].astype(float)
+    return left, right
+
+
 @pytest.mark.parametrize("across", [False, True])
 def test_mixed_pixels_beside_the_stereo_shadow(across):
-    # Wall at 0.6 m, back wall at 1.1 m: the shadow inside the right rim is 16 px wide, so the
-    # edge band (2 px) of the wall at the right rim has only the wall and no depth in reach.
-    # The left imager sees the back wall there all the same: with mixed_across_shadow the
-    # mixed pixels on both sides of the rim span the wall to the back wall, as at the left rim
-    # (the reference's "between the two surfaces"); without, at the right rim only the wall's
-    # depth −30 to +60 mm (the band's beyond, twice over where one side has no depth).
+    # The shadow inside the right rim is 16 px wide, so the edge band (2 px) of the wall at the
+    # right rim has only the wall and no depth in reach. The left imager sees the back wall
+    # there all the same: with mixed_across_shadow the mixed pixels on both sides of the rim
+    # span the wall to the back wall, as at the left rim (the reference's "between the two
+    # surfaces"); without, at the right rim only the wall's depth −30 to +60 mm (the band's
+    # beyond, twice over where one side has no depth).
     arts = replace(
         OCCLUSION_ONLY,
         flying_pixel_share=(1.0, 1.0),
         flying_beyond_m=0.03,
         mixed_across_shadow=across,
     )
-    d = render(wall(0.6, thickness_m=0.0, back_wall_m=0.5), artifacts=arts).depth
-    rows = slice(235, 245)
-    rim_px = FX * 0.02 / 0.6  # 14.2 px about column 423.5
-    left = d[rows, round(423.5 - rim_px) - 2 : round(423.5 - rim_px)].astype(float)
-    right = d[rows, round(423.5 + rim_px) + 1 : round(423.5 + rim_px) + 3].astype(float)
+    left, right = rim_bands(arts)
     assert np.count_nonzero(left > 700) > 5  # the left rim's wall side: well behind the wall
     if across:
         assert np.count_nonzero(right > 700) > 5 and right.max() <= 1131
     else:
         assert right.max() <= 661
+
+
+def test_the_default_camera_is_honest_at_the_image_right_rim():
+    # The realistic default (docs/vision.md, sixth wave): neither rim is kinder than the other,
+    # the mixed pixels at the image-right rim reach the back wall as those at the left do.
+    arts = replace(
+        DepthArtifacts(),
+        flying_pixel_share=(1.0, 1.0),
+        rim_dropout_max=0.0,
+        invalid_patches_per_frame=0.0,
+    )
+    left, right = rim_bands(arts)
+    assert np.count_nonzero(left > 700) > 5 and np.count_nonzero(right > 700) > 5
 
 
 def test_flying_pixel_share_is_drawn_per_frame():

@@ -13,6 +13,7 @@ from fvs_rsi.vision.detector import (
     REASONS,
     SELECTIONS,
     DetectorParams,
+    _effective_points,
     _rays,
     detect_hole,
 )
@@ -459,6 +460,22 @@ def test_far_range_realistic_never_confidently_wrong():
                 centre_mm, axis_deg = errors(det, frame.t_cam_hole)
                 assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
         assert confident >= 15
+
+
+def test_rim_residuals_in_runs_count_as_fewer_points():
+    # A stretch of mixed pixels or a dropout's edge moves a whole arc of rim points off the
+    # circle together (1.2 m, seed 5 of the test above: runs of 5-10 like-signed residuals, the
+    # rim fit 3.8 mm off at a predicted 0.2 px): such a rim is worth a few independent points,
+    # not its 53, and its centre's sigma grows by sqrt(n / n_eff).
+    rng = np.random.default_rng(1)
+    ang = np.linspace(-np.pi, np.pi, 60, endpoint=False)
+    runs = np.repeat(rng.choice([-1.0, 1.0], 10), 6) + 0.1 * rng.normal(size=60)
+    order = rng.permutation(60)  # in any order: neighbours are neighbours around the rim
+    assert _effective_points(runs[order], ang[order]) < 15
+    assert _effective_points(rng.normal(size=60), ang) > 30
+    assert _effective_points(np.tile([1.0, -1.0], 30), ang) == 60
+    assert _effective_points(np.zeros(60), ang) == 60
+    assert _effective_points(np.ones(2), ang[:2]) == 2
 
 
 def test_the_mixed_pixel_band_does_not_move_the_rim_out():
