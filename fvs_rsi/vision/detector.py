@@ -659,7 +659,8 @@ class _Run:
         diff = w_roi - wp
         valid = w_roi > 0.0
         deep = valid & (diff < 0.0) & (diff * diff >= tol2)
-        shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m)
+        wall = valid & (diff * diff < tol2)  # within the wall's noise: where the strip ends
+        shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m, wall)
         vy, vx = np.nonzero(valid | shadow)  # other pixels without depth do not vote
         # Each pixel's ray onto the local plane, relative to the rim fit's centre: column by
         # column (an (n, 3) broadcast costs twice as much), the same values.
@@ -782,7 +783,9 @@ class _Run:
         # An edge point with no depth on its hole side, outside the circle, is where a dropout
         # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
         # says; it does not contradict the circle.
-        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir, side) > 0.0)
+        res_all = circle_residuals(q, circle, far_dir, side)
+        hidden = ~inl & unseen & (res_all > 0.0)
+        seen_out = ~inl & ~unseen & (res_all > 0.0)
         share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
         # The centre's predicted standard error (px): rms·sqrt(2/n) for a whole rim of n
@@ -791,8 +794,16 @@ class _Run:
         # pixels or a dropout's edge moves a whole arc of them off the circle together, and a
         # centre pulled along that arc leaves runs of like-signed residuals around the rim. n is
         # the effective number of independent points those runs leave (_effective_points).
+        # The misfit is the inliers' rms together with the edge points outside the circle that
+        # no dropout explains (depth on their hole side: a depth edge seen where the circle says
+        # wall): a fit that left out a whole arc of them (1.0 m, 0.19 m off-axis: 100° of the
+        # image-right rim 2-4 px outside, the centre 3.6 px off) is not known to its inliers' rms.
         n_eff = _effective_points(resid, ang)
-        rim_sigma_px = rms_m / footprint * math.sqrt(2.0 / n_eff)
+        misfit_m = math.sqrt(
+            (float(resid @ resid) + float(np.sum(np.square(res_all[seen_out]))))
+            / (n_in + int(np.count_nonzero(seen_out)))
+        )
+        rim_sigma_px = misfit_m / footprint * math.sqrt(2.0 / n_eff)
         rim_sigma_px /= max(rim_fraction, 1e-3) ** 2
         if far_dir is not None and bore_m <= 0.0:
             # Seen obliquely, a bore pulls the rim in on the far side by up to bore_max_m; a fit

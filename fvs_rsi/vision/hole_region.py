@@ -135,7 +135,11 @@ def _centre_sigma(jac: np.ndarray, resid: np.ndarray) -> float:
 
 
 def stereo_shadow(
-    deep: np.ndarray, w_roi: np.ndarray, w_wall: np.ndarray, fb_px_m: float
+    deep: np.ndarray,
+    w_roi: np.ndarray,
+    w_wall: np.ndarray,
+    fb_px_m: float,
+    wall: np.ndarray,
 ) -> np.ndarray:
     """The stereo shadow of the wall's edge inside the hole: the strip just right of what is
     seen behind it that the right imager (B to the right) cannot see past the rim. It is
@@ -144,9 +148,15 @@ def stereo_shadow(
     both its edges), and are hole whatever their depth says, where the strip is mostly without
     depth.
 
+    The strip also ends where the wall begins again, at the first run of two wall pixels after
+    the surface behind: its start is late (the strip's own mixed pixels next to the surface
+    behind are deep too, up to 2 px), and a strip counted from there reached past the rim onto
+    the wall, "hole" votes on the wall that moved the centre to +x (docs/vision.md, sixth wave).
+
     ``deep``: pixels with depth behind the wall (2-D, the region of interest). A pixel of the
     surface behind is one of a run of two deep pixels (a lone deep one may be a mixed pixel on
-    the wall's side)."""
+    the wall's side); ``wall``: pixels with the wall's depth, likewise in a run of two (a lone
+    one in the strip may be a mixed pixel)."""
     h, w = deep.shape
     behind = deep.copy()
     behind[:, 1:] &= deep[:, :-1]
@@ -165,4 +175,9 @@ def stereo_shadow(
     # where the strip is not there whatever it reads: any column of the row will do.
     end = np.minimum(np.maximum(last + width_px.astype(int), 0), w - 1)
     dark = np.take(none, end + rows) - np.take(none, start_flat) >= np.maximum(width_px / 3.0, 1.0)
-    return (last >= 0) & ~deep & (cols - last <= width_px) & dark
+    # Each row's first run of two wall pixels after its start (w: none).
+    pair = np.zeros_like(wall)
+    pair[:, :-1] = wall[:, :-1] & wall[:, 1:]
+    next_pair = np.minimum.accumulate(np.where(pair, cols, w)[:, ::-1], axis=1)[:, ::-1]
+    wall_again = np.take(next_pair, np.minimum(start + 1, w - 1) + rows)
+    return (last >= 0) & ~deep & (cols - last <= width_px) & dark & (cols < wall_again)

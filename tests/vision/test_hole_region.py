@@ -68,17 +68,25 @@ def test_stereo_shadow_is_the_strip_right_of_what_is_behind():
     w_roi[:, 2:6] = 0.5  # the surface behind
     w_roi[:, 6:9] = 0.0  # no depth: 2 px of shadow, then a rim dropout on the wall's side
     w_roi[1, 7] = 0.9  # a mixed pixel in the strip: shadow all the same
+    w_roi[0, 6] = 1.0  # a lone one at the wall's depth: it does not end the strip
     deep = w_roi == 0.5
-    shadow = stereo_shadow(deep, w_roi, w_wall, 4.0)
+    shadow = stereo_shadow(deep, w_roi, w_wall, 4.0, w_roi == 1.0)
     assert shadow[:, 6:8].all()
     assert not shadow[:, 8:].any() and not shadow[:, :6].any()
+    # A strip that started late (its first pixel a mixed one, deep): the wall from column 7
+    # ends it there, though column 7 is within its width.
+    late = w_roi.copy()
+    late[2, 5:7] = (0.5, 0.0)
+    late[2, 7:] = 1.0
+    shadow = stereo_shadow(late == 0.5, late, w_wall, 4.0, late == 1.0)
+    assert shadow[2, 6] and not shadow[2, 7:].any()
     # A lone deep pixel (a mixed one on the wall) starts no strip.
     lone = np.zeros_like(deep)
     lone[0, 3] = True
-    assert not stereo_shadow(lone, w_roi, w_wall, 4.0).any()
+    assert not stereo_shadow(lone, w_roi, w_wall, 4.0, w_roi == 1.0).any()
     # No shadow where the strip has depth (a camera without it): the wall is not made hole.
     seen = np.where(w_roi == 0.0, 1.0, w_roi)
-    assert not stereo_shadow(seen == 0.5, seen, w_wall, 4.0).any()
+    assert not stereo_shadow(seen == 0.5, seen, w_wall, 4.0, seen == 1.0).any()
 
 
 def _region_straightforward(q, deep, radius_m, footprint_m, far_dir, bore_m):
@@ -122,10 +130,10 @@ def test_region_circle_is_bit_for_bit_the_straightforward_fit(seed):
         assert fit is not None and fit[:3] == _region_straightforward(*args)
 
 
-def _shadow_straightforward(deep, w_roi, w_wall, fb_px_m):
+def _shadow_straightforward(deep, w_roi, w_wall, fb_px_m, wall):
     """stereo_shadow pixel by pixel: each row scanned for the last pixel of the surface behind
     (a run of two deep pixels, or a deep one at the row's start), the strip's width from its
-    depth and the dark share counted."""
+    depth, the dark share counted, and ended at the next run of two wall pixels."""
     h, w = deep.shape
     out = np.zeros((h, w), dtype=bool)
     for i in range(h):
@@ -138,7 +146,11 @@ def _shadow_straightforward(deep, w_roi, w_wall, fb_px_m):
             width = fb_px_m * (w_wall[i, j] - w_roi[i, start]) + 0.5  # float32, as the arrays
             end = min(last + int(width), w - 1)  # (negative: from the row's end, not used)
             dark = none[end] - none[start] >= max(width / 3.0, 1.0)
+            wall_again = any(
+                wall[i, c] and wall[i, c + 1] for c in range(start + 1, min(j, w - 2) + 1)
+            )
             out[i, j] = last >= 0 and not deep[i, j] and j - last <= width and dark
+            out[i, j] &= not wall_again
     return out
 
 
@@ -152,5 +164,6 @@ def test_stereo_shadow_is_the_straightforward_one(seed):
     w_roi = w_wall * rng.uniform(0.5, 1.05, (h, w)).astype(np.float32)
     w_roi[rng.uniform(size=(h, w)) < 0.2] = 0.0
     deep = (w_roi > 0.0) & ((w_roi < 0.9 * w_wall) | (rng.uniform(size=(h, w)) < 0.1))
-    args = (deep, w_roi, w_wall, float(rng.uniform(1.0, 25.0)))
+    wall = (w_roi > 0.0) & ~deep & (w_roi > 0.95 * w_wall)
+    args = (deep, w_roi, w_wall, float(rng.uniform(1.0, 25.0)), wall)
     assert np.array_equal(stereo_shadow(*args), _shadow_straightforward(*args))
