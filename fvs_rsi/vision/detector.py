@@ -717,7 +717,8 @@ class _Run:
         diff = w_roi - wp
         valid = w_roi > 0.0
         deep = valid & (diff < 0.0) & (diff * diff >= tol2)
-        shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m)
+        wall = valid & (diff * diff < tol2)  # within the wall's noise: where the strip ends
+        shadow = stereo_shadow(deep, w_roi, wp, self.intr.fx * self.p.baseline_m, wall)
         vy, vx = np.nonzero(valid | shadow)  # other pixels without depth do not vote
         # Each pixel's ray onto the local plane, relative to the rim fit's centre: column by
         # column (an (n, 3) broadcast costs twice as much), the same values.
@@ -840,12 +841,27 @@ class _Run:
         # An edge point with no depth on its hole side, outside the circle, is where a dropout
         # (or a shadow) hides the rim: the rim is not seen there, which the rim fraction already
         # says; it does not contradict the circle.
-        hidden = ~inl & unseen & (circle_residuals(q, circle, far_dir, side) > 0.0)
+        res_all = circle_residuals(q, circle, far_dir, side)
+        hidden = ~inl & unseen & (res_all > 0.0)
+        seen_out = ~inl & ~unseen & (res_all > 0.0)
         share = n_in / max(1, len(q) - int(np.count_nonzero(hidden)))
         score = _score(rim_fraction, rms_m / footprint, n_in, share, self.p)
-        # The centre's predicted standard error (px): rms·sqrt(2/n) for a whole rim, growing as
-        # 1/fraction² when only an arc is seen (vision/cross_check.py weighs it).
-        rim_sigma_px = rms_m / footprint * math.sqrt(2.0 / max(n_in, 1))
+        # The centre's predicted standard error (px): rms·sqrt(2/n) for a whole rim of n
+        # independent points, growing as 1/fraction² when only an arc is seen
+        # (vision/cross_check.py weighs it). The points are not independent: a stretch of mixed
+        # pixels or a dropout's edge moves a whole arc of them off the circle together, and a
+        # centre pulled along that arc leaves runs of like-signed residuals around the rim. n is
+        # the effective number of independent points those runs leave (_effective_points).
+        # The misfit is the inliers' rms together with the edge points outside the circle that
+        # no dropout explains (depth on their hole side: a depth edge seen where the circle says
+        # wall): a fit that left out a whole arc of them (1.0 m, 0.19 m off-axis: 100° of the
+        # image-right rim 2-4 px outside, the centre 3.6 px off) is not known to its inliers' rms.
+        n_eff = _effective_points(resid, ang)
+        misfit_m = math.sqrt(
+            (float(resid @ resid) + float(np.sum(np.square(res_all[seen_out]))))
+            / (n_in + int(np.count_nonzero(seen_out)))
+        )
+        rim_sigma_px = misfit_m / footprint * math.sqrt(2.0 / n_eff)
         rim_sigma_px /= max(rim_fraction, 1e-3) ** 2
         if far_dir is not None and bore_m <= 0.0:
             # Seen obliquely, a bore pulls the rim in on the far side by up to bore_max_m; a fit
@@ -939,6 +955,23 @@ def _coherence(gy: np.ndarray, gx: np.ndarray, shape: tuple[int, int]) -> float:
     nbrs[:, 1:] += m[:, :-1]
     nbrs[:, :-1] += m[:, 1:]
     return float(np.count_nonzero(m & (nbrs >= 2))) / max(1, gy.size)
+
+
+def _effective_points(resid: np.ndarray, ang: np.ndarray) -> float:
+    """How many independent points the rim residuals ``resid`` (at angles ``ang``, rad) are
+    worth: n·(1 − ρ)/(1 + ρ), ρ the correlation of neighbours around the rim (lag 1, the ring
+    closed, about their mean: an offset all round is the radius's, not the centre's), the
+    variance of a mean of n AR(1) samples; n for ρ ≤ 0, at least 1."""
+    n = resid.size
+    if n < 3:
+        return float(max(n, 1))
+    r = resid[np.argsort(ang)]
+    r = r - r.mean()
+    power = float(r @ r)
+    if power <= 0.0:
+        return float(n)
+    rho = float(r @ np.roll(r, 1)) / power
+    return max(1.0, n * (1.0 - rho) / (1.0 + rho)) if rho > 0.0 else float(n)
 
 
 def _score(
