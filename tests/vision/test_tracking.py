@@ -118,7 +118,8 @@ def test_a_second_hole_in_the_region_away_from_the_previous_one_is_not_fitted(se
     previous[:3, 3] = (-0.06, 0.0, 0.6)
     tracked = detect(frame, previous=previous)
     assert tracked.found and tracked.selection == "tracked" and tracked.candidates == 1
-    assert np.linalg.norm(tracked.t_cam_hole[:3, 3] - (-0.06, 0.0, 0.6)) < 0.001
+    # The previous hole, to the suite's accuracy of one confident find (the other is 140 mm off).
+    assert np.linalg.norm(tracked.t_cam_hole[:3, 3] - (-0.06, 0.0, 0.6)) < 0.002
 
 
 def test_a_hole_beyond_the_motion_margin_is_searched_in_full():
