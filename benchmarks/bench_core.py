@@ -11,12 +11,16 @@ the hole lock; the approach and alignment at the standoff, then the start of the
 over the default 3000 cycles), the settings tests/service/test_insertion_core.py runs the task
 with.
 
-Printed: p50/p99 hot (back to back) and "cold" (after a 4 ms sleep, as in the service, where
-this VM's caches have gone cold), 3 runs and their medians; wall clock (perf_counter) and the
+Printed: p50/p99 hot (back to back), "cold" (after a 4 ms sleep, as in the service, where
+this VM's caches have gone cold) and "warm" (keep-warm as the service does it, ``--keep-warm
+LEAD_US``: a sleep to LEAD_US before the packet is due, the previous packet replayed on a shadow
+core (service/keep_warm.py's Rehearsal), a busy spin to the due time, then the packet), 3 runs
+and their medians; wall clock (perf_counter) and the
 thread's CPU time (thread_time: what another process on the same core does not add to it, so
 the figure to compare on a loaded machine).
 
     python benchmarks/bench_core.py [--cycles 3000] [--runs 3] [--insertion | --no-hole]
+        [--keep-warm 1000]
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.pose import invert, matrix_to_pose
 from fvs_rsi.protocol import CartesianPose, RobotFrame, build_rob, parse_sen
 from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.keep_warm import Rehearsal
 from sim import paper_scenario
 
 
@@ -61,11 +66,13 @@ def drive(
     answer: Callable[[ServiceCore, bytes, float], bytes],
     insertion: bool = False,
     sees_hole: bool = True,
+    rehearsal: Rehearsal | None = None,
 ) -> None:
     """The paper's move through a fresh core: ``answer(core, packet, now_s)`` gives each
     packet's answer (``core.on_datagram``, timed or recorded by the caller); the robot applies
     it, and the camera sees the truth every 8th cycle (with ``insertion``: when it is at least
-    the D435's 0.3 m from the hole; ``sees_hole`` False: never)."""
+    the D435's 0.3 m from the hole; ``sees_hole`` False: never); ``rehearsal`` is told of each
+    observation too."""
     core = ServiceCore(paper_settings(insertion))
     mount = paper_scenario.mount_matrix()
     hole = paper_scenario.hole_in_base()
@@ -74,6 +81,8 @@ def drive(
         seen = invert(t @ mount) @ hole
         if sees_hole and k % 8 == 0 and (not insertion or seen[2, 3] > 0.3):
             core.on_observation(k * 0.004, True, seen, 0.95)
+            if rehearsal is not None:
+                rehearsal.note_observation(k * 0.004, True, seen, 0.95)
         x, y, z, a, b, c = matrix_to_pose(t)
         rist = CartesianPose(x * 1e3, y * 1e3, z * 1e3, a, b, c)
         # IPOCs from 4 on: 0 is refused (not a cycle number)
@@ -85,14 +94,23 @@ def drive(
 
 
 def one_run(
-    cycles: int, sleep_s: float, insertion: bool, sees_hole: bool = True
+    cycles: int, sleep_s: float, insertion: bool, sees_hole: bool = True, lead_s: float = 0.0
 ) -> tuple[float, float, float, float]:
-    """p50, p99 wall and p50, p99 CPU (µs) of one packet through the core."""
+    """p50, p99 wall and p50, p99 CPU (µs) of one packet through the core, each after a
+    ``sleep_s`` pause (``lead_s`` > 0: of which the last ``lead_s`` are keep-warm's rehearsal
+    and spin instead)."""
     times_ns = []
     cpu_ns = []
+    rehearsal = Rehearsal(ServiceCore(paper_settings(insertion)))
 
     def timed(core: ServiceCore, packet: bytes, now_s: float) -> bytes:
-        if sleep_s:
+        if lead_s:
+            due_ns = time.perf_counter_ns() + int(sleep_s * 1e9)
+            time.sleep(sleep_s - lead_s)
+            rehearsal.run()
+            while time.perf_counter_ns() < due_ns:
+                pass
+        elif sleep_s:
             time.sleep(sleep_s)
         c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
@@ -100,9 +118,11 @@ def one_run(
         times_ns.append(time.perf_counter_ns() - t0)
         cpu_ns.append(time.thread_time_ns() - c0)
         assert reply is not None
+        if lead_s:
+            rehearsal.note(packet, now_s)
         return reply.payload
 
-    drive(cycles, timed, insertion, sees_hole)
+    drive(cycles, timed, insertion, sees_hole, rehearsal if lead_s else None)
     us = np.array(times_ns[100:]) / 1e3
     cpu_us = np.array(cpu_ns[100:]) / 1e3
     return (
@@ -120,12 +140,22 @@ def main() -> None:
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--insertion", action="store_true", help="with [insertion] on")
     which.add_argument("--no-hole", action="store_true", help="the camera never sees the hole")
+    parser.add_argument(
+        "--keep-warm",
+        type=int,
+        default=1000,
+        metavar="LEAD_US",
+        help="the warm figure's rehearsal this long before the packet (0: no warm figure)",
+    )
     args = parser.parse_args()
     gc.collect()
     gc.freeze()
-    for name, sleep_s in (("hot", 0.0), ("cold", 0.004)):
+    cases = [("hot", 0.0, 0.0), ("cold", 0.004, 0.0)]
+    if args.keep_warm:
+        cases.append(("warm", 0.004, args.keep_warm * 1e-6))
+    for name, sleep_s, lead_s in cases:
         runs = [
-            one_run(args.cycles, sleep_s, args.insertion, not args.no_hole)
+            one_run(args.cycles, sleep_s, args.insertion, not args.no_hole, lead_s)
             for _ in range(args.runs)
         ]
         for p50, p99, cpu50, cpu99 in runs:

@@ -9,7 +9,9 @@ Servers, one after the other in every run (the same machine state for all of the
   benchmark, not a dependency of the project; skipped with one line where it cannot be
   installed; at the default scheduler (it asks for no realtime priority itself);
 - service: fvs-rsi's Service in this process on uvloop: without vision, and with the synthetic
-  D435 (its worker process) at 30 and at 90 fps on the paper's move.
+  D435 (its worker process) at 30 and at 90 fps on the paper's move; ``nonewarm``, ``30warm``,
+  ``90warm``: the same with ``[rsi] keep_warm_*`` on (``--keep-warm LEAD_US,CAP_US``), beside the
+  same service with it off (the config's value: off by default) in the same run.
 
 Clients, each against every server:
 - emulator: the bundled KR 120 emulator (sim, its own process);
@@ -26,6 +28,7 @@ cell would run it; --realtime-priority 0 measures the default scheduler.
 
     python benchmarks/bench_service.py [--seconds 60] [--runs 3] [--realtime-priority 10]
         [--servers echo,rsipi,none,30,90] [--clients emulator,independent] [--host-probe]
+        [--keep-warm 1000,2000] (the servers nonewarm, 30warm, 90warm)
 
 The full default is 3 × 10 one-minute loops (about 35 min); ``--seconds 20 --runs 3`` about
 12 min; ``--seconds 5 --runs 1`` about 2 minutes.
@@ -66,6 +69,7 @@ _ANSWER = (
     b'C="0.0000"/><IPOC>%s</IPOC></Sen>'
 )
 SERVERS = ("echo", "rsipi", "none", "30", "90")  # none/30/90: the service, vision off / fps
+WARM_SERVERS = ("nonewarm", "30warm", "90warm")  # the same with keep-warm on
 CLIENTS = ("emulator", "independent")
 _CYCLE_S = 0.004
 
@@ -259,9 +263,21 @@ def _wait_until_bound(port: int, timeout_s: float) -> None:
 
 
 async def _service_session(
-    client: str, fps: int | None, seconds: float, out: Path, prio: int, probe: bool
+    client: str,
+    fps: int | None,
+    seconds: float,
+    out: Path,
+    prio: int,
+    probe: bool,
+    keep_warm_us: tuple[int, int] | None,
 ):
     settings = demo_settings(fps=fps, realtime_priority=prio)
+    if keep_warm_us is not None:
+        lead_us, cap_us = keep_warm_us
+        rsi = settings.rsi.model_copy(
+            update={"keep_warm_lead_us": lead_us, "keep_warm_spin_cap_us": cap_us}
+        )
+        settings = settings.model_copy(update={"rsi": rsi})
     service = make_service(settings, None, with_vision=fps is not None)
     task = await serve_in_background(service)
     try:
@@ -272,28 +288,46 @@ async def _service_session(
             client, service.local_addr[1], seconds, out, start, prio + 10 if prio else 0
         )
         watch = _probe(seconds, probe)
+        # The loop's thread CPU (the service's answers, keep-warm's rehearsal and spin; the
+        # vision worker is its own process) over the client's run.
+        cpu0_s, wall0_s = time.thread_time(), time.monotonic()
         with (out / "client.log").open("wb") as log:
             proc = await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
             await proc.wait()
+        cpu_share = (time.thread_time() - cpu0_s) / (time.monotonic() - wall0_s)
     finally:
         service.stop()
         await task
     summary = _with_freezes(_read_summary(out), watch)
-    summary["service_answer_us"] = service.totals()["answer_us"]
+    totals = service.totals()
+    summary["service_answer_us"] = totals["answer_us"]
+    summary["keep_warm"] = totals["keep_warm"]
+    summary["cpu_share"] = cpu_share
     return summary
 
 
 def service_run(
-    client: str, server: str, seconds: float, out: Path, priority: int, probe: bool
+    client: str,
+    server: str,
+    seconds: float,
+    out: Path,
+    priority: int,
+    probe: bool,
+    keep_warm_us: tuple[int, int],
 ) -> dict:
-    fps = None if server == "none" else int(server)
-    return uvloop.run(_service_session(client, fps, seconds, out, priority, probe))
+    warm = server.endswith("warm")
+    base = server.removesuffix("warm")
+    fps = None if base == "none" else int(base)
+    session = _service_session(
+        client, fps, seconds, out, priority, probe, keep_warm_us if warm else None
+    )
+    return uvloop.run(session)
 
 
 def _label(server: str) -> str:
-    return {"none": "serve no vision", "30": "serve 30 fps", "90": "serve 90 fps"}.get(
-        server, server
-    )
+    base = server.removesuffix("warm")
+    name = {"none": "serve no vision", "30": "serve 30 fps", "90": "serve 90 fps"}.get(base, base)
+    return name + " warm" if server.endswith("warm") else name
 
 
 def _row(name: str, emu: dict, refs: dict[str, dict]) -> str:
@@ -313,6 +347,8 @@ def _row(name: str, emu: dict, refs: dict[str, dict]) -> str:
     rsipi = (refs.get("rsipi") or {}).get("rtt_us") or {}
     if name not in ("echo", "rsipi") and rsipi.get("p99"):
         text += f"  p99/rsipi {r['p99'] / rsipi['p99']:.2f}"
+    if emu.get("cpu_share") is not None:
+        text += f"  cpu {emu['cpu_share']:.0%}"
     if "host_freezes" in emu:
         f = emu["host_freezes"]
         text += f"  host freezes {f['count']} (longest {f['longest_ms']:.1f} ms)"
@@ -331,6 +367,8 @@ def _median(runs: list[dict]) -> dict:
             k: statistics.median(r["rtt_us"][k] for r in ok) for k in ("p50", "p99", "p999", "max")
         },
     }
+    if all("cpu_share" in r for r in ok):
+        med["cpu_share"] = statistics.median(r["cpu_share"] for r in ok)
     if all("host_freezes" in r for r in ok):
         med["host_freezes"] = {
             k: statistics.median(r["host_freezes"][k] for r in ok)
@@ -349,7 +387,17 @@ def main() -> int:
         default=10,
         help="SCHED_FIFO for the servers (the clients +10) where permitted; 0 = off",
     )
-    parser.add_argument("--servers", default=",".join(SERVERS), help=f"of {','.join(SERVERS)}")
+    parser.add_argument(
+        "--servers",
+        default=",".join(SERVERS),
+        help=f"of {','.join(SERVERS + WARM_SERVERS)}",
+    )
+    parser.add_argument(
+        "--keep-warm",
+        default="1000,2000",
+        metavar="LEAD_US,CAP_US",
+        help="[rsi] keep_warm_lead_us, keep_warm_spin_cap_us of the *warm servers",
+    )
     parser.add_argument("--clients", default=",".join(CLIENTS), help=f"of {','.join(CLIENTS)}")
     parser.add_argument("--scratch", type=Path, help="where rsipi is installed (default: a temp)")
     parser.add_argument(
@@ -360,9 +408,14 @@ def main() -> int:
     args = parser.parse_args()
     servers = [s for s in args.servers.split(",") if s]
     clients = [c for c in args.clients.split(",") if c]
-    bad = [s for s in servers if s not in SERVERS] + [c for c in clients if c not in CLIENTS]
+    bad = [s for s in servers if s not in SERVERS + WARM_SERVERS]
+    bad += [c for c in clients if c not in CLIENTS]
     if bad or args.seconds <= 0 or args.runs < 1:
         parser.error(f"unknown server/client {bad}" if bad else "--seconds > 0, --runs >= 1")
+    try:
+        lead_us, cap_us = (int(v) for v in args.keep_warm.split(","))
+    except ValueError:
+        parser.error("--keep-warm takes LEAD_US,CAP_US, two integers")
     configure_logging("json", "warning")
     with tempfile.TemporaryDirectory() as tmp:
         scratch = args.scratch or Path(tmp) / "rsipi"
@@ -384,7 +437,9 @@ def main() -> int:
                     elif server == "rsipi":
                         emu = rsipi_run(client, args.seconds, out, prio, scratch, probe)
                     else:
-                        emu = service_run(client, server, args.seconds, out, prio, probe)
+                        emu = service_run(
+                            client, server, args.seconds, out, prio, probe, (lead_us, cap_us)
+                        )
                     if server in ("echo", "rsipi"):
                         refs[server] = emu
                     results.setdefault((client, server), []).append(emu)

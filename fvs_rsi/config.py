@@ -140,6 +140,25 @@ class RsiConfig(_Model):
     sensor_ready_input: Annotated[int, Field(ge=0, le=8192)] = 0
     # ETHERNET object Timeout: late answers before RSI stops with KSS29002 RSITimeout.
     ethernet_timeout_packets: Annotated[int, Field(ge=1, le=1000)] = 100
+    # Keep-warm (service/keep_warm.py): this long before the next packet is due the service
+    # rehearses the answer path on a shadow core, then busy-polls the socket at most
+    # keep_warm_spin_cap_us for the packet; either 0: off. µs, at most one 4 ms cycle.
+    keep_warm_lead_us: Annotated[int, Field(ge=0, le=4000)] = 0
+    keep_warm_spin_cap_us: Annotated[int, Field(ge=0, le=4000)] = 0
+
+    @model_validator(mode="after")
+    def _spin_covers_lead(self) -> RsiConfig:
+        lead, cap = self.keep_warm_lead_us, self.keep_warm_spin_cap_us
+        if lead and cap and cap < lead:
+            raise ValueError(
+                f"keep_warm_spin_cap_us ({cap}) must be at least keep_warm_lead_us ({lead}): "
+                "the spin starts that long before the packet is due"
+            )
+        return self
+
+    @property
+    def keep_warm(self) -> bool:
+        return bool(self.keep_warm_lead_us and self.keep_warm_spin_cap_us)
 
     @field_validator("host")
     @classmethod

@@ -57,6 +57,21 @@ def config_error(path: Path | str | None) -> str:
         ('[rsi]\ncorrection_frame = "world"\n', "rsi.correction_frame", "'base' or 'tool'"),
         ("[rsi.poscorr]\nlower_m = [0.1, -0.5, -0.5]\n", "rsi.poscorr", "lower_m < 0 < upper_m"),
         ("[target]\nz = nan\n", "target.z", "finite number"),
+        (
+            "[rsi]\nkeep_warm_lead_us = 4001\n",
+            "rsi.keep_warm_lead_us",
+            "less than or equal to 4000",
+        ),
+        (
+            "[rsi]\nkeep_warm_spin_cap_us = -5\n",
+            "rsi.keep_warm_spin_cap_us",
+            "greater than or equal to 0",
+        ),
+        (
+            "[rsi]\nkeep_warm_lead_us = 2000\nkeep_warm_spin_cap_us = 1000\n",
+            "rsi",
+            "must be at least keep_warm_lead_us",
+        ),
         # Issue #12: TOML values are taken strictly (no bool or string for a number) ...
         ("[rsi]\nport = true\n", "rsi.port", "valid integer (got True); TOML values are not"),
         ('[control]\nv_max = "0.05"\n', "control.v_max", "valid number (got '0.05'"),

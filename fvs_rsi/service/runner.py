@@ -34,6 +34,7 @@ from fvs_rsi.realtime import cpu_affinity, realtime_priority
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.cycle_timing import CycleTiming
 from fvs_rsi.service.events import RecordSink
+from fvs_rsi.service.keep_warm import keep_warm_for
 from fvs_rsi.service.publisher import TelemetryPublisher
 from fvs_rsi.service.safety_checks import simulated_with_real_robot
 from fvs_rsi.service.status_file import StatusFile
@@ -109,6 +110,7 @@ class Service:
             publisher.forward = records
             records = publisher.records
         self.core = ServiceCore(settings, records=records)
+        self.keep_warm = keep_warm_for(settings)
         self.vision = vision
         self.listeners: list[ReplyListener] = []
         self.status = status
@@ -149,6 +151,7 @@ class Service:
                     [robot for robot in rsi.allowed_robots if robot != ANY_ROBOT],
                     self.listeners,
                     self.timing,
+                    self.keep_warm,
                 ),
                 local_addr=(rsi.host, rsi.port),
             )
@@ -190,6 +193,9 @@ class Service:
                 else 0,
                 realtime_problems=[p for p in (affinity_problem, fifo_problem) if p] or None,
                 rcvbuf_bytes=rcvbuf,
+                keep_warm_us=[rsi.keep_warm_lead_us, rsi.keep_warm_spin_cap_us]
+                if rsi.keep_warm
+                else None,
             )
             return await self._serve(loop, transport, pump)
 
@@ -381,6 +387,7 @@ class Service:
             "gc_collections": self.gc_watch.collections,
             "gc_max_pause_us": round(self.gc_watch.max_pause_us, 1),
             "telemetry": self.publisher.totals() if self.publisher is not None else None,
+            "keep_warm": self.keep_warm.totals() if self.keep_warm is not None else None,
         }
 
 

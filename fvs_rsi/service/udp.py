@@ -26,6 +26,7 @@ from fvs_rsi.service.binding import RobotBinding
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.cycle_timing import CycleTiming
 from fvs_rsi.service.events import Reply
+from fvs_rsi.service.keep_warm import KeepWarm
 from fvs_rsi.vision.observation import HoleObservation
 
 log = get_logger("fvs_rsi.service")
@@ -66,8 +67,10 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         allowed_robots: Iterable[str],
         listeners: Sequence[ReplyListener] = (),
         timing: CycleTiming | None = None,
+        keep_warm: KeepWarm | None = None,
     ) -> None:
         self.core = core
+        self.keep_warm = keep_warm
         self._timing = timing
         self._listeners = listeners  # the Service's list: subscribed later still count
         self.vision = vision
@@ -93,6 +96,13 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         # uvloop's UDPTransport has the DatagramTransport methods without subclassing it.
         self.transport = transport  # type: ignore[assignment]
+        sock = transport.get_extra_info("socket")
+        if self.keep_warm is not None and sock is not None:
+            self.keep_warm.attach(asyncio.get_running_loop(), sock.fileno())
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        if self.keep_warm is not None:
+            self.keep_warm.close()
 
     def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
         t0_ns = time.perf_counter_ns()
@@ -141,10 +151,14 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
             if obs is not None:
                 self.vision_frames += 1
                 core.on_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)
+        else:
+            obs = None
         for listener in self._listeners:
             listener(now_s, reply)
         if timing is not None:
             timing.note(t0_ns, t_admitted_ns, t_computed_ns, t_sent_ns, time.perf_counter_ns())
+        if self.keep_warm is not None:
+            self.keep_warm.after_answer(data, now_s, obs)
         waiter = self.answer_waiter
         if waiter is not None and not waiter.done():
             waiter.set_result(None)

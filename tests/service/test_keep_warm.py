@@ -1,0 +1,250 @@
+"""Keep-warm (service/keep_warm.py): the rehearsal before each packet never reaches the robot.
+
+Through real UDP on loopback, a robot thread that follows each answer (on a 4 ms clock) and a
+camera that sees the paper's hole exactly from each published pose: the answers with keep-warm
+on are byte for byte those with it off, and so are the real core's counters, records, listener
+calls and camera calls; a failing rehearsal turns keep-warm off with one line; the spin ends at
+its cap when no packet comes, and a stranger's datagram or a session gap changes nothing.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import uvloop
+
+from fvs_rsi.config import Settings
+from fvs_rsi.control.rkorr import apply_relative_correction
+from fvs_rsi.protocol.sen import parse_sen
+from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.events import CycleRecord, Reply
+from fvs_rsi.service.keep_warm import KeepWarm, Rehearsal, keep_warm_for
+from fvs_rsi.service.udp import RsiDatagramProtocol
+from fvs_rsi.vision.observation import HoleObservation
+from sim import paper_scenario
+from tests.helpers import paper_settings, rob_packet, seen
+
+LEAD_US, CAP_US = 1000, 2000
+
+
+def settings(keep_warm: bool) -> Settings:
+    lead, cap = (LEAD_US, CAP_US) if keep_warm else (0, 0)
+    return paper_settings(rsi={"keep_warm_lead_us": lead, "keep_warm_spin_cap_us": cap})
+
+
+class TruthCamera:
+    """Sees the hole exactly from the pose published with every 8th answer, captured at that
+    answer's receive time (so fused on a pose-history sample: the same whatever the timing)."""
+
+    def __init__(self) -> None:
+        self.published = 0
+        self.polls = 0
+        self._pose: tuple[float, np.ndarray] | None = None
+
+    def publish_tcp_pose(self, time_s: float, t_base_tcp: np.ndarray) -> None:
+        self.published += 1
+        if self.published % 8 == 1:
+            self._pose = (time_s, t_base_tcp.copy())
+
+    def poll(self) -> HoleObservation | None:
+        self.polls += 1
+        pose, self._pose = self._pose, None
+        if pose is None:
+            return None
+        return HoleObservation(self.published, pose[0], True, None, seen(pose[1]), 0.02, 0.95)
+
+
+@dataclass
+class Run:
+    answers: list[bytes]
+    protocol: RsiDatagramProtocol
+    records: list[CycleRecord]
+    heard: list[Reply]
+    camera: TruthCamera
+    stranger_answers: int = 0
+
+
+def timeless(records: list[CycleRecord]) -> list[tuple[object, ...]]:
+    """What a record says apart from the receive times (its time and the vision age)."""
+    return [
+        (
+            r.ipoc,
+            r.rist,
+            r.error,
+            r.korr,
+            r.state,
+            None if r.t_cam_hole is None else r.t_cam_hole.tobytes(),
+        )
+        for r in records
+    ]
+
+
+def closed_loop(
+    cfg: Settings,
+    cycles: int,
+    *,
+    sabotage: Callable[[KeepWarm], None] | None = None,
+    gap_after: int | None = None,
+    stranger_at: int | None = None,
+) -> Run:
+    """``cycles`` robot packets through a real socket; the robot applies each answer (BASE).
+    ``gap_after``: the robot is silent 0.6 s (a new session) after that many packets;
+    ``stranger_at``: another source sends a packet just before that one."""
+    records: list[CycleRecord] = []
+    heard: list[Reply] = []
+    camera = TruthCamera()
+    keep_warm = keep_warm_for(cfg)
+    if sabotage is not None:
+        assert keep_warm is not None
+        sabotage(keep_warm)
+    answers: list[bytes] = []
+    stranger_answers = 0
+
+    def robot(addr: tuple[str, int]) -> None:
+        nonlocal stranger_answers
+        t = paper_scenario.flange_start_matrix()
+        with (
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock,
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as other,
+        ):
+            sock.settimeout(1.0)
+            other.settimeout(0.05)
+            due = time.monotonic()
+            for k in range(cycles):
+                if k == stranger_at:
+                    other.sendto(rob_packet(4 * (k + 1), t), addr)
+                    time.sleep(0.001)
+                sock.sendto(rob_packet(4 * (k + 1), t), addr)
+                data = sock.recv(4096)
+                answers.append(data)
+                korr = parse_sen(data).rkorr.as_tuple()
+                t = apply_relative_correction(t, np.array(korr[:3]) * 1e-3, korr[3:], "base")
+                due += 0.004
+                if k + 1 == gap_after:
+                    due += 0.6
+                time.sleep(max(0.0, due - time.monotonic()))
+            time.sleep(0.02)  # the last spin runs to its cap before the socket closes
+            if stranger_at is not None:
+                try:
+                    other.recv(4096)
+                    stranger_answers += 1
+                except TimeoutError:
+                    pass
+
+    async def scenario() -> RsiDatagramProtocol:
+        loop = asyncio.get_running_loop()
+        transport, protocol = await loop.create_datagram_endpoint(
+            lambda: RsiDatagramProtocol(
+                ServiceCore(cfg, records=records),
+                camera,
+                ["127.0.0.1"],
+                [lambda _now_s, reply: heard.append(reply)],
+                keep_warm=keep_warm,
+            ),
+            local_addr=("127.0.0.1", 0),
+        )
+        try:
+            await asyncio.to_thread(robot, transport.get_extra_info("sockname"))
+        finally:
+            transport.close()
+        return protocol
+
+    protocol = uvloop.run(scenario())
+    return Run(answers, protocol, records, heard, camera, stranger_answers)
+
+
+def test_the_robot_gets_the_same_bytes_with_keep_warm_on_and_off() -> None:
+    off = closed_loop(settings(False), 400)
+    on = closed_loop(settings(True), 400)
+    assert len(on.answers) == len(off.answers) == 400
+    moving = [a for a in off.answers if b'X="0.0000"' not in a]
+    assert len(moving) > 300  # the servo is steering: the answers are worth comparing
+    assert on.answers == off.answers
+    assert on.protocol.core.counters == off.protocol.core.counters
+    assert timeless(on.records) == timeless(off.records) and len(on.records) == 400
+    assert [r.payload for r in on.heard] == off.answers  # each listener call once, as off
+    assert (on.camera.published, on.camera.polls) == (off.camera.published, off.camera.polls)
+    kw = on.protocol.keep_warm
+    assert kw is not None and kw.enabled
+    # It did run: nearly every packet was replayed on the shadow, and spins ended on the packet
+    # (how many depends on the robot thread's clock, which shares this process's GIL).
+    assert kw.counts.rehearsals >= 390
+    assert kw.counts.woke_on_packet > 0
+
+
+def test_the_shadow_is_a_replica_one_packet_behind_that_shares_nothing() -> None:
+    real = ServiceCore(paper_settings())
+    shadow = ServiceCore(paper_settings())
+    rehearsal = Rehearsal(shadow)
+    t = paper_scenario.flange_start_matrix()
+    for k in range(300):
+        if k % 8 == 1:  # after a packet, as the edge takes them in
+            real.on_observation(k * 0.004, True, seen(t), 0.95)
+            rehearsal.note_observation(k * 0.004, True, seen(t), 0.95)
+        packet = rob_packet(4 * (k + 1), t)
+        rehearsal.run()  # the previous packet, then the observation after it
+        reply = real.on_datagram(packet, k * 0.004)
+        assert reply is not None
+        rehearsal.note(packet, k * 0.004)
+        korr = parse_sen(reply.payload).rkorr.as_tuple()
+        t = apply_relative_correction(t, np.array(korr[:3]) * 1e-3, korr[3:], "base")
+    assert shadow.counters.cycles == real.counters.cycles - 1
+    assert rehearsal.run() == 1
+    assert shadow.counters == real.counters
+    assert shadow.session_counters == real.session_counters
+    assert shadow.fusion.counts == real.fusion.counts
+
+
+def test_a_shadow_with_a_record_sink_is_refused() -> None:
+    with pytest.raises(ValueError, match="no record sink"):
+        Rehearsal(ServiceCore(paper_settings(), records=[]))
+
+
+def _break_shadow(keep_warm: KeepWarm) -> None:
+    keep_warm._rehearsal._shadow.session = None  # type: ignore[assignment]
+
+
+def test_a_failing_rehearsal_turns_keep_warm_off_with_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    off = closed_loop(settings(False), 120)
+    capsys.readouterr()
+    broken = closed_loop(settings(True), 120, sabotage=_break_shadow)
+    lines = [line for line in capsys.readouterr().out.splitlines() if "keep-warm" in line]
+    assert len(lines) == 1 and "its rehearsal failed" in lines[0] and "AttributeError" in lines[0]
+    kw = broken.protocol.keep_warm
+    assert kw is not None and not kw.enabled and kw.counts.rehearsals == 0
+    assert broken.answers == off.answers
+    assert broken.protocol.core.counters.hard_stops == 0
+
+
+def test_the_spin_ends_at_its_cap_when_no_packet_comes() -> None:
+    run = closed_loop(settings(True), 1)
+    kw = run.protocol.keep_warm
+    assert kw is not None
+    assert (kw.counts.capped, kw.counts.woke_on_packet, kw.counts.rehearsals) == (1, 0, 1)
+    # From the timer (set 0.6 ms early, uvloop's timers are whole ms: up to 0.43 ms earlier
+    # still) through the lead and on to the cap after the rehearsal's time; then the loop waits
+    # as usual (1 ms for the scheduler on a loaded machine).
+    assert kw.counts.spin_ns < (0.0006 + 0.00043 + CAP_US * 1e-6 + 0.001) * 1e9
+
+
+def test_a_session_gap_and_a_stranger_change_nothing_the_robot_gets() -> None:
+    kwargs = {"gap_after": 100, "stranger_at": 150}
+    off = closed_loop(settings(False), 220, **kwargs)  # type: ignore[arg-type]
+    on = closed_loop(settings(True), 220, **kwargs)  # type: ignore[arg-type]
+    assert on.answers == off.answers
+    assert on.protocol.core.counters == off.protocol.core.counters
+    assert on.protocol.core.counters.sessions == 2
+    assert on.protocol.dropped_not_owner == off.protocol.dropped_not_owner == 1
+    assert on.stranger_answers == off.stranger_answers == 0
+    kw = on.protocol.keep_warm
+    assert kw is not None and kw.enabled
+    assert kw.counts.capped >= 1  # the gap: that spin gave up at the cap
+    assert abs(kw.cycle_s - 0.004) < 0.0005  # the measured cycle: the robot's, not the gap's
