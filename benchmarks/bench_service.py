@@ -334,9 +334,9 @@ def _row(name: str, emu: dict, refs: dict[str, dict]) -> str:
     """One server's figures; beside the echo's and RSIPI's of the same client (``refs``)."""
     r = emu.get("rtt_us") or {}
     if not r or r.get("p99") is None:
-        return f"{name:<16} no answers (see client.log)"
+        return f"{name:<20} no answers (see client.log)"
     text = (
-        f"{name:<16} cycles {emu['cycles']:>6}  late {emu['late']:>5}"
+        f"{name:<20} cycles {emu['cycles']:>6}  late {emu['late']:>5}"
         f"  run {emu.get('max_consecutive_late', '-'):>3}  p50 {r['p50']:>7.1f}"
         f"  p99 {r['p99']:>7.1f}  p99.9 {r['p999']:>7.1f}  max {r['max']:>8.1f} us"
     )
@@ -349,6 +349,8 @@ def _row(name: str, emu: dict, refs: dict[str, dict]) -> str:
         text += f"  p99/rsipi {r['p99'] / rsipi['p99']:.2f}"
     if emu.get("cpu_share") is not None:
         text += f"  cpu {emu['cpu_share']:.0%}"
+    if emu.get("keep_warm"):  # answers whose packet came while the rehearsal ran
+        text += f"  overlapped {emu['keep_warm']['overlapped']}"
     if "host_freezes" in emu:
         f = emu["host_freezes"]
         text += f"  host freezes {f['count']} (longest {f['longest_ms']:.1f} ms)"

@@ -6,8 +6,8 @@ and branch predictors, and a busy spin alone does not bring them back; running t
 shortly before the packet and not halting after does (docs/service.md, *Keeping the answer
 path warm*). The robot sends on a regular clock, so the edge knows when the next packet is due:
 ``lead_s`` before that it rehearses the answer path on a shadow ServiceCore and then busy-polls
-the RSI socket until it is readable or ``spin_cap_s`` has passed, and returns, so the loop reads
-the packet at once.
+the RSI socket until it is readable or ``spin_cap_s`` after the rehearsal's time has passed, and
+returns, so the loop reads the packet at once (or, when none came, waits for it as usual).
 
 The shadow is a second core built from the same settings with no record sink, fed each packet
 the real core answered and each observation the real core was given, in the same order, one
@@ -51,6 +51,7 @@ _Observation = tuple[float, bool, "np.ndarray | None", float]
 class KeepWarmCounts:
     rehearsals: int = 0  # packets replayed on the shadow
     woke_on_packet: int = 0  # spins that ended with the socket readable
+    overlapped: int = 0  # of which the packet had come during the rehearsal (it waited)
     capped: int = 0  # spins that ended at the cap (a late, lost or absent packet)
     spin_ns: int = 0  # wall time spent spinning, all spins
 
@@ -112,7 +113,8 @@ def keep_warm_for(settings: Settings) -> KeepWarm | None:
 
 class KeepWarm:
     """The asyncio side: after each answer, a timer ``lead_s`` before the next packet is due
-    runs the rehearsal and then spins on the socket's readiness, at most ``spin_cap_s``."""
+    (the last receive time plus the measured cycle) runs the rehearsal and then spins on the
+    socket's readiness until ``spin_cap_s`` after that time at most."""
 
     def __init__(
         self, rehearsal: Rehearsal, lead_s: float, spin_cap_s: float, cycle_s: float
@@ -185,7 +187,11 @@ class KeepWarm:
                 self.close()
                 log.error("keep-warm off: its rehearsal failed", error=repr(exc)[:200])
                 return
-            readable = _spin(poll, int((self._rehearse_at_s + self._cap_s) * 1e9))
+            if poll.poll(0):  # the packet came while the rehearsal ran: it waited for it
+                self.counts.overlapped += 1
+                readable = True
+            else:
+                readable = _spin(poll, int((self._rehearse_at_s + self._cap_s) * 1e9))
         if readable:
             self.counts.woke_on_packet += 1
         else:
@@ -198,6 +204,7 @@ class KeepWarm:
             "enabled": self.enabled,
             "rehearsals": c.rehearsals,
             "woke_on_packet": c.woke_on_packet,
+            "overlapped": c.overlapped,
             "capped": c.capped,
             "spin_s": round(c.spin_ns * 1e-9, 3),
             "cycle_us": round(self.cycle_s * 1e6, 1),

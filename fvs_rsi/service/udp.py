@@ -6,7 +6,10 @@ then hands the TCP pose to the camera worker, takes the newest vision observatio
 shared-memory handoff into the core (for the next cycle: the frame is fused by its capture time,
 so 4 ms later changes nothing but its age, while taking it in costs ~0.2 ms of the answer when a
 frame is new, measured with --timing-dump) and notes how long the answer took. Datagrams from a
-source other than the session's robot (service.binding) are dropped before any of that.
+source other than the session's robot (service.binding) are dropped before any of that. With
+``[rsi] keep_warm_*`` on, the answer's last act is to hand the packet (and the observation taken
+in after it) to keep-warm, which sets the timer for the rehearsal before the next one
+(service/keep_warm.py).
 """
 
 from __future__ import annotations
