@@ -33,10 +33,14 @@ from fvs_rsi.vision.observation import HoleObservation
 
 log = get_logger("fvs_rsi.service")
 
-# The measured cycle follows the robot's receive intervals by this fraction of each one that
-# is plausible (within ±50 % of the configured cycle: a lost packet or a stall is not a cycle).
+# The measured cycle follows the robot's receive intervals by this fraction of each one within
+# ±5 % of the configured cycle (a robot's clock is a quartz's; a packet read late, lost or
+# doubled is not a cycle).
 _CYCLE_GAIN = 1.0 / 16.0
+_CYCLE_TOLERANCE = 0.05
 _MAX_PENDING = 4
+# A packet later than its due time moves the robot's clock estimate by this fraction of it.
+_PHASE_GAIN = 1.0 / 32.0
 # uvloop's timers count whole milliseconds: a call_later here fired 430 µs early to 570 µs late
 # (500 timers of 2.3-2.9 ms). So the timer is set this much before the rehearsal is due, and the
 # callback spins (without halting) to the rehearsal's time.
@@ -128,6 +132,7 @@ class KeepWarm:
         self.cycle_s = cycle_s
         self._last_s: float | None = None
         self._rehearse_at_s = 0.0  # monotonic: the next packet due, less the lead
+        self._due_s: float | None = None  # monotonic: when the next packet is due
         self._poll: select.poll | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._timer: asyncio.TimerHandle | None = None
@@ -149,7 +154,7 @@ class KeepWarm:
         last, self._last_s = self._last_s, now_s
         if last is not None:
             dt = now_s - last
-            if 0.5 * self._cycle_s < dt < 1.5 * self._cycle_s:
+            if abs(dt - self._cycle_s) < _CYCLE_TOLERANCE * self._cycle_s:
                 self.cycle_s += (dt - self.cycle_s) * _CYCLE_GAIN
             elif dt > SESSION_GAP_S:  # a new session: the robot's clock may have a new rate
                 self.cycle_s = self._cycle_s
@@ -159,9 +164,24 @@ class KeepWarm:
             rehearsal.note_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)
         if self._timer is not None:
             self._timer.cancel()  # a second packet in a cycle: time from the newest
-        self._rehearse_at_s = now_s + self.cycle_s - self._lead_s
+        self._rehearse_at_s = self._on_time_s(now_s) + self.cycle_s - self._lead_s
         delay_s = self._rehearse_at_s - _TIMER_EARLY_S - time.monotonic()
         self._timer = self._loop.call_later(max(delay_s, 0.0), self._warm)
+
+    def _on_time_s(self, now_s: float) -> float:
+        """When the packet received at ``now_s`` would have come had nothing held it up: the
+        robot's clock is regular, and a packet read late (the VM descheduled, the loop busy)
+        would put the next rehearsal late by as much, onto the packet. So the clock is followed
+        by its earliest arrivals: an earlier packet moves it at once, a later one by
+        _PHASE_GAIN of its lateness (the cycle estimate's error is then taken up), one more
+        than half a cycle off (a lost packet, a new session) sets it anew."""
+        due_s = self._due_s
+        if due_s is None or abs(now_s - due_s) > 0.5 * self.cycle_s or now_s < due_s:
+            on_time_s = now_s
+        else:
+            on_time_s = due_s + (now_s - due_s) * _PHASE_GAIN
+        self._due_s = on_time_s + self.cycle_s
+        return on_time_s
 
     def close(self) -> None:
         if self._timer is not None:

@@ -248,3 +248,33 @@ def test_a_session_gap_and_a_stranger_change_nothing_the_robot_gets() -> None:
     assert kw is not None and kw.enabled
     assert kw.counts.capped >= 1  # the gap: that spin gave up at the cap
     assert abs(kw.cycle_s - 0.004) < 0.0005  # the measured cycle: the robot's, not the gap's
+
+
+def test_a_packet_read_late_does_not_put_the_next_rehearsal_late() -> None:
+    """The robot's clock is regular: a packet the service read 1.5 ms late (the VM held it up)
+    must not move the next rehearsal onto the next packet, which comes on time."""
+
+    async def rehearsal_times() -> list[float]:
+        loop = asyncio.get_running_loop()
+        kw = keep_warm_for(settings(True))
+        assert kw is not None
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            kw.attach(loop, sock.fileno())
+            at = []
+            t0 = time.monotonic() + 10.0  # timers far off: none runs meanwhile
+            arrivals = [t0 + 0.004 * k for k in range(20)]
+            arrivals[10] += 0.0015  # read late
+            arrivals[15] -= 0.0003  # the robot's clock a little earlier from here on
+            arrivals[16:] = [a - 0.0003 for a in arrivals[16:]]
+            for k, now_s in enumerate(arrivals):
+                kw.after_answer(rob_packet(4 * (k + 1), None), now_s, None)
+                at.append(kw._rehearse_at_s)
+            kw.close()
+            return [a - t0 for a in at]
+
+    at = uvloop.run(rehearsal_times())
+    lead_s = LEAD_US * 1e-6
+    for k in (9, 10, 11, 14):  # on the regular clock, the late packet notwithstanding
+        assert abs(at[k] - (0.004 * (k + 1) - lead_s)) < 0.0001, k
+    for k in (15, 16, 19):  # an earlier clock is followed at once
+        assert abs(at[k] - (0.004 * (k + 1) - 0.0003 - lead_s)) < 0.0001, k
