@@ -10,8 +10,8 @@ Servers, one after the other in every run (the same machine state for all of the
   installed; at the default scheduler (it asks for no realtime priority itself);
 - service: fvs-rsi's Service in this process on uvloop: without vision, and with the synthetic
   D435 (its worker process) at 30 and at 90 fps on the paper's move; ``nonewarm``, ``30warm``,
-  ``90warm``: the same with ``[rsi] keep_warm_*`` on (``--keep-warm LEAD_US,CAP_US``), beside the
-  same service with it off (the config's value: off by default) in the same run.
+  ``90warm``: the same with ``[rsi] keep_warm_*`` at ``--keep-warm LEAD_US,CAP_US`` (the
+  default's), beside the same service with it off (none, 30, 90) in the same run.
 
 Clients, each against every server:
 - emulator: the bundled KR 120 emulator (sim, its own process);
@@ -272,12 +272,11 @@ async def _service_session(
     keep_warm_us: tuple[int, int] | None,
 ):
     settings = demo_settings(fps=fps, realtime_priority=prio)
-    if keep_warm_us is not None:
-        lead_us, cap_us = keep_warm_us
-        rsi = settings.rsi.model_copy(
-            update={"keep_warm_lead_us": lead_us, "keep_warm_spin_cap_us": cap_us}
-        )
-        settings = settings.model_copy(update={"rsi": rsi})
+    lead_us, cap_us = keep_warm_us or (0, 0)  # off unless asked for, whatever the default
+    rsi = settings.rsi.model_copy(
+        update={"keep_warm_lead_us": lead_us, "keep_warm_spin_cap_us": cap_us}
+    )
+    settings = settings.model_copy(update={"rsi": rsi})
     service = make_service(settings, None, with_vision=fps is not None)
     task = await serve_in_background(service)
     try:

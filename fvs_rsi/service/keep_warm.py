@@ -11,8 +11,9 @@ returns, so the loop reads the packet at once (or, when none came, waits for it 
 
 The shadow is a second core built from the same settings with no record sink, fed each packet
 the real core answered and each observation the real core was given, in the same order, one
-cycle later: it replays the real core's inputs (its answers are the real core's, a cycle late)
-and shares no object with it. Its answers are dropped: never sent, never recorded, never told
+cycle later: it replays the real core's inputs (its answers are the real core's, a cycle late,
+until something else is asked of the real core: a stop, a new target) and shares no mutable
+object with it. Its answers are dropped: never sent, never recorded, never told
 to a listener, the vision worker or the binding. An exception in the rehearsal turns keep-warm
 off with one log line and leaves the real core as it was.
 """
@@ -148,9 +149,18 @@ class KeepWarm:
 
     def after_answer(self, data: bytes, now_s: float, obs: HoleObservation | None) -> None:
         """The real core answered ``data`` received at ``now_s`` (and was then given ``obs``):
-        note both for the rehearsal and set the timer for the next packet."""
+        note both for the rehearsal and set the timer for the next packet. Called on the
+        answer's path, after the answer is out: whatever goes wrong here turns keep-warm off,
+        never reaches the caller."""
         if not self.enabled or self._loop is None:
             return
+        try:
+            self._note(data, now_s, obs)
+        except Exception as exc:
+            self._fail(exc)
+
+    def _note(self, data: bytes, now_s: float, obs: HoleObservation | None) -> None:
+        assert self._loop is not None
         last, self._last_s = self._last_s, now_s
         if last is not None:
             dt = now_s - last
@@ -167,6 +177,12 @@ class KeepWarm:
         self._rehearse_at_s = self._on_time_s(now_s) + self.cycle_s - self._lead_s
         delay_s = self._rehearse_at_s - _TIMER_EARLY_S - time.monotonic()
         self._timer = self._loop.call_later(max(delay_s, 0.0), self._warm)
+
+    def _fail(self, exc: Exception) -> None:
+        """Keep-warm only warms: on any fault it is off for good, said in one line."""
+        self.enabled = False
+        self.close()
+        log.error("keep-warm off: its rehearsal failed", error=repr(exc)[:200])
 
     def _on_time_s(self, now_s: float) -> float:
         """When the packet received at ``now_s`` would have come had nothing held it up: the
@@ -202,10 +218,8 @@ class KeepWarm:
         if not readable:
             try:
                 self.counts.rehearsals += self._rehearsal.run()
-            except Exception as exc:  # the rehearsal only warms: never let it near the robot
-                self.enabled = False
-                self.close()
-                log.error("keep-warm off: its rehearsal failed", error=repr(exc)[:200])
+            except Exception as exc:
+                self._fail(exc)
                 return
             if poll.poll(0):  # the packet came while the rehearsal ran: it waited for it
                 self.counts.overlapped += 1

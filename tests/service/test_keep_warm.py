@@ -206,21 +206,29 @@ def test_a_shadow_with_a_record_sink_is_refused() -> None:
         Rehearsal(ServiceCore(paper_settings(), records=[]))
 
 
-def _break_shadow(keep_warm: KeepWarm) -> None:
+def _break_shadow(keep_warm: KeepWarm) -> None:  # fails in the timer's rehearsal
     keep_warm._rehearsal._shadow.session = None  # type: ignore[assignment]
 
 
-def test_a_failing_rehearsal_turns_keep_warm_off_with_one_line(
-    capsys: pytest.CaptureFixture[str],
+def _break_notes(keep_warm: KeepWarm) -> None:  # fails on the answer's path, noting the packet
+    keep_warm._rehearsal._pending = None  # type: ignore[assignment]
+
+
+@pytest.mark.parametrize(
+    ("sabotage", "error"), [(_break_shadow, "AttributeError"), (_break_notes, "TypeError")]
+)
+def test_a_failing_keep_warm_turns_itself_off_with_one_line(
+    capsys: pytest.CaptureFixture[str], sabotage: Callable[[KeepWarm], None], error: str
 ) -> None:
     off = closed_loop(settings(False), 120)
     capsys.readouterr()
-    broken = closed_loop(settings(True), 120, sabotage=_break_shadow)
+    broken = closed_loop(settings(True), 120, sabotage=sabotage)
     lines = [line for line in capsys.readouterr().out.splitlines() if "keep-warm" in line]
-    assert len(lines) == 1 and "its rehearsal failed" in lines[0] and "AttributeError" in lines[0]
+    assert len(lines) == 1 and "its rehearsal failed" in lines[0] and error in lines[0]
     kw = broken.protocol.keep_warm
     assert kw is not None and not kw.enabled and kw.counts.rehearsals == 0
     assert broken.answers == off.answers
+    assert broken.protocol.core.counters == off.protocol.core.counters
     assert broken.protocol.core.counters.hard_stops == 0
 
 
