@@ -20,7 +20,7 @@ thread's CPU time (thread_time: what another process on the same core does not a
 the figure to compare on a loaded machine).
 
     python benchmarks/bench_core.py [--cycles 3000] [--runs 3] [--insertion | --no-hole]
-        [--keep-warm 1000]
+        [--keep-warm 500]
 """
 
 from __future__ import annotations
@@ -143,7 +143,7 @@ def main() -> None:
     parser.add_argument(
         "--keep-warm",
         type=int,
-        default=1000,
+        default=500,
         metavar="LEAD_US",
         help="the warm figure's rehearsal this long before the packet (0: no warm figure)",
     )

@@ -10,8 +10,8 @@ Servers, one after the other in every run (the same machine state for all of the
   installed; at the default scheduler (it asks for no realtime priority itself);
 - service: fvs-rsi's Service in this process on uvloop: without vision, and with the synthetic
   D435 (its worker process) at 30 and at 90 fps on the paper's move; ``nonewarm``, ``30warm``,
-  ``90warm``: the same with ``[rsi] keep_warm_*`` at ``--keep-warm LEAD_US,CAP_US`` (the
-  default's), beside the same service with it off (none, 30, 90) in the same run.
+  ``90warm``: the same with ``[rsi] keep_warm_*`` at ``--keep-warm LEAD_US,CAP_US`` (500,1500,
+  docs/service.md's advice), beside the same service with it off (none, 30, 90) in the run.
 
 Clients, each against every server:
 - emulator: the bundled KR 120 emulator (sim, its own process);
@@ -28,7 +28,7 @@ cell would run it; --realtime-priority 0 measures the default scheduler.
 
     python benchmarks/bench_service.py [--seconds 60] [--runs 3] [--realtime-priority 10]
         [--servers echo,rsipi,none,30,90] [--clients emulator,independent] [--host-probe]
-        [--keep-warm 1000,2000] (the servers nonewarm, 30warm, 90warm)
+        [--keep-warm 500,1500] (the servers nonewarm, 30warm, 90warm)
 
 The full default is 3 × 10 one-minute loops (about 35 min); ``--seconds 20 --runs 3`` about
 12 min; ``--seconds 5 --runs 1`` about 2 minutes.
@@ -395,7 +395,7 @@ def main() -> int:
     )
     parser.add_argument(
         "--keep-warm",
-        default="1000,2000",
+        default="500,1500",
         metavar="LEAD_US,CAP_US",
         help="[rsi] keep_warm_lead_us, keep_warm_spin_cap_us of the *warm servers",
     )

@@ -142,10 +142,11 @@ class RsiConfig(_Model):
     ethernet_timeout_packets: Annotated[int, Field(ge=1, le=1000)] = 100
     # Keep-warm (service/keep_warm.py): this long before the next packet is due the service
     # rehearses the answer path on a shadow core, then busy-polls the socket for the packet
-    # until keep_warm_spin_cap_us after that; either 0: off. µs, at most one 4 ms cycle. On by
-    # default: half the answer time for some 45 % of one core (docs/service.md).
-    keep_warm_lead_us: Annotated[int, Field(ge=0, le=4000)] = 1000
-    keep_warm_spin_cap_us: Annotated[int, Field(ge=0, le=4000)] = 2000
+    # until keep_warm_spin_cap_us after that; either 0: off (the default). µs, at most one 4 ms
+    # cycle. With realtime_priority, 500 / 1500 take 60-100 µs off the answer for a quarter of
+    # one core; at the default scheduler its tail was worse (docs/service.md).
+    keep_warm_lead_us: Annotated[int, Field(ge=0, le=4000)] = 0
+    keep_warm_spin_cap_us: Annotated[int, Field(ge=0, le=4000)] = 0
 
     @model_validator(mode="after")
     def _spin_covers_lead(self) -> RsiConfig:
