@@ -249,6 +249,15 @@ class SyntheticVisionConfig(_Model):
     rim_dropout_max: ShareFloat = 0.25  # share of the rim without depth, up to, per frame
     invalid_patches_per_frame: Annotated[float, _bounds("per frame", 0.0, 50.0)] = 1.0
     close_speckle_max: ShareFloat = 0.15  # share of pixels dropped at the minimum range
+    # σ_d of the stereo matching, in px of disparity: σ_z = z²·σ_d/(f·B), 0.08 px on a D435
+    subpixel_rms_px: Annotated[float, _bounds("px", 0.0, 1.0)] = 0.08
+    # The right imager's blind side: the band at the image's left edge and the shadow left of
+    # every foreground edge (inside a hole's image-right rim) have no depth.
+    stereo_occlusion: bool = True
+    # The mixed pixels beside that shadow span the wall to the surface the shadow falls on, as at
+    # any depth edge (false: they reach only the wall, the one-sided camera before issue 11's
+    # sixth wave, which hid a camera-x bias of the rim fit).
+    mixed_across_shadow: bool = True
 
     @model_validator(mode="after")
     def _share_ordered(self) -> SyntheticVisionConfig:

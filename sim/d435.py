@@ -89,6 +89,8 @@ class DepthArtifacts:
             raise ValueError("flying_pixel_share must be 0 <= low <= high <= 1")
         if self.flying_band_px < 1 or self.flying_beyond_m < 0.0:
             raise ValueError("flying_band_px must be >= 1 and flying_beyond_m >= 0")
+        if not 0.0 <= self.subpixel_rms_px <= 1.0:
+            raise ValueError("subpixel_rms_px must be in [0, 1] px")
         if not 0.0 <= self.rim_dropout_max <= 1.0 or not 0.0 <= self.close_speckle_max <= 1.0:
             raise ValueError("rim_dropout_max and close_speckle_max must be in [0, 1]")
 
@@ -123,6 +125,9 @@ def artifacts_from_config(syn: SyntheticVisionConfig) -> DepthArtifacts:
         rim_dropout_max=syn.rim_dropout_max,
         invalid_patches_per_frame=syn.invalid_patches_per_frame,
         close_speckle_max=syn.close_speckle_max,
+        subpixel_rms_px=syn.subpixel_rms_px,
+        stereo_occlusion=syn.stereo_occlusion,
+        mixed_across_shadow=syn.mixed_across_shadow,
     )
 
 

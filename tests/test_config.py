@@ -129,6 +129,21 @@ def config_error(path: Path | str | None) -> str:
             "low <= high",
         ),
         (
+            "[vision.synthetic]\nsubpixel_rms_px = 2.0\n",
+            "vision.synthetic.subpixel_rms_px",
+            "1 px",
+        ),
+        (
+            '[vision.synthetic]\nstereo_occlusion = "off"\n',
+            "vision.synthetic.stereo_occlusion",
+            "valid boolean",
+        ),
+        (
+            "[vision.synthetic]\nmixed_across_shadow = 1\n",
+            "vision.synthetic.mixed_across_shadow",
+            "valid boolean",
+        ),
+        (
             "[vision.synthetic]\nback_wall_tilt_deg = 90.0\n",
             "vision.synthetic.back_wall_tilt_deg",
             "60 deg",

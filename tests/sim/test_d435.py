@@ -164,6 +164,35 @@ def test_the_default_camera_is_honest_at_the_image_right_rim():
     assert np.count_nonzero(left > 700) > 5 and np.count_nonzero(right > 700) > 5
 
 
+@pytest.mark.parametrize("occlusion", [True, False])
+def test_stereo_occlusion_key_reaches_the_image(occlusion):
+    # [vision.synthetic] stereo_occlusion: the band at the image's left edge, f·B/z = 35 px at
+    # 0.6 m, has no depth with it and the wall's depth without.
+    syn = SyntheticVisionConfig(stereo_occlusion=occlusion, flying_pixel_share=(0.0, 0.0))
+    arts = replace(artifacts_from_config(syn), subpixel_rms_px=0.0, invalid_patches_per_frame=0.0)
+    d = render(wall(0.6, back_wall_m=0.5, thickness_m=0.0), arts).depth
+    band = d[200:280, 0:30]
+    if occlusion:
+        assert not band.any()
+    else:
+        assert (band == 600).all()
+
+
+def test_mixed_across_shadow_key_reaches_the_image():
+    # The config's key, not only the dataclass's: off, the image-right rim's mixed pixels stay
+    # within the wall's depth + beyond (the one-sided camera); on, they reach the back wall.
+    for across in (True, False):
+        syn = SyntheticVisionConfig(mixed_across_shadow=across, flying_pixel_share=(1.0, 1.0))
+        arts = replace(
+            artifacts_from_config(syn),
+            subpixel_rms_px=0.0,
+            rim_dropout_max=0.0,
+            invalid_patches_per_frame=0.0,
+        )
+        _, right = rim_bands(arts)
+        assert bool(np.count_nonzero(right > 700) > 5) is across
+
+
 def test_flying_pixel_share_is_drawn_per_frame():
     arts = replace(IDEAL, flying_pixel_share=(0.1, 0.5))
     ideal = render(wall(0.6, thickness_m=0.0)).depth
@@ -216,6 +245,14 @@ def test_artifacts_from_config():
     arts = artifacts_from_config(syn)
     assert arts.flying_band_px == 3 and arts.rim_dropout_max == 0.1 and arts.flying
     assert artifacts_from_config(SyntheticVisionConfig(noise=False)) == IDEAL
+    # The defaults of the config are the camera's (REALISTIC), the honest camera included.
+    assert artifacts_from_config(SyntheticVisionConfig()) == DepthArtifacts()
+    kinder = SyntheticVisionConfig(
+        subpixel_rms_px=0.2, stereo_occlusion=False, mixed_across_shadow=False
+    )
+    arts = artifacts_from_config(kinder)
+    assert arts.subpixel_rms_px == 0.2 and not arts.stereo_occlusion
+    assert not arts.mixed_across_shadow
     with pytest.raises(ValueError):
         DepthArtifacts(flying_pixel_share=(0.5, 0.1))
     with pytest.raises(ValueError, match="flying_pixel_share"):
