@@ -7,13 +7,11 @@ shadow, a ragged stretch of mixed pixels), the area fit's from the pixel grid qu
 disc's edge, from how the shadow strip is modelled and, with nothing behind the hole, from how
 few pixels vote "hole" at all (only the rim's mixed pixels do, and a dropout arc has none).
 
-Each comes with a predicted standard error: the rim's rms·sqrt(2/n)/fraction² (detector._score),
-the area's from its fit's covariance (AreaFit.sigma_m). Both are too small as they stand: they
-are what the pixels' noise explains, and the errors that matter are systematic (whole arcs of
-the rim, a grid of pixels). Measured on bench_vision --full (seeds 1 and 2, 17,000 candidates),
-the area's centre was off by about 3 of its sigmas in median and the rim's by 5; so each is
-taken as a floor (_RIM_FLOOR_PX, _AREA_FLOOR_PX) plus a multiple of its own sigma
-(_RIM_SCALE, _AREA_SCALE), in pixels, in quadrature.
+Each comes with a predicted standard error: the rim's rms·sqrt(2/n_eff)/fraction²
+(detector._fit_circle), the area's from its fit's covariance (AreaFit.sigma_m). Each is taken as
+a floor (_RIM_FLOOR_PX, _AREA_FLOOR_PX) plus a multiple of its own sigma (_RIM_SCALE,
+_AREA_SCALE), in pixels, in quadrature: the floor is the error left where the pixels' noise
+predicts almost none.
 
 - The centre reported is the inverse-variance mean of the two with these sigmas: the better
   pinned one counts more, whichever it is. (Before: a weight by rim size alone, the area's
@@ -21,7 +19,12 @@ taken as a floor (_RIM_FLOOR_PX, _AREA_FLOOR_PX) plus a multiple of its own sigm
   while the rim fit was within 1 mm, and it was reported.)
 - Its predicted standard error follows (sigma_m): the detector turns it into millimetres on the
   wall and doubts a centre not known to a fraction of the 5 mm a wrong find is; in pixels alone
-  a 0.4 px centre is 0.3 mm at 0.3 m but 1.4 mm at 1.5 m.
+  a 0.4 px centre is 0.3 mm at 0.3 m but 1.4 mm at 1.5 m. Two estimates further apart than
+  their sigmas allow say that one of them is off by more than its sigma, and their mean lies
+  between them, off by a share of that distance: the mean's sigma grows by the ratio (the
+  Birge ratio, apart / combined sigma, when over 1). Each estimate's errors have a heavier
+  tail than a Gaussian's (a rim fit 2.5 px off at a predicted 0.65 px: a whole arc of the
+  rim), and this is where the pair shows it.
 - A disagreement between the two beyond what their sigmas allow is doubt (trust): 1 up to
   _AGREE_SIGMAS combined sigmas apart, falling linearly to 0 at _DISAGREE_SIGMAS. In pixels
   alone (1.0 to 2.5 px before) a 4 px rim, whose centre is known to ~0.5 px, was doubted at
@@ -35,17 +38,23 @@ from typing import NamedTuple
 
 import numpy as np
 
-# The sigmas' floors and scales (px). The floor is the error left where the pixels' noise
-# predicts almost none (the pixel grid, mixed pixels): on bench_vision --full the median error
-# was 0.35-0.4 px at the smallest predicted sigmas, for either fit. The values: of those tried
-# (floors 0.3-0.6, scales 1.5-3, the /tmp diagnostics re-deciding the recorded candidates of
-# --full, seeds 1 and 2), the ones that left no wrong find and found the most; the area's floor
-# the lower of the two, as the area's centre does not rest on one arc of the rim (1.0 m, 0.19 m
-# off-axis: tests/vision/test_detector.py::test_far_range_realistic_never_confidently_wrong).
-_RIM_FLOOR_PX = 0.5
-_AREA_FLOOR_PX = 0.35
-_AREA_SCALE = 1.5
+# The sigmas' floors and scales (px), measured on the realistic synthetic D435 (docs/vision.md,
+# seventh wave: 40 views a cell at 0.31-1.2 m, 10-50 mm holes, three things behind; each fit's
+# error against its own predicted sigma, binned by that sigma). Before (0.5 px + 2x, 0.35 px +
+# 1.5x) the centre reported was off by 0.84 of its sigma in median at 0.9-1.2 m (a 2-D Gaussian:
+# 1.18), both fits' sigmas about twice their errors at range with a surface behind: small rims
+# there were doubted for a sigma they did not have. Lower floors alone found more but made the
+# tail heavier (confident finds up to 4.9 mm off at 0.9-1.2 m, 3.4 mm before): the errors of
+# either fit have a heavier tail than a Gaussian's, which the Birge ratio below takes up. Of the
+# values tried (rim floor 0.2-0.5 px, area floor 0.2-0.35 px, scales 1-2, on the recorded
+# candidates of two seeds), these with the Birge ratio found the most (1,137 of 1,440 views at
+# 0.9-1.2 m, 1,066 before) with no more confident finds over 3 mm (3; 4 before). The floors
+# also keep a 1 px disagreement between two sharp estimates at 0.6 m within the agreement
+# (tests/vision/test_cross_check.py).
+_RIM_FLOOR_PX = 0.4
 _RIM_SCALE = 2.0
+_AREA_FLOOR_PX = 0.3
+_AREA_SCALE = 1.25
 # Agreement, in combined sigmas (hypot of the two): 2 agree (a 5 % chance to be further apart by
 # noise alone), 4 and beyond is a contradiction, one of the two is off.
 _AGREE_SIGMAS = 2.0
@@ -81,5 +90,6 @@ def cross_check(
     sigma_px = math.hypot(w_area * s_area, (1.0 - w_area) * s_rim)
     apart_px = float(np.linalg.norm(area_centre - rim_centre)) / footprint_m
     apart = apart_px / math.hypot(s_area, s_rim)  # in combined sigmas
+    sigma_px *= max(apart, 1.0)  # the Birge ratio: apart further than the sigmas say
     trust = (_DISAGREE_SIGMAS - apart) / (_DISAGREE_SIGMAS - _AGREE_SIGMAS)
     return CrossCheck(centre, sigma_px * footprint_m, min(max(trust, 0.0), 1.0), 1.0 - w_area)

@@ -73,3 +73,14 @@ def test_the_rim_weight_is_the_rim_fit_s_share_of_the_centre():
     assert cross_check(RIM, LOOSE, area, SHARP, FOOTPRINT_M).rim_weight < 0.5
     assert cross_check(RIM, SHARP, area, LOOSE, FOOTPRINT_M).rim_weight > 0.5
     assert cross_check(RIM, LOOSE, None, math.inf, FOOTPRINT_M).rim_weight == 1.0
+
+
+def test_estimates_further_apart_than_their_sigmas_allow_widen_the_sigma():
+    # One of two estimates 3 combined sigmas apart is off by more than its sigma, and their mean
+    # lies between them: its sigma grows with the distance (the Birge ratio), where the two
+    # sigmas alone would promise the same as for two that agree. Within them it does not.
+    sigma = [cross_check(RIM, SHARP, _apart(px), SHARP, FOOTPRINT_M).sigma_m for px in (0.1, 0.2)]
+    assert sigma[0] == sigma[1]
+    far = [cross_check(RIM, SHARP, _apart(px), SHARP, FOOTPRINT_M).sigma_m for px in (1.5, 3.0)]
+    assert far[0] > 2.5 * sigma[0]
+    assert far[1] == pytest.approx(2.0 * far[0])

@@ -462,6 +462,23 @@ def test_far_range_realistic_never_confidently_wrong():
         assert confident >= 15
 
 
+def test_a_small_rim_far_away_is_found_as_often_as_its_centre_is_known():
+    # A 10 mm hole at 1.2 m is 3.5 px in radius, and its centre is known to about 0.9 mm
+    # (median error): the rim fit's and the area fit's sigmas were twice their errors there
+    # (vision/cross_check.py), and 9 of these 20 frames were confident; no more wrong for it.
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
+    scene = wall_ahead(1.2, holes=(Hole(0.0, 0.0, 0.01),))
+    params = DetectorParams(expected_radius_m=0.01)
+    centres = []
+    for seed in range(20):
+        frame = shot(scene, seed=seed, artifacts=arts)
+        det = detect(frame, params=params)
+        if det.found and det.score >= MIN_QUALITY:
+            centres.append(errors(det, frame.t_cam_hole)[0])
+    assert len(centres) >= 14
+    assert max(centres) < 5.0 and np.median(centres) < 1.5
+
+
 def test_rim_residuals_in_runs_count_as_fewer_points():
     # A stretch of mixed pixels or a dropout's edge moves a whole arc of rim points off the
     # circle together (1.2 m, seed 5 of the test above: runs of 5-10 like-signed residuals, the
