@@ -55,7 +55,7 @@ from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
 from fvs_rsi.vision.intrinsics import Intrinsics
 from fvs_rsi.vision.inverse_depth import inverse_depth
-from fvs_rsi.vision.masks import fill_holes, label4
+from fvs_rsi.vision.masks import dilate_square, fill_holes, label4
 from fvs_rsi.vision.rim_circle import (
     RIM_BINS,
     circle_residuals,
@@ -107,6 +107,12 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 # finds beyond 1.2 m (bench_vision --full: 87 in two runs), over-cautious misses near.
 _SIGMA_GOOD_M = 0.0008
 _SIGMA_BAD_M = 0.0016
+# The mixed-pixel band around a rim, in pixels on each side (a D435's: one to a few pixels;
+# the synthetic camera's 2): depth-edge evidence is looked for in it on both sides of the rim.
+_MIXED_BAND_PX = 2
+# The fewest pixels deeper than the wall in that band that make a depth edge (the wall's noise
+# puts one beyond its 4σ tolerance in about 30,000).
+_MIN_DEEP_IN_BAND = 3
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 # The radius check allows for the measurement's bias, in pixels: where the mixed-pixel band is
 # not taken out (refine_across_band needs points on both sides of it: not on a small rim with
@@ -676,7 +682,15 @@ class _Run:
         edge_u, edge_v, unseen, side = rim_edges(region, inner, ~no_depth, off_wall)
         if np.count_nonzero(side >= 0) < self.p.min_rim_points:
             return None  # a region of a few pixels: no rim to fit
-        cand = self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
+        # Pixels with depth deeper than the wall in the hole's region or its mixed band outside:
+        # evidence of a depth edge beside the rim's edge points themselves (_fit_circle).
+        band = dilate_square(region, _MIXED_BAND_PX)
+        band &= off_wall
+        band &= diff < 0.0
+        deep_in_band = int(np.count_nonzero(band))
+        cand = self._fit_circle(
+            coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side, deep_in_band
+        )
         if cand.reason is None and _seen_in_front(region & off_wall, diff):
             cand = replace(cand, reason="no_depth_edge")
         if cand.reason is None:
@@ -795,6 +809,7 @@ class _Run:
         edge_v: np.ndarray,
         unseen: np.ndarray,
         side: np.ndarray,
+        deep_in_band: int,
     ) -> _Candidate:
         norm = norm3(coef)
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
@@ -885,7 +900,14 @@ class _Run:
             reason = "rim_mostly_hidden"
         elif rms_m >= self.p.max_rim_rms_px * footprint or share <= self.p.min_rim_inlier_share:
             reason = "rim_not_circular"
-        elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share:
+        elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share and deep_in_band < max(
+            _MIN_DEEP_IN_BAND, self.p.min_depth_edge_share * n_in
+        ):
+            # With nothing behind the hole far away, the rim's few mixed pixels rarely sit on
+            # an edge point's hole side: 0-1 of 30-45 edge points seen at 1.2 m, 10 mm, though
+            # 2-20 mixed pixels deeper than the wall lie in the band (their depths span the wall
+            # to 6 cm behind it). A blob of no depth in the wall has none there (0 in each of
+            # 284 such candidates in 1,000 hole-less views, bench_vision's, seeds 1-5).
             reason = "no_depth_edge"
         return _Candidate(
             centre,

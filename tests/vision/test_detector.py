@@ -346,10 +346,9 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
 @pytest.mark.parametrize(
     ("dist", "x", "y", "b", "c"),
     [
-        pytest.param(
-            0.75, -0.2734375, 0.0, 14.25, 0.0,
-            marks=pytest.mark.xfail(strict=True, reason="issue #11: missed (no_depth_edge)"),
-        ),
+        # Was missed (no_depth_edge): the mixed pixels deeper than the wall beside the rim
+        # now count as its depth edge (detector._fit_circle).
+        pytest.param(0.75, -0.2734375, 0.0, 14.25, 0.0),
         pytest.param(
             0.984375, -0.2734375, 0.0005, 15.25, 9.0,
             marks=pytest.mark.xfail(strict=True, reason="issue #11: confident, 2.1 mm off"),
@@ -477,6 +476,35 @@ def test_a_small_rim_far_away_is_found_as_often_as_its_centre_is_known():
             centres.append(errors(det, frame.t_cam_hole)[0])
     assert len(centres) >= 14
     assert max(centres) < 5.0 and np.median(centres) < 1.5
+
+
+def test_a_small_far_rim_with_nothing_behind_shows_its_depth_edge_beside_it():
+    # With nothing behind, a rim's only depth edge is its mixed pixels (the wall to 6 cm behind
+    # it). On a 3.5 px rim (10 mm at 1.2 m) the vote makes those next to the wall wall, and the
+    # edge points' hole side is all no depth: 0-1 of 30-45 seen, "no_depth_edge" on 6 of these
+    # 12 frames before. The deeper mixed pixels in the band beside the rim are the edge. The
+    # same frames with those cleared are a round blob of no depth in the wall: never a hole.
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
+    scene = wall_ahead(1.2, holes=(Hole(0.0, 0.0, 0.01),), b_deg=20.0, back_wall_m=None)
+    params = DetectorParams(expected_radius_m=0.01)
+    found = 0
+    for seed in range(12):
+        frame = shot(scene, seed=seed, artifacts=arts)
+        det = detect(frame, params=params)
+        found += det.found
+        # The wall's depth along each pixel's ray (the hole's frame holds the wall's plane).
+        k, t = frame.intrinsics, frame.t_cam_hole
+        v, u = np.mgrid[0 : k.height, 0 : k.width]
+        rays = np.stack(((u - k.ppx) / k.fx, (v - k.ppy) / k.fy, np.ones(u.shape)), axis=-1)
+        z_wall = float(t[:3, 2] @ t[:3, 3]) / (rays @ t[:3, 2])
+        z = frame.depth * frame.depth_units_m
+        near = np.hypot(u - (k.fx * t[0, 3] / t[2, 3] + k.ppx), v - k.ppy) < 12
+        blob = np.where(near & (np.abs(z - z_wall) > 0.015), 0, frame.depth).astype(
+            frame.depth.dtype
+        )
+        cleared = detect(replace(frame, depth=blob), params=params)
+        assert not cleared.found, (seed, cleared.score)
+    assert found >= 7
 
 
 def test_rim_residuals_in_runs_count_as_fewer_points():
