@@ -905,9 +905,10 @@ class _Run:
         ):
             # With nothing behind the hole far away, the rim's few mixed pixels rarely sit on
             # an edge point's hole side: 0-1 of 30-45 edge points seen at 1.2 m, 10 mm, though
-            # 2-20 mixed pixels deeper than the wall lie in the band (their depths span the wall
-            # to 6 cm behind it). A blob of no depth in the wall has none there (0 in each of
-            # 284 such candidates in 1,000 hole-less views, bench_vision's, seeds 1-5).
+            # in most such views 3-20 mixed pixels deeper than the wall lie in the band (their
+            # depths span the wall to 6 cm behind it). A blob of no depth in the wall has none
+            # there (0 in each of 284 such candidates in 1,000 hole-less views, bench_vision's
+            # blanks, seeds 1-5).
             reason = "no_depth_edge"
         return _Candidate(
             centre,
