@@ -107,7 +107,10 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 # finds beyond 1.2 m (bench_vision --full: 87 in two runs), over-cautious misses near.
 _SIGMA_GOOD_M = 0.0008
 _SIGMA_BAD_M = 0.0016
-_MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
+# Below this obliquity the far side is not known: the local plane's normal is off by about
+# 0.02° (3.5e-4), and the largest bore pull left, _MAX_WALL_M·tan, is 20 µm. Above it the bore
+# term fades in with the view (its prior, rim_circle.irls_circle), no step.
+_MIN_BORE_TAN = 1e-3
 # The radius check allows for the measurement's bias, in pixels: where the mixed-pixel band is
 # not taken out (refine_across_band needs points on both sides of it: not on a small rim with
 # nothing behind) the rim lies up to the band's width out, 2 px on a D435 (10 mm at 1.2 m came
@@ -863,13 +866,13 @@ class _Run:
         )
         rim_sigma_px = misfit_m / footprint * math.sqrt(2.0 / n_eff)
         rim_sigma_px /= max(rim_fraction, 1e-3) ** 2
-        if far_dir is not None and bore_m <= 0.0:
-            # Seen obliquely, a bore pulls the rim in on the far side by up to bore_max_m; a fit
-            # that found none there did not see it (the far side in the stereo shadow, or a
-            # dropout): its centre may be off along the far side by half of that pull (1.0 m,
-            # 0.19 m off-axis: 2 mm, the bore's s at 0 in the worst frames; the area fit's
-            # centre, which does not rest on that side's edge, was within 1.7 mm there).
-            rim_sigma_px = math.hypot(rim_sigma_px, 0.5 * bore_max_m / footprint)
+        if far_dir is not None:
+            # Seen obliquely, a bore pulls the rim in on the far side by s, 0 to bore_max_m, and
+            # the rim hardly pins s: the centre moves along the far side by about half of what s
+            # is off. s's prior spread, bore_max_m/sqrt(12), carried to the centre (what the rim
+            # narrows it to is less). Before, half the whole pull where s came out 0 (1.0 m,
+            # 0.19 m off-axis: the rim fit 2 mm off with s at 0), nothing elsewhere.
+            rim_sigma_px = math.hypot(rim_sigma_px, 0.5 * bore_max_m / math.sqrt(12.0) / footprint)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
         centre = foot + cx * e1 + cy * e2
         reason = None

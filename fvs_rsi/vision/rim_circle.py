@@ -3,7 +3,9 @@
 RANSAC of 3-point circles (hypotheses chosen by their *seen* support), then Gauss-Newton with
 Huber weights on the inliers, re-selected once. The rim model is a circle plus a bore term
 s·max(0, cos(θ − θ_far)): seen obliquely, a thick wall shows its bore on the far side of the
-rim, and its first pixels lie within the wall's noise, pulling the rim in there.
+rim, and its first pixels lie within the wall's noise, pulling the rim in there. The rim hardly
+tells s apart from the circle (irls_circle), so s has a prior: the wall's thickness anywhere up
+to the largest the model allows.
 
 An edge point is *unseen* when its hole-side pixel shows no depth edge (a dropout, the stereo
 shadow, nothing behind): there the edge only bounds the rim from outside.
@@ -34,6 +36,12 @@ _IRLS_STOP_PX = 1e-3
 _UNSEEN_OUTER_PX = 0.75  # an unseen point outside the circle counts only within this many px
 _UNSEEN_WEIGHT = 0.2  # ... and weighs this much where the seen points span _SEEN_SPAN
 _SEEN_SPAN = 0.75
+# The bore's pull s = t·tan(view) for a wall of thickness t, taken anywhere in 0 to the thickest
+# (0 ≤ s ≤ bore_max_m): mean bore_max_m/2, variance bore_max_m²/12. It is weighed against the rim's
+# residuals as if each had this standard deviation, in footprints: the residuals' rms is 0.3-0.5
+# px, but they come in runs along the rim (lag-1 correlation 0.5-0.7, detector._effective_points:
+# a point is worth a third to a sixth of one), about a pixel each.
+_BORE_PRIOR_RESIDUAL = 1.0
 _MIN_SIDE_POINTS = 6  # δ is fitted only with this many points on each side of the band
 _INNER_SEARCH_PX = 4.0  # how far inside the wall fit the interior's boundary is first looked for
 # The IRLS's normal equations get this ridge (a rim seen as a short arc leaves them near-singular).
@@ -174,7 +182,17 @@ def irls_circle(
     than ``scale`` off the circle (ragged mixed pixels the vote left) count linearly, not
     quadratically. Without a far direction the bore term s stays 0. With ``side`` (and a
     5-parameter start) only the radius and the band δ are fitted, the centre and the bore
-    held (refine_across_band). ``prior``: each point's weight, None for all ones."""
+    held (refine_across_band). ``prior``: each point's weight, None for all ones.
+
+    The bore term differs from a shift of the circle only by its harmonics beyond the first:
+    max(0, cos φ) = 1/π + cos φ/2 + (2/3π)·cos 2φ − …, so the rim pins s only through those, a
+    fifth of s, and a free s traded against the centre along the far side (0.6 m, bench_vision's
+    views: s came out anywhere in [0, bore_max_m], 40 % at 0, and each mm of it moved the centre
+    0.7-0.8 mm along the far side; the centre's error along it 0.34-0.47 mm median against
+    0.15-0.18 mm across). So s has the prior of _BORE_PRIOR_RESIDUAL: where the rim has the
+    leverage (large, many points, seen obliquely) it decides s, where it has not the prior's
+    mean does, and as the view turns head-on bore_max_m, the prior's mean and its spread go to
+    0 together (no switch: the term fades out)."""
     p0 = [float(v) for v in start]
     band = side is not None and len(p0) > 4
     cx, cy, r, s = p0[:4]
@@ -192,6 +210,10 @@ def irls_circle(
         jac = np.empty((n, 4 if far_dir is not None else 3))
         jac[:, 2] = -1.0
     ridge = _RIDGE[jac.shape[1]]
+    # The prior on s as one more row of the normal equations: weight σ_res²/var(s).
+    fit_bore = far_dir is not None and not band and bore_max_m > 0.0
+    bore_mean = 0.5 * bore_max_m
+    bore_weight = 12.0 * (_BORE_PRIOR_RESIDUAL * scale / bore_max_m) ** 2 if fit_bore else 0.0
     # Columns as 1-D arrays where they can be (numpy's (n, 2) broadcasts cost several times
     # more); u stays (n, 2) for the product with the far direction (BLAS's arithmetic).
     qx, qy = q[:, 0].copy(), q[:, 1].copy()
@@ -231,7 +253,12 @@ def irls_circle(
         if prior is not None:
             weight *= prior
         jw_t = (jac * weight[:, None]).T
-        step = solve_small(jw_t @ jac + ridge, -(jw_t @ res)).tolist()
+        normal = jw_t @ jac + ridge
+        gradient = jw_t @ res
+        if fit_bore:
+            normal[3, 3] += bore_weight
+            gradient[3] += bore_weight * (s - bore_mean)
+        step = solve_small(normal, -gradient).tolist()
         before = (cx, cy, r, s, delta)
         if band:
             r += step[0]
@@ -254,12 +281,6 @@ def irls_circle(
         )  # fmt: skip
         if change < _IRLS_STOP_PX * scale or not all(map(math.isfinite, (cx, cy, r, s, delta))):
             break
-    # A bore pull converging onto its bound 0 stops up to the stop's resolution above it, and the
-    # detector reads s > 0 as the bore seen and doubts the centre less (a tracked view at 0.6 m:
-    # s = 6e-5 px, its doubt 0.09 px instead of 0.95). Under the resolution s is 0: the
-    # cautious reading, as a fit that found no bore.
-    if s < _IRLS_STOP_PX * scale:
-        s = 0.0
     return np.array((cx, cy, r, s, delta)[: len(p0)])
 
 

@@ -340,9 +340,10 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
         assert centre_mm < 2.0 and axis_deg < 1.0
 
 
-# Two draws of the test above that a random run found (HYPOTHESIS_PROFILE=explore), on this
-# wave's code and on the code before it alike: the hole 15° off the image centre on a wall
-# turned 14-15° the same way (about 30° oblique). Issue 11's gaps, kept until they pass.
+# Two draws of the test above that a random run found (HYPOTHESIS_PROFILE=explore): the hole 15°
+# off the image centre on a wall turned 14-15° the same way (about 30° oblique). The second was
+# confident and 2.1 mm off until the bore's pull got its prior (rim_circle.irls_circle); the
+# first is issue 11's gap, kept until it passes.
 @pytest.mark.parametrize(
     ("dist", "x", "y", "b", "c"),
     [
@@ -350,10 +351,7 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
             0.75, -0.2734375, 0.0, 14.25, 0.0,
             marks=pytest.mark.xfail(strict=True, reason="issue #11: missed (no_depth_edge)"),
         ),
-        pytest.param(
-            0.984375, -0.2734375, 0.0005, 15.25, 9.0,
-            marks=pytest.mark.xfail(strict=True, reason="issue #11: confident, 2.1 mm off"),
-        ),
+        pytest.param(0.984375, -0.2734375, 0.0005, 15.25, 9.0),
     ],
 )  # fmt: skip
 def test_oblique_off_axis_draws_found_and_never_confidently_wrong(dist, x, y, b, c):
@@ -363,12 +361,6 @@ def test_oblique_off_axis_draws_found_and_never_confidently_wrong(dist, x, y, b,
 # The same bounds on realistic frames (flying pixels, rim dropouts; no patches), at the far end of
 # the range where the hole is 7-9 px across and the 2-px mixed band on each side of its rim
 # moves it most.
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 18 of 20 found (2 "
-    "rim_mostly_hidden); the confident finds are within the bound (1.87 mm at 1.0 m, 1.50 mm "
-    "at 1.2 m: test_far_range_realistic_never_confidently_wrong)",
-)
 def test_far_range_realistic_found_and_never_confidently_wrong():
     arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
     for dist, x, b in ((1.0, 0.1875, 1.0), (1.2, 0.0, 0.0)):

@@ -123,8 +123,9 @@ def test_refine_across_band_puts_the_rim_between_the_wall_and_the_interior():
 
 
 def _irls_straightforward(q, start, far_dir, scale, prior, bore_max_m, side=None):
-    """irls_circle as first written (whole arrays, the parameters in one array): what the
-    faster one must give bit for bit."""
+    """irls_circle as first written (whole arrays, the parameters in one array), with the bore's
+    prior (its thickness uniform up to the largest: s mean bore_max_m/2, variance bore_max_m²/12,
+    against residuals of one ``scale``): what the faster one must give bit for bit."""
     params = np.array(start, dtype=float)
     band = side if side is not None and len(params) > 4 else None
     if band is not None:
@@ -135,6 +136,7 @@ def _irls_straightforward(q, start, far_dir, scale, prior, bore_max_m, side=None
         jac = np.empty((len(q), len(cols)))
         jac[:, 2] = -1.0
     ridge = 1e-12 * np.eye(len(cols))
+    bore_prior = band is None and far_dir is not None and bore_max_m > 0.0
     for _ in range(12):
         dxy = q - params[:2]
         dist = np.hypot(dxy[:, 0], dxy[:, 1])
@@ -155,7 +157,12 @@ def _irls_straightforward(q, start, far_dir, scale, prior, bore_max_m, side=None
                 jac[:, 3] = cos_on
         weight = prior * np.minimum(1.0, scale / np.maximum(np.abs(res), 1e-15))
         jw_t = (jac * weight[:, None]).T
-        step = np.linalg.solve(jw_t @ jac + ridge, -(jw_t @ res))
+        a, g = jw_t @ jac + ridge, jw_t @ res
+        if bore_prior:
+            w_bore = 12.0 * (scale / bore_max_m) ** 2
+            a[3, 3] += w_bore
+            g[3] += w_bore * (params[3] - 0.5 * bore_max_m)
+        step = np.linalg.solve(a, -g)
         before = params.copy()
         params[cols] += step
         params[3] = min(max(params[3], 0.0), bore_max_m)
@@ -164,8 +171,6 @@ def _irls_straightforward(q, start, far_dir, scale, prior, bore_max_m, side=None
         change = float(np.abs(params - before).max())
         if not math.isfinite(change) or change < 1e-3 * scale:
             break
-    if params[3] < 1e-3 * scale:  # a bore pull under the stop's resolution is none
-        params[3] = 0.0
     return params
 
 
@@ -242,17 +247,26 @@ def test_irls_circle_stops_within_a_thousandth_of_a_pixel_of_its_fixed_point(see
             assert np.max(np.abs(got - want)) <= 1e-3 * 0.001
 
 
-def test_a_bore_pull_under_the_stops_resolution_is_none():
-    # A noise-free oblique rim (1 px = 1 mm) whose far side is pulled in by s: the fit converges
-    # onto s, but s under 1e-3 px is reported as exactly 0 (the detector reads s > 0 as a bore
-    # seen, which widens the centre's doubt by half the pull the wall allows, or not); above the
-    # resolution it is kept.
-    ang = np.linspace(-np.pi, np.pi, 120, endpoint=False)
-    far = np.array([1.0, 0.0])
-    start = np.array((0.0013, -0.0017, 0.0198, 0.0))
-    for pull_px, want in ((5e-4, 0.0), (0.05, 0.05)):
-        r = 0.02 - pull_px * 0.001 * np.maximum(np.cos(ang), 0.0)
-        q = np.column_stack((0.001 + r * np.cos(ang), -0.002 + r * np.sin(ang)))
-        cx, cy, radius, s = irls_circle(q, start, far, 0.001, None, 0.003)
-        assert abs(s / 0.001 - want) < 1e-3 and (s == 0.0) == (want == 0.0)
-        assert math.hypot(cx - 0.001, cy + 0.002) < 1e-6 and abs(radius - 0.02) < 1e-6
+def test_an_unpinned_bore_does_not_carry_the_centre_along_the_far_side():
+    # Oblique rims (1 px = 1 mm) whose far side a wall of any thickness up to the largest pulls
+    # in by s (uniform in [0, 2 px]), their residuals in runs along the rim (a stretch of mixed
+    # pixels moves an arc together: 0.4 px, five points a run). The rim pins s only through the
+    # bore term's harmonics beyond the first, a fifth of s: fitted free, s traded against the
+    # centre along the far side (main's code: 0.24 mm there in median, 0.27 mm in all); with its
+    # prior the centre is off 0.13 mm along the far side, 0.18 mm in all.
+    along, off = [], []
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        ang = np.sort(rng.uniform(-np.pi, np.pi, 100))
+        runs = np.repeat(rng.normal(0.0, 0.0004, 20), 5)
+        far_ang = rng.uniform(-np.pi, np.pi)
+        far = np.array([math.cos(far_ang), math.sin(far_ang)])
+        r = 0.02 + runs - 0.002 * rng.uniform() * np.maximum(np.cos(ang - far_ang), 0.0)
+        q = np.column_stack((r * np.cos(ang), r * np.sin(ang)))
+        cx, cy, _, s = irls_circle(
+            q, np.array((0.0003, -0.0002, 0.0199, 0.0)), far, 0.001, None, 0.002
+        )
+        assert 0.0 <= s <= 0.002
+        along.append(abs(cx * far[0] + cy * far[1]))
+        off.append(math.hypot(cx, cy))
+    assert np.median(along) < 0.00018 and np.median(off) < 0.00022
