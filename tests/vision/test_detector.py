@@ -13,7 +13,9 @@ from fvs_rsi.vision.detector import (
     REASONS,
     SELECTIONS,
     DetectorParams,
+    _bore_side,
     _effective_points,
+    _plane_axes,
     _rays,
     detect_hole,
 )
@@ -452,6 +454,23 @@ def test_far_range_realistic_never_confidently_wrong():
                 centre_mm, axis_deg = errors(det, frame.t_cam_hole)
                 assert centre_mm < 2.0 and axis_deg < 1.0, (dist, seed, centre_mm)
         assert confident >= 15
+
+
+def test_the_bore_term_fades_in_with_the_view_without_a_step():
+    # The bore's pull is fitted at any obliquity the local plane's normal can tell (its prior's
+    # mean and spread, 20 mm·tan of the view, fade it in): main's code left it out below 3°
+    # (tan 0.05), where a wall of 20 mm still pulls the far side in by up to 1 mm, and fitted it
+    # free just above.
+    normal = np.array([0.0, 0.0, 1.0])
+    e1, e2 = _plane_axes(normal)
+    for deg in (0.5, 2.0, 2.9, 3.1):
+        mid = np.array([0.6 * math.tan(math.radians(deg)), 0.0, 0.6])
+        far, tan_view = _bore_side(normal, mid, e1, e2)
+        assert tan_view == pytest.approx(math.tan(math.radians(deg)))
+        # The far side: the way the line of sight runs on along the wall (camera +x here).
+        lateral = np.array([mid @ e1, mid @ e2])
+        assert far is not None and far @ lateral > 0.99 * np.linalg.norm(lateral)
+    assert _bore_side(normal, np.array([0.0, 0.0, 0.6]), e1, e2)[0] is None  # head-on
 
 
 def test_rim_residuals_in_runs_count_as_fewer_points():
