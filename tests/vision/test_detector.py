@@ -13,7 +13,9 @@ from fvs_rsi.vision.detector import (
     REASONS,
     SELECTIONS,
     DetectorParams,
+    _bore_side,
     _effective_points,
+    _plane_axes,
     _rays,
     detect_hole,
 )
@@ -340,19 +342,16 @@ def test_found_when_in_view_and_never_confidently_wrong(dist, x, y, b, c, seed):
         assert centre_mm < 2.0 and axis_deg < 1.0
 
 
-# Two draws of the test above that a random run found (HYPOTHESIS_PROFILE=explore), on this
-# wave's code and on the code before it alike: the hole 15° off the image centre on a wall
-# turned 14-15° the same way (about 30° oblique). Issue 11's gaps, kept until they pass.
+# Two draws of the test above that a random run found (HYPOTHESIS_PROFILE=explore): the hole 15°
+# off the image centre on a wall turned 14-15° the same way (about 30° oblique). The second was
+# confident and 2.1 mm off until the bore's pull got its prior (rim_circle.irls_circle).
 @pytest.mark.parametrize(
     ("dist", "x", "y", "b", "c"),
     [
         # Was missed (no_depth_edge): the mixed pixels deeper than the wall beside the rim
         # now count as its depth edge (detector._fit_circle).
         pytest.param(0.75, -0.2734375, 0.0, 14.25, 0.0),
-        pytest.param(
-            0.984375, -0.2734375, 0.0005, 15.25, 9.0,
-            marks=pytest.mark.xfail(strict=True, reason="issue #11: confident, 2.1 mm off"),
-        ),
+        pytest.param(0.984375, -0.2734375, 0.0005, 15.25, 9.0),
     ],
 )  # fmt: skip
 def test_oblique_off_axis_draws_found_and_never_confidently_wrong(dist, x, y, b, c):
@@ -362,12 +361,6 @@ def test_oblique_off_axis_draws_found_and_never_confidently_wrong(dist, x, y, b,
 # The same bounds on realistic frames (flying pixels, rim dropouts; no patches), at the far end of
 # the range where the hole is 7-9 px across and the 2-px mixed band on each side of its rim
 # moves it most.
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue #11: realistic frames at 1.0 m, 0.19 m off-axis: 18 of 20 found (2 "
-    "rim_mostly_hidden); the confident finds are within the bound (1.87 mm at 1.0 m, 1.50 mm "
-    "at 1.2 m: test_far_range_realistic_never_confidently_wrong)",
-)
 def test_far_range_realistic_found_and_never_confidently_wrong():
     arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
     for dist, x, b in ((1.0, 0.1875, 1.0), (1.2, 0.0, 0.0)):
@@ -505,6 +498,23 @@ def test_a_small_far_rim_with_nothing_behind_shows_its_depth_edge_beside_it():
         cleared = detect(replace(frame, depth=blob), params=params)
         assert not cleared.found, (seed, cleared.score)
     assert found >= 7
+
+
+def test_the_bore_term_fades_in_with_the_view_without_a_step():
+    # The bore's pull is fitted at any obliquity the local plane's normal can tell (its prior's
+    # mean and spread, 20 mm·tan of the view, fade it in): main's code left it out below 3°
+    # (tan 0.05), where a wall of 20 mm still pulls the far side in by up to 1 mm, and fitted it
+    # free just above.
+    normal = np.array([0.0, 0.0, 1.0])
+    e1, e2 = _plane_axes(normal)
+    for deg in (0.5, 2.0, 2.9, 3.1):
+        mid = np.array([0.6 * math.tan(math.radians(deg)), 0.0, 0.6])
+        far, tan_view = _bore_side(normal, mid, e1, e2)
+        assert tan_view == pytest.approx(math.tan(math.radians(deg)))
+        # The far side: the way the line of sight runs on along the wall (camera +x here).
+        lateral = np.array([mid @ e1, mid @ e2])
+        assert far is not None and far @ lateral > 0.99 * np.linalg.norm(lateral)
+    assert _bore_side(normal, np.array([0.0, 0.0, 0.6]), e1, e2)[0] is None  # head-on
 
 
 def test_rim_residuals_in_runs_count_as_fewer_points():
