@@ -81,14 +81,14 @@ def _old_lock_frames(estimates: list[np.ndarray], frames: int = 10) -> int | Non
     return None
 
 
-def _d435_frames(count: int, seed: int) -> list[np.ndarray]:
-    """The realistic synthetic D435 (its default artifacts) at the insertion's standoff, the
-    detector's estimates moved into BASE (the paper's hole, the camera where [insertion]'s
-    defaults align it)."""
+def _d435_frames(count: int, seed: int, standoff_m: float) -> list[np.ndarray]:
+    """The realistic synthetic D435 (its default artifacts) ``standoff_m`` from the hole on its
+    axis, 0.15 m off it (the paper's 0, 0.15, 0.6 m at [insertion]'s default standoff), the
+    detector's estimates moved into BASE."""
     syn = SyntheticVisionConfig()
     scene = single_hole_scene(HOLE, syn.hole_radius)
     camera = SyntheticD435(artifacts=artifacts_from_config(syn), seed=seed)
-    t_base_cam = HOLE @ invert(desired_transform(TargetConfig(x=0.0, y=0.15, z=0.6)))
+    t_base_cam = HOLE @ invert(desired_transform(TargetConfig(x=0.0, y=0.15, z=standoff_m)))
     reference = t_base_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
     out: list[np.ndarray] = []
     previous = None
@@ -122,12 +122,16 @@ def test_the_running_mean_is_undone_exactly() -> None:
 
 
 def test_a_realistic_noisy_window_locks_where_every_frame_agreeing_waits() -> None:
-    # 150 frames of the realistic D435 at the standoff (0.25 / 0.57 mm per-frame scatter across
-    # the axis). With [vision] average_frames = 1 no 10 of them in a row lie within aligned_mm
-    # of their mean: main's lock waits through all of them; this one locks within 30, nearer
-    # the hole than a single frame. With the running mean of 3 it sees the same frames
-    # (undone) and locks on the same frame.
-    raw = _d435_frames(150, seed=2)
+    # 150 frames of the realistic D435 0.9 m from the hole (per-frame scatter across the axis
+    # 0.46 / 0.40 mm). With [vision] average_frames = 1 no 10 of them in a row lie within
+    # aligned_mm of their mean: main's lock waits through all of them; this one locks within
+    # 30, nearer the hole than a single frame. With the running mean of 3 it sees the same
+    # frames (undone) and locks on the same frame. At the default 0.6 m standoff the detector's
+    # frames now scatter by 0.26 / 0.38 mm (the bore's prior, vision/rim_circle.py) and ten in
+    # a row within 0.5 mm come by chance: the old rule locked on 8 of seeds 1-10 there (frames
+    # 10-101); at 0.9 m it waited through all 145 on seeds 1-7, this lock took 11-19 frames
+    # (45 on seed 1).
+    raw = _d435_frames(150, seed=2, standoff_m=0.9)
     plain = _fused(raw, average_frames=1)[5:]
     assert _old_lock_frames(plain) is None
     lock = _lock(smoothing_frames=1)
