@@ -45,16 +45,23 @@ import numpy as np
 # 1.18), both fits' sigmas about twice their errors at range with a surface behind: small rims
 # there were doubted for a sigma they did not have. Lower floors alone found more but made the
 # tail heavier (confident finds up to 4.9 mm off at 0.9-1.2 m, 3.4 mm before): the errors of
-# either fit have a heavier tail than a Gaussian's, which the Birge ratio below takes up. Of the
-# values tried (rim floor 0.2-0.5 px, area floor 0.2-0.35 px, scales 1-2, on the recorded
-# candidates of two seeds), these with the Birge ratio found the most (1,137 of 1,440 views at
-# 0.9-1.2 m, 1,066 before) with no more confident finds over 3 mm (3; 4 before). The floors
-# also keep a 1 px disagreement between two sharp estimates at 0.6 m within the agreement
-# (tests/vision/test_cross_check.py).
+# either fit have a heavier tail than a Gaussian's, which the Birge ratio below takes up.
+# Measured again on the rim fit with the bore's prior (vision/rim_circle.py): the rim fit's
+# error is now 0.2-0.4 of its sigma at 0.31-0.8 m (0.1-0.37 px at 0.13-0.47 px raw) but 0.7-0.9
+# at 0.9-1.2 m from 0.45 px raw on, where its errors run along whole arcs; the area's about its
+# sigma with a surface behind (0.15-0.3 px from 0.12-0.24 px raw), twice or three times it with
+# nothing behind at range. Of the values tried on the recorded candidates (rim floor 0.2-0.4,
+# area floor 0.3-0.5 px, scales 1-3), these found the most at 0.9-1.2 m (1,176 of 1,440 views;
+# 1,152 with 0.4 + 2x and 0.3 + 1.25x) with no more confident finds over 3 mm (5). A lower rim
+# floor with a higher area floor (0.25 px + 2x, 0.42 px + 1x) weighs the rim fit more at 0.6 m
+# (the median at 0.6 m with nothing behind 0.39 -> 0.37 mm) but doubts 1.2 m (found 1,115): the
+# area's floor is about 0.4 mm on the wall at every distance, 0.15 px at 1.2 m. The floors in
+# quadrature keep a 1 px disagreement between two sharp estimates at 0.6 m within the
+# agreement and 1.5 px beyond it (tests/vision/test_cross_check.py): 0.5-0.6 px.
 _RIM_FLOOR_PX = 0.4
-_RIM_SCALE = 2.0
-_AREA_FLOOR_PX = 0.3
-_AREA_SCALE = 1.25
+_RIM_SCALE = 2.25
+_AREA_FLOOR_PX = 0.35
+_AREA_SCALE = 1.0
 # Agreement, in combined sigmas (hypot of the two): 2 agree (a 5 % chance to be further apart by
 # noise alone), 4 and beyond is a contradiction, one of the two is off.
 _AGREE_SIGMAS = 2.0
