@@ -48,10 +48,10 @@ import numpy as np
 # either fit have a heavier tail than a Gaussian's, which the Birge ratio below takes up.
 # Measured again on the rim fit with the bore's prior (vision/rim_circle.py): the rim fit's
 # error is now 0.2-0.4 of its sigma at 0.31-0.8 m (0.1-0.37 px at 0.13-0.47 px raw) but 0.7-0.9
-# at 0.9-1.2 m from 0.45 px raw on, where its errors run along whole arcs; the area's about its
-# sigma with a surface behind (0.15-0.3 px from 0.12-0.24 px raw), twice or three times it with
-# nothing behind at range. Of the values tried on the recorded candidates (rim floor 0.2-0.4,
-# area floor 0.3-0.5 px, scales 1-3), these found the most at 0.9-1.2 m (1,176 of 1,440 views;
+# at 0.9-1.2 m from 0.45 px raw on, where its errors run along whole arcs; the area's 0.15-0.3 px
+# at 0.12-0.24 px raw with a surface behind, two to three times its raw sigma with nothing behind
+# at range. Of the values tried on the recorded candidates (rim floor 0.2-0.4, area floor
+# 0.3-0.5 px, scales 1-3), these found the most at 0.9-1.2 m (1,176 of 1,440 views;
 # 1,152 with 0.4 + 2x and 0.3 + 1.25x) with no more confident finds over 3 mm (5). A lower rim
 # floor with a higher area floor (0.25 px + 2x, 0.42 px + 1x) weighs the rim fit more at 0.6 m
 # (the median at 0.6 m with nothing behind 0.39 -> 0.37 mm) but doubts 1.2 m (found 1,115): the
