@@ -55,7 +55,7 @@ import numpy as np
 # 1,152 with 0.4 + 2x and 0.3 + 1.25x) with no more confident finds over 3 mm (5). A lower rim
 # floor with a higher area floor (0.25 px + 2x, 0.42 px + 1x) weighs the rim fit more at 0.6 m
 # (the median at 0.6 m with nothing behind 0.39 -> 0.37 mm) but doubts 1.2 m (found 1,115): the
-# area's floor is about 0.4 mm on the wall at every distance, 0.15 px at 1.2 m. The floors in
+# area's floor is 0.2-0.45 mm on the wall at every distance, 0.15 px at 0.9-1.2 m. The floors in
 # quadrature keep a 1 px disagreement between two sharp estimates at 0.6 m within the
 # agreement and 1.5 px beyond it (tests/vision/test_cross_check.py): 0.5-0.6 px.
 _RIM_FLOOR_PX = 0.4
