@@ -55,7 +55,7 @@ from fvs_rsi.vision.hole_frame import ReferenceParallelError, hole_frame
 from fvs_rsi.vision.hole_region import region_circle, stereo_shadow
 from fvs_rsi.vision.intrinsics import Intrinsics
 from fvs_rsi.vision.inverse_depth import inverse_depth
-from fvs_rsi.vision.masks import fill_holes, label4
+from fvs_rsi.vision.masks import dilate_square, fill_holes, label4
 from fvs_rsi.vision.rim_circle import (
     RIM_BINS,
     circle_residuals,
@@ -107,7 +107,16 @@ _BESIDE_NONE_SIGMAS = 1.5  # the wall band for a pixel next to no depth, in σ
 # finds beyond 1.2 m (bench_vision --full: 87 in two runs), over-cautious misses near.
 _SIGMA_GOOD_M = 0.0008
 _SIGMA_BAD_M = 0.0016
-_MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
+# The mixed-pixel band around a rim, in pixels on each side (a D435's: one to a few pixels;
+# the synthetic camera's 2): depth-edge evidence is looked for in it on both sides of the rim.
+_MIXED_BAND_PX = 2
+# The fewest pixels deeper than the wall in that band that make a depth edge (the wall's noise
+# puts one beyond its 4σ tolerance in about 30,000).
+_MIN_DEEP_IN_BAND = 3
+# Below this obliquity the far side is not known: the local plane's normal is off by about
+# 0.02° (3.5e-4), and the largest bore pull left, _MAX_WALL_M·tan, is 20 µm. Above it the bore
+# term fades in with the view (its prior, rim_circle.irls_circle), no step.
+_MIN_BORE_TAN = 1e-3
 # The radius check allows for the measurement's bias, in pixels: where the mixed-pixel band is
 # not taken out (refine_across_band needs points on both sides of it: not on a small rim with
 # nothing behind) the rim lies up to the band's width out, 2 px on a D435 (10 mm at 1.2 m came
@@ -676,7 +685,15 @@ class _Run:
         edge_u, edge_v, unseen, side = rim_edges(region, inner, ~no_depth, off_wall)
         if np.count_nonzero(side >= 0) < self.p.min_rim_points:
             return None  # a region of a few pixels: no rim to fit
-        cand = self._fit_circle(coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side)
+        # Pixels with depth deeper than the wall in the hole's region or its mixed band outside:
+        # evidence of a depth edge beside the rim's edge points themselves (_fit_circle).
+        band = dilate_square(region, _MIXED_BAND_PX)
+        band &= off_wall
+        band &= diff < 0.0
+        deep_in_band = int(np.count_nonzero(band))
+        cand = self._fit_circle(
+            coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side, deep_in_band
+        )
         if cand.reason is None and _seen_in_front(region & off_wall, diff):
             cand = replace(cand, reason="no_depth_edge")
         if cand.reason is None:
@@ -795,6 +812,7 @@ class _Run:
         edge_v: np.ndarray,
         unseen: np.ndarray,
         side: np.ndarray,
+        deep_in_band: int,
     ) -> _Candidate:
         norm = norm3(coef)
         normal = coef / norm  # into the wall: n·p = d > 0 for the wall in front of the camera
@@ -863,13 +881,13 @@ class _Run:
         )
         rim_sigma_px = misfit_m / footprint * math.sqrt(2.0 / n_eff)
         rim_sigma_px /= max(rim_fraction, 1e-3) ** 2
-        if far_dir is not None and bore_m <= 0.0:
-            # Seen obliquely, a bore pulls the rim in on the far side by up to bore_max_m; a fit
-            # that found none there did not see it (the far side in the stereo shadow, or a
-            # dropout): its centre may be off along the far side by half of that pull (1.0 m,
-            # 0.19 m off-axis: 2 mm, the bore's s at 0 in the worst frames; the area fit's
-            # centre, which does not rest on that side's edge, was within 1.7 mm there).
-            rim_sigma_px = math.hypot(rim_sigma_px, 0.5 * bore_max_m / footprint)
+        if far_dir is not None:
+            # Seen obliquely, a bore pulls the rim in on the far side by s, 0 to bore_max_m, and
+            # the rim hardly pins s: the centre moves along the far side by about half of what s
+            # is off. s's prior spread, bore_max_m/sqrt(12), carried to the centre (what the rim
+            # narrows it to is less). Before, half the whole pull where s came out 0 (1.0 m,
+            # 0.19 m off-axis: the rim fit 2 mm off with s at 0), nothing elsewhere.
+            rim_sigma_px = math.hypot(rim_sigma_px, 0.5 * bore_max_m / math.sqrt(12.0) / footprint)
         quality = HoleQuality(score, plane_inliers, plane_rms_m, rim_fraction, rms_m, n_in)
         centre = foot + cx * e1 + cy * e2
         reason = None
@@ -885,7 +903,15 @@ class _Run:
             reason = "rim_mostly_hidden"
         elif rms_m >= self.p.max_rim_rms_px * footprint or share <= self.p.min_rim_inlier_share:
             reason = "rim_not_circular"
-        elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share:
+        elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share and deep_in_band < max(
+            _MIN_DEEP_IN_BAND, self.p.min_depth_edge_share * n_in
+        ):
+            # With nothing behind the hole far away, the rim's few mixed pixels rarely sit on
+            # an edge point's hole side: 0-1 of 30-45 edge points seen at 1.2 m, 10 mm, though
+            # in most such views 3-20 mixed pixels deeper than the wall lie in the band (their
+            # depths span the wall to 6 cm behind it). A blob of no depth in the wall has none
+            # there (0 in each of 284 such candidates in 1,000 hole-less views, bench_vision's
+            # blanks, seeds 1-5).
             reason = "no_depth_edge"
         return _Candidate(
             centre,
