@@ -15,13 +15,20 @@ the service can answer that IPOC with a zero correction.
 
 from __future__ import annotations
 
-import re
 from types import MappingProxyType
 
 from lxml import etree
 
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import EMPTY_MAPPING, CartesianPose, RobotFrame
+from fvs_rsi.protocol.rob_scan import (
+    AXIS_NAMES,
+    EXTERNAL_NAMES,
+    POSE_NAMES,
+    Groups,
+    Scanned,
+    scan_rob,
+)
 from fvs_rsi.protocol.xml_read import (
     DEFAULT_MAX_DATAGRAM,
     ambiguous_ipoc,
@@ -33,10 +40,6 @@ from fvs_rsi.protocol.xml_read import (
     type_attribute,
 )
 from fvs_rsi.protocol.xml_write import check_finite, check_name, escape, ipoc_text, to_ascii
-
-POSE_NAMES = ["X", "Y", "Z", "A", "B", "C"]
-AXIS_NAMES = ["A1", "A2", "A3", "A4", "A5", "A6"]
-EXTERNAL_NAMES = ["E1", "E2", "E3", "E4", "E5", "E6"]
 
 
 def read_pose(element: etree._Element) -> CartesianPose:
@@ -69,32 +72,6 @@ _READERS = (
 )
 
 
-# The compact packet a KR C4 sends, byte for byte: <Rob Type="..."> (a plain name), the typed
-# elements in RobotFrame's order, each at most once, with exactly its attributes in order and
-# plain decimals (at most 15 digits either side of the point: always finite), an optional
-# <Delay D="digits"/>, <IPOC>digits</IPOC>, </Rob>, nothing else (no whitespace, declaration,
-# comment, user element). Such a packet is read by this one match (a few µs less than lxml
-# and the element walk); every other packet takes the full parser, which is the spec: the
-# match accepts a subset of what it accepts and gives the same RobotFrame (tested).
-_NUM = rb'="(-?\d{1,15}(?:\.\d{1,15})?)"'
-
-
-def _element(tag: bytes, names: list[str]) -> bytes:
-    return rb"(?:<%s%s/>)?" % (tag, b"".join(b" " + n.encode() + _NUM for n in names))
-
-
-_CANONICAL = re.compile(
-    rb'<Rob Type="([A-Za-z0-9_]{0,32})">'
-    + _element(b"RIst", POSE_NAMES)
-    + _element(b"RSol", POSE_NAMES)
-    + _element(b"AIPos", AXIS_NAMES)
-    + _element(b"ASPos", AXIS_NAMES)
-    + _element(b"EIPos", EXTERNAL_NAMES)
-    + _element(b"ESPos", EXTERNAL_NAMES)
-    + rb'(?:<Delay D="(\d{1,9})"/>)?<IPOC>(\d{1,32})</IPOC></Rob>\Z'
-)
-
-
 def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFrame:
     """One robot datagram as a RobotFrame; ProtocolError (with .ipoc when readable) if bad.
 
@@ -102,12 +79,13 @@ def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFra
     second IPOC tag anywhere (a duplicate, one in a comment or a nested element) or with CDATA
     is refused as ambiguous, its IPOC-looking values in ``candidates``.
     """
-    g = _canonical_groups(data, max_datagram)
-    if g is None:
+    scanned = _scan(data, max_datagram)
+    if scanned is None:
         return read_datagram(data, max_datagram, _frame)
+    g, extra = scanned
     return RobotFrame(
-        g[38].decode(),
-        g[0].decode(),
+        g[38],
+        g[0],
         None if g[1] is None else CartesianPose(*map(float, g[1:7])),
         None if g[7] is None else CartesianPose(*map(float, g[7:13])),
         _numbers(g, 13),
@@ -115,7 +93,7 @@ def parse_rob(data: bytes, max_datagram: int = DEFAULT_MAX_DATAGRAM) -> RobotFra
         _numbers(g, 25),
         _numbers(g, 31),
         None if g[37] is None else int(g[37]),
-        EMPTY_MAPPING,
+        extra,
     )
 
 
@@ -127,36 +105,33 @@ def parse_rob_cycle(
 ) -> tuple[str, Pose6 | None, int | None]:
     """What the service's cycle reads of a robot datagram: IPOC, RIst (X Y Z mm, A B C deg)
     and Delay D, exactly as ``parse_rob`` reads them (the same errors too), without building
-    the RobotFrame: the compact packet goes from the match straight to these three."""
-    g = _canonical_groups(data, max_datagram)
-    if g is None:
+    the RobotFrame: a scanned packet goes from its groups straight to these three."""
+    scanned = _scan(data, max_datagram)
+    if scanned is None:
         frame = read_datagram(data, max_datagram, _frame)
         rist = frame.rist
         return frame.ipoc, None if rist is None else rist.as_tuple(), frame.delay
+    g = scanned[0]
     if g[1] is None:
         pose = None
     else:
         x, y, z, a, b, c = map(float, g[1:7])
         pose = (x, y, z, a, b, c)
-    return g[38].decode(), pose, None if g[37] is None else int(g[37])
+    return g[38], pose, None if g[37] is None else int(g[37])
 
 
-def _canonical_groups(data: bytes, max_datagram: int) -> tuple[bytes, ...] | None:
-    """_CANONICAL's groups when ``data`` is the compact packet (Type, RIst and RSol, 6 each,
-    the four axis sets, 6 each, D, IPOC; an element that is not there has None groups); None
-    for every other packet, which the full parser then reads (or refuses)."""
-    if len(data) <= max_datagram:
-        if ambiguous_ipoc(data):
-            raise ProtocolError("ambiguous IPOC", candidates=ipoc_candidates(data))
-        match = _CANONICAL.match(data)
-        if match is not None:
-            groups = match.groups()
-            if groups[38].strip(b"0"):  # IPOC 0 is no cycle: the parser refuses it
-                return groups
-    return None
+def _scan(data: bytes, max_datagram: int) -> Scanned | None:
+    """scan_rob's reading of a datagram within the size limit; None for every other packet,
+    which the full parser then reads (or refuses). An ambiguous IPOC is refused here, before
+    either reading, as the full parser refuses it."""
+    if len(data) > max_datagram:
+        return None
+    if ambiguous_ipoc(data):
+        raise ProtocolError("ambiguous IPOC", candidates=ipoc_candidates(data))
+    return scan_rob(data)
 
 
-def _numbers(g: tuple[bytes, ...], i: int) -> tuple[float, ...] | None:
+def _numbers(g: Groups, i: int) -> tuple[float, ...] | None:
     return None if g[i] is None else tuple(map(float, g[i : i + 6]))
 
 

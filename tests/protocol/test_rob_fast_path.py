@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 
 from fvs_rsi.protocol.errors import ProtocolError
 from fvs_rsi.protocol.messages import CartesianPose, RobotFrame
-from fvs_rsi.protocol.rob import _CANONICAL, _frame, build_rob, parse_rob, parse_rob_cycle
+from fvs_rsi.protocol.rob import _frame, build_rob, parse_rob, parse_rob_cycle
+from fvs_rsi.protocol.rob_scan import scan_rob
 from fvs_rsi.protocol.xml_read import ambiguous_ipoc, ipoc_candidates, read_datagram
 
 MAX = 8192
@@ -87,7 +88,7 @@ def test_the_compact_packet_takes_the_match() -> None:
         delay=3,
     )
     data = build_rob(frame)
-    assert _CANONICAL.match(data) is not None
+    assert scan_rob(data) is not None
     assert parse_rob(data) == full_parser(data) == frame
     assert parse_rob_cycle(data) == ("4", (1.0, -2.0, 3.5, 0.0, 90.0, -180.0), 3)
     # Too large for the service's limit: refused as the full parser refuses it.
