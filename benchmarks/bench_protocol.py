@@ -12,7 +12,7 @@ indentation; six decimals, <DiL> and <Digout .../>). Each sample times a batch o
 per-call mean of that batch; p50/p99 are over the batches. gc is frozen first, as the service
 does at start-up.
 
-Run: python benchmarks/bench_protocol.py [--batches 2000] [--batch 20]
+Run: PYTHONPATH=. python benchmarks/bench_protocol.py [--batches 2000] [--batch 20]
 Target (issue 2): median parse + build <= 25 us.
 
     python benchmarks/bench_protocol.py --instructions [--loops 2000]
@@ -41,6 +41,7 @@ from lxml import etree
 from fvs_rsi.protocol.messages import CartesianPose, SensorAnswer
 from fvs_rsi.protocol.rob import parse_rob, parse_rob_cycle
 from fvs_rsi.protocol.sen import build_sen
+from tests.protocol.samples import KRC4_INDENTED  # the repository root on PYTHONPATH
 
 PACKET = (
     b'<Rob Type="KUKA"><RIst X="5.32000" Y="6.4" Z="111.30000" A="12.20000" B="0.00000"'
@@ -48,20 +49,9 @@ PACKET = (
     b' A6="-12.50000"/><EIPos E1="1000.00000" E2="2000.00000" E3="3000.00000" E4="4000.00000"'
     b' E5="5000.00000" E6="6000.00000"/><Delay D="11"/><IPOC>357</IPOC></Rob>'
 )
-KRC4_PRINT = b"""<Rob Type="KUKA">
-<RIst X="1350.000" Y="0.000" Z="1569.000" A="-180.000" B="0.000" C="180.000"/>
-<RSol X="1350.000" Y="0.000" Z="1569.000" A="180.000" B="0.000" C="180.000"/>
-<MACur A1="-1.924" A2="0.734" A3="2.369" A4="0.032" A5="0.239" A6="-0.066"/>
-<Delay D="10"/>
-<POSMON X="0.000" Y="0.000" Z="0.000" A="0.000" B="0.000" C="0.000"/>
-<DOUTS>0</DOUTS>
-<DINS>0</DINS>
-<IPOC>6222796</IPOC>
-</Rob>
-"""
 STYLES = {
     "compact (rsi.md)": PACKET,
-    "KR C4 C# print": KRC4_PRINT,
+    "KR C4 C# print": KRC4_INDENTED,
     **{
         f"client style {k}": style.format(
             1400.1234567, -0.5, 1200.0, 0.1, -0.25, 179.9, 3, 1000004

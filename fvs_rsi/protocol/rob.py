@@ -7,7 +7,8 @@ kept by tag in ``extra`` so user SEND tags (DiL, Digout.o1, Tech.C1x, MACur, POS
 the application. Accepted on the way in: ``Type=`` or ``TYPE=``, whitespace and CRLF between
 elements, any number of decimals, an optional XML declaration, comments, and the IPOC-only
 first packet of older RSI versions, either as ``<Rob ...><IPOC>n</IPOC></Rob>`` or as a bare
-``<IPOC>n</IPOC>``.
+``<IPOC>n</IPOC>``. The packets real controllers send are read without lxml by rob_scan's
+regexes, which leave every packet they cannot prove they read alike to the full parser here.
 
 Any other shape raises ProtocolError; it carries the IPOC when the bytes still show one, so
 the service can answer that IPOC with a zero correction.

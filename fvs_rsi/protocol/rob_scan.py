@@ -64,6 +64,9 @@ def _attributes(names: list[str]) -> str:
     return "".join(" " + name + _NUMBER for name in names)
 
 
+# The compact packet a KR C4 sends, byte for byte: <Rob Type="..."> (a plain name), the typed
+# elements in RobotFrame's order, each at most once, an optional Delay, the IPOC, </Rob>, and
+# nothing else: one match, about 2.5 µs less than the element scan below (bench_protocol).
 # Groups (the layout of every reading here, see Groups): 1 Type; 2-37 the six typed elements'
 # values, six each, in RobotFrame's order; 38 Delay D; 39 IPOC.
 _CANONICAL = re.compile(
