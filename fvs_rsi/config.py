@@ -249,6 +249,8 @@ class SyntheticVisionConfig(_Model):
     rim_dropout_max: ShareFloat = 0.25  # share of the rim without depth, up to, per frame
     invalid_patches_per_frame: Annotated[float, _bounds("per frame", 0.0, 50.0)] = 1.0
     close_speckle_max: ShareFloat = 0.15  # share of pixels dropped at the minimum range
+    # share of an invalid patch's kept border pixels with a disparity error of ±(0.5-3) px
+    patch_edge_outlier_share: ShareFloat = 0.25
 
     @model_validator(mode="after")
     def _share_ordered(self) -> SyntheticVisionConfig:

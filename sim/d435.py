@@ -23,6 +23,9 @@ or what lies behind), the back wall, spheres. Then, as a D435 gives it:
   projector's shadow falls) has no depth in a band of a few pixels around it;
 - ``mixed_across_shadow`` (on by default): the mixed pixels beside the stereo shadow span the
   wall to the surface the shadow falls on, as at any other depth edge;
+- invalid patches (low texture, a specular spot): ragged blobs of no depth, on whose border
+  ``patch_edge_outlier_share`` of the pixels that keep a depth keep it with a wrong disparity
+  (±0.5-3 px: at 1 m, d = f·B/z ≈ 21 px, centimetres in front or behind alike);
 - close range (below ``close_range_m``, worst at the minimum range): speckle, i.e. up to
   ``close_speckle_max`` of the pixels drop out and the matching noise doubles, and more invalid
   patches;
@@ -72,6 +75,13 @@ class DepthArtifacts:
     stereo_occlusion: bool = True  # the left band and the shadows beside foreground edges
     close_range_m: float = 0.45  # below this depth speckle and invalid patches grow
     close_speckle_max: float = 0.15  # share of pixels dropped at the minimum range
+    # An invalid patch's border as a D435 gives it: the matcher's confidence fails gradually
+    # there, and of the border pixels that keep a depth (the ragged ±1.5 px band, about half
+    # kept: 1-2 px wide) this share keeps one with a disparity error of ±(0.5-3) px, in front
+    # and behind alike. A quarter: a low-texture blob's border is where the matcher's
+    # second-peak test is marginal, and of the pixels it passes there a sizeable minority, not
+    # most, match the wrong window (we have no measured figure; 0 switches the outliers off).
+    patch_edge_outlier_share: float = 0.25
     # Mixed pixels beside the stereo shadow (inside a hole's image-right rim): the reference
     # (kr120_d435.md) has them "between the two surfaces, or beyond them", the wall and the
     # surface behind, which the left imager sees there though the right one does not. Off, the
@@ -91,6 +101,8 @@ class DepthArtifacts:
             raise ValueError("flying_band_px must be >= 1 and flying_beyond_m >= 0")
         if not 0.0 <= self.rim_dropout_max <= 1.0 or not 0.0 <= self.close_speckle_max <= 1.0:
             raise ValueError("rim_dropout_max and close_speckle_max must be in [0, 1]")
+        if not 0.0 <= self.patch_edge_outlier_share <= 1.0:
+            raise ValueError("patch_edge_outlier_share must be in [0, 1]")
 
     @property
     def flying(self) -> bool:
@@ -123,6 +135,7 @@ def artifacts_from_config(syn: SyntheticVisionConfig) -> DepthArtifacts:
         rim_dropout_max=syn.rim_dropout_max,
         invalid_patches_per_frame=syn.invalid_patches_per_frame,
         close_speckle_max=syn.close_speckle_max,
+        patch_edge_outlier_share=syn.patch_edge_outlier_share,
     )
 
 
@@ -168,6 +181,9 @@ class SyntheticD435:
         self.baseline_m = baseline_m
         self.frame_number = 0
         self._rng = np.random.default_rng(seed)
+        # The patch-border outliers draw from their own stream: with them on, a frame is the
+        # frame with them off plus the outliers, pixel for pixel everywhere else.
+        self._outlier_rng = np.random.default_rng((seed, 1))
         self._xn, self._yn = intrinsics.ray_coordinates(np.float32)
         self._cols = np.arange(intrinsics.width, dtype=np.float32)
         n = intrinsics.width * intrinsics.height
@@ -588,10 +604,30 @@ class SyntheticD435:
             )
             dist = np.sqrt(du * du + dv * dv)
             # A ragged edge: within ±1.5 px of the outline a pixel drops out with probability 1/2.
-            ragged = (dist < radius + 1.5) & (self._rng.random(dist.shape) < 0.5)
-            depth[v0:v1, u0:u1][(dist < radius - 1.5) | ragged] = 0.0
+            border = (dist >= radius - 1.5) & (dist < radius + 1.5)
+            ragged = border & (self._rng.random(dist.shape) < 0.5)
+            patch = depth[v0:v1, u0:u1]
+            patch[(dist < radius - 1.5) | ragged] = 0.0
+            self._patch_edge_outliers(patch, border & ~ragged)
             boxes.append((v0, v1, u0, u1))
         return boxes
+
+    def _patch_edge_outliers(self, patch: np.ndarray, border: np.ndarray) -> None:
+        """``patch_edge_outlier_share`` of the kept ``border`` pixels (with depth) take a
+        disparity error of ±U(0.5, 3) px: z' = f·B / (f·B/z + e), in front (e > 0) or behind."""
+        share = self.artifacts.patch_edge_outlier_share
+        if share <= 0.0:
+            return
+        kept = border & (patch > 0.0)
+        rng = self._outlier_rng
+        hit = kept & (rng.random(kept.shape) < share)
+        n = int(np.count_nonzero(hit))
+        if n == 0:
+            return
+        fb = self.intrinsics.fx * self.baseline_m  # px·m: disparity = f·B/z
+        err_px = rng.uniform(0.5, 3.0, n) * rng.choice((-1.0, 1.0), n)
+        disparity = fb / patch[hit] + err_px  # > 0: f·B/z ≥ 7 px within the 3 m range
+        patch[hit] = (fb / disparity).astype(np.float32)
 
     def _quantise(self, depth: np.ndarray) -> np.ndarray:
         in_range = (depth >= self.min_range_m) & (depth <= self.max_range_m)

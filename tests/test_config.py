@@ -119,6 +119,11 @@ def config_error(path: Path | str | None) -> str:
         ("[vision]\nradius_tolerance = 1.5\n", "vision.radius_tolerance", "0.99 (relative)"),
         ("[vision.synthetic]\nrim_dropout_max = 2.0\n", "vision.synthetic.rim_dropout_max", "1 (a"),
         (
+            "[vision.synthetic]\npatch_edge_outlier_share = 1.5\n",
+            "vision.synthetic.patch_edge_outlier_share",
+            "less than or equal to 1 (a share)",
+        ),
+        (
             "[vision.synthetic]\nflying_beyond_m = 1e300\n",
             "vision.synthetic.flying_beyond_m",
             "0.2 m",

@@ -2,6 +2,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from fvs_rsi.config import SyntheticVisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, make_transform
@@ -215,6 +216,10 @@ def test_artifacts_from_config():
     )
     arts = artifacts_from_config(syn)
     assert arts.flying_band_px == 3 and arts.rim_dropout_max == 0.1 and arts.flying
+    edge = artifacts_from_config(SyntheticVisionConfig(patch_edge_outlier_share=0.4))
+    assert edge.patch_edge_outlier_share == 0.4
+    with pytest.raises(ValueError, match="patch_edge_outlier_share"):
+        DepthArtifacts(patch_edge_outlier_share=1.5)
     assert artifacts_from_config(SyntheticVisionConfig(noise=False)) == IDEAL
     with pytest.raises(ValueError):
         DepthArtifacts(flying_pixel_share=(0.5, 0.1))
@@ -231,6 +236,42 @@ def test_invalid_patches_and_rim_clear():
     assert all(f.hole_visible for f in frames)
     clean = render(wall(0.6))
     assert clean.hole_visible and clean.rim_clear
+
+
+def patch_frames(share: float, seed: int = 3, noise: bool = False) -> np.ndarray:
+    base = DepthArtifacts() if noise else IDEAL
+    arts = replace(base, invalid_patches_per_frame=8.0, patch_edge_outlier_share=share)
+    return render(wall(1.0, holes=()), artifacts=arts, seed=seed).depth
+
+
+def test_invalid_patch_border_keeps_wrong_disparities_in_front_and_behind():
+    # A wall at 1 m, no noise: f·B/z = 21.25 px, so a ±(0.5-3) px disparity error puts a pixel
+    # 23-124 mm in front of the wall or 24-164 mm behind it, and only beside a patch.
+    clean = patch_frames(0.0)
+    assert set(np.unique(clean)) == {0, 1000}
+    d = patch_frames(1.0).astype(int)
+    odd = (d != 0) & (d != 1000)
+    front, behind = d[odd & (d < 1000)], d[odd & (d > 1000)]
+    assert front.size > 20 and behind.size > 20
+    assert front.min() >= 875 and front.max() <= 978
+    assert behind.min() >= 1023 and behind.max() <= 1165
+    # Each is on a patch's border: a pixel without depth within 2 px.
+    near_none = ndimage.binary_dilation(d == 0, structure=np.ones((5, 5), bool))
+    assert np.all(near_none[odd])
+    assert np.array_equal(d == 0, clean == 0)  # the patches themselves are the same
+
+
+def test_patch_edge_outlier_share_is_the_share_of_the_border():
+    # The outliers have their own random stream: the same patches at every share, so the share
+    # of changed pixels is the share of the border's kept pixels (all of them at 1.0).
+    changed = {s: np.count_nonzero(patch_frames(s) != patch_frames(0.0)) for s in (0.25, 1.0)}
+    assert changed[1.0] > 100
+    assert 0.18 < changed[0.25] / changed[1.0] < 0.32
+    # With noise on, every other pixel is the frame without outliers, pixel for pixel.
+    on, off = patch_frames(0.25, noise=True), patch_frames(0.0, noise=True)
+    diff = on != off
+    assert 0 < np.count_nonzero(diff) < 0.32 * changed[1.0]
+    assert not np.any(diff & (off == 0))
 
 
 def test_spheres_occlude_the_wall():
