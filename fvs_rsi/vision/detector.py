@@ -110,9 +110,15 @@ _SIGMA_BAD_M = 0.0016
 # The mixed-pixel band around a rim, in pixels on each side (a D435's: one to a few pixels;
 # the synthetic camera's 2): depth-edge evidence is looked for in it on both sides of the rim.
 _MIXED_BAND_PX = 2
-# The fewest pixels deeper than the wall in that band that make a depth edge (the wall's noise
-# puts one beyond its 4σ tolerance in about 30,000).
-_MIN_DEEP_IN_BAND = 3
+# A depth edge needs the off-wall pixels in that band to lie deeper than the wall beyond chance:
+# at most this probability that they would lie as far behind the wall as they do if each were in
+# front or behind with even odds and at like distances, as an invalid patch's border outliers
+# are (a disparity error of either sign; _deeper_beyond_chance). One blob in 10,000 that passes
+# every other check: about 1,600 such blobs in 2,000 views with six hole-sized blobs each.
+_DEPTH_EDGE_ALPHA = 1e-4
+# Up to this many pixels the signed-rank test's tail is summed exactly, beyond by its normal
+# approximation (within a few per cent of the tail there).
+_EXACT_RANKS_MAX = 80
 _MIN_BORE_TAN = 0.05  # below this obliquity (about 3°) the bore term is not fitted
 # The radius check allows for the measurement's bias, in pixels: where the mixed-pixel band is
 # not taken out (refine_across_band needs points on both sides of it: not on a small rim with
@@ -127,9 +133,6 @@ _MAX_NOISE_SCALE = 4.0  # a wall noisier than this times the model is not truste
 # minimum range drops pixels in speckle: a thousand small hole-sized regions, each a circle fit,
 # seconds a frame. A real hole is among the largest regions off its wall.
 _MAX_CANDIDATES = 8
-# A hole's region shows at most this share of its off-wall pixels in front of the wall
-# (_seen_in_front).
-_MAX_FRONT_SHARE = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -686,12 +689,11 @@ class _Run:
         # evidence of a depth edge beside the rim's edge points themselves (_fit_circle).
         band = dilate_square(region, _MIXED_BAND_PX)
         band &= off_wall
-        band &= diff < 0.0
-        deep_in_band = int(np.count_nonzero(band))
+        deep_in_band = int(np.count_nonzero(band & (diff < 0.0)))
         cand = self._fit_circle(
             coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side, deep_in_band
         )
-        if cand.reason is None and _seen_in_front(region & off_wall, diff):
+        if cand.reason is None and not _deeper_beyond_chance(-diff[band]):
             cand = replace(cand, reason="no_depth_edge")
         if cand.reason is None:
             # A wall quieter than the model (ideal frames) is judged by the model: its tolerance
@@ -900,15 +902,15 @@ class _Run:
             reason = "rim_mostly_hidden"
         elif rms_m >= self.p.max_rim_rms_px * footprint or share <= self.p.min_rim_inlier_share:
             reason = "rim_not_circular"
-        elif float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share and deep_in_band < max(
-            _MIN_DEEP_IN_BAND, self.p.min_depth_edge_share * n_in
+        elif (
+            float(np.mean(~unseen[inl])) < self.p.min_depth_edge_share
+            and deep_in_band < self.p.min_depth_edge_share * n_in
         ):
             # With nothing behind the hole far away, the rim's few mixed pixels rarely sit on
             # an edge point's hole side: 0-1 of 30-45 edge points seen at 1.2 m, 10 mm, though
             # in most such views 3-20 mixed pixels deeper than the wall lie in the band (their
-            # depths span the wall to 6 cm behind it). A blob of no depth in the wall has none
-            # there (0 in each of 284 such candidates in 1,000 hole-less views, bench_vision's
-            # blanks, seeds 1-5).
+            # depths span the wall to 6 cm behind it). Whether they are more than a blob's
+            # border outliers is _deeper_beyond_chance's to judge.
             reason = "no_depth_edge"
         return _Candidate(
             centre,
@@ -944,17 +946,43 @@ def _bore_side(
     return (far / far_len if tan_view > _MIN_BORE_TAN else None), tan_view
 
 
-def _seen_in_front(seen: np.ndarray, diff: np.ndarray) -> bool:
-    """Whether most of what the hole's region shows off the wall lies in front of it. Through a
-    hole everything lies behind the wall: the surface behind, the bore, and the rim's mixed
+def _deeper_beyond_chance(behind_w: np.ndarray) -> bool:
+    """Whether the off-wall pixels around a candidate lie behind the wall beyond chance
+    (``behind_w``: how far each lies behind it in 1/z, 1/m; < 0 in front). Through a hole
+    everything off the wall lies behind it: the surface behind, the bore, and the rim's mixed
     pixels, whose depths lie between the wall and what is behind (up to a few cm nearer than
-    the wall: at most about a quarter of them with a surface 5 cm behind, none with nothing
-    behind). A round blob of no depth in the wall whose edge pixels lie mostly *in front* is
-    the outline of something near the camera, too near to be measured (a sphere under the
-    minimum range: bench_vision --seed 2 and 3, one confident false find each on main).
-    ``seen``: the region's pixels off the wall with depth; ``diff``: w − w_wall (> 0: nearer)."""
-    total = int(np.count_nonzero(seen))
-    return total > 0 and bool(np.count_nonzero(seen & (diff > 0.0)) > _MAX_FRONT_SHARE * total)
+    the wall). A round blob of no depth in the wall (low texture, a specular spot) keeps, on its
+    border, depths with a wrong disparity of either sign, in 1/z as in disparity: as many in
+    front as behind, and as far. Wilcoxon's signed-rank test of that symmetry, one-sided: the
+    tail P(W+ >= w+) below _DEPTH_EDGE_ALPHA. The ranks weigh what a count of signs cannot: a
+    hole's pixels behind reach to the surface behind, its few in front a few cm. A blob whose
+    outline lies mostly in front (something nearer than the minimum range) fails all the more."""
+    n = int(behind_w.size)
+    if n == 0:
+        return False
+    ranks = np.empty(n)
+    ranks[np.argsort(np.abs(behind_w), kind="stable")] = np.arange(1, n + 1)
+    w_plus = int(ranks[behind_w > 0.0].sum())
+    if n <= _EXACT_RANKS_MAX:
+        tail = float(_signed_rank_tails(n)[w_plus])
+    else:
+        mean = n * (n + 1) / 4.0
+        sd = math.sqrt(n * (n + 1) * (2 * n + 1) / 24.0)
+        tail = 0.5 * math.erfc((w_plus - 0.5 - mean) / (sd * math.sqrt(2.0)))
+    return tail < _DEPTH_EDGE_ALPHA
+
+
+@lru_cache(maxsize=_EXACT_RANKS_MAX)
+def _signed_rank_tails(n: int) -> np.ndarray:
+    """P(W+ >= w) for w = 0 .. n(n+1)/2 under the symmetric null: the number of subsets of the
+    ranks 1..n with each sum (their generating polynomial), summed from the top, over 2^n."""
+    ways = np.zeros(n * (n + 1) // 2 + 1)
+    ways[0] = 1.0
+    for r in range(1, n + 1):
+        ways[r:] = ways[r:] + ways[:-r]
+    tails = np.cumsum(ways[::-1])[::-1] / 2.0**n
+    tails.setflags(write=False)
+    return tails
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:

@@ -261,6 +261,23 @@ def test_no_hole_in_a_wall_with_invalid_patches(seed):
     assert not det.found and det.t_cam_hole is None
 
 
+@pytest.mark.parametrize("share", [0.25, 1.0])
+def test_hole_sized_invalid_patches_with_border_outliers_are_never_a_hole(share):
+    # A round blob of no depth the size of the hole looked for (20 mm at 0.6-1.0 m: 8-14 px),
+    # its border keeping depths with a wrong disparity in front and behind alike (a D435's low-
+    # texture or specular spot). Those behind the wall alone are not a depth edge: B9's rule
+    # (3 of them in the band) took 144 of 200 such views for a hole, main's 136.
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=6.0, patch_edge_outlier_share=share)
+    params = DetectorParams(expected_radius_m=0.02)
+    for seed in range(12):
+        dist = 0.6 + 0.04 * seed
+        radius_px = 425.0 * 0.02 / dist
+        cam_arts = replace(arts, patch_radius_px=(0.8 * radius_px, 1.2 * radius_px))
+        scene = wall_ahead(dist, holes=(), b_deg=2.0 * seed)
+        det = detect(shot(scene, seed=seed, artifacts=cam_arts), params=params)
+        assert not det.found, (seed, det.radius_m, det.score)
+
+
 def test_an_invalid_patch_over_the_rim_gives_no_confident_wrong_pose():
     frame = shot(wall_ahead(0.6), seed=1, artifacts=NO_PATCHES)
     depth = frame.depth.copy()
