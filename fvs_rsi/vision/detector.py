@@ -113,8 +113,11 @@ _MIXED_BAND_PX = 2
 # A depth edge needs the off-wall pixels in that band to lie deeper than the wall beyond chance:
 # at most this probability that they would lie as far behind the wall as they do if each were in
 # front or behind with even odds and at like distances, as an invalid patch's border outliers
-# are (a disparity error of either sign; _deeper_beyond_chance). One blob in 10,000 that passes
-# every other check: about 1,600 such blobs in 2,000 views with six hole-sized blobs each.
+# are (a disparity error of either sign; _deeper_beyond_chance). About 2.6 blobs a view reach
+# this test in a hostile hole-less set, six hole-sized blobs a view (docs/vision.md, honest
+# invalid patches): 0.5 false finds expected in 2,000 such views. 1e-5 lost frames of 20 mm
+# holes with nothing behind at 0.6 m (test_each_artifact_at_its_worst) and of a 10 mm one with
+# the stereo shadow over it (test_a_small_hole_at_working_range_is_found_in_every_frame).
 _DEPTH_EDGE_ALPHA = 1e-4
 # Up to this many pixels the signed-rank test's tail is summed exactly, beyond by its normal
 # approximation (within a few per cent of the tail there).
@@ -693,8 +696,17 @@ class _Run:
         cand = self._fit_circle(
             coef, inliers, rms_m, edge_u + u0, edge_v + v0, unseen, side, deep_in_band
         )
-        if cand.reason is None and not _deeper_beyond_chance(-diff[band]):
-            cand = replace(cand, reason="no_depth_edge")
+        if cand.reason is None:
+            # A pixel nearer than the minimum range (or beyond the maximum) reads no depth: the
+            # test looks only as far off the wall as both sides can show (at 0.32 m a blob's
+            # outliers in front fall below 0.3 m and out, those behind stay).
+            room = np.minimum(
+                np.float32(1.0 / self.p.min_range_m) - wp,
+                wp - np.float32(1.0 / self.p.max_range_m),
+            )
+            band &= np.abs(diff) < room
+            if not _deeper_beyond_chance(-diff[band]):
+                cand = replace(cand, reason="no_depth_edge")
         if cand.reason is None:
             # A wall quieter than the model (ideal frames) is judged by the model: its tolerance
             # scaled down would call the rounding of a flat wall "deeper".

@@ -13,6 +13,7 @@ from fvs_rsi.vision.detector import (
     REASONS,
     SELECTIONS,
     DetectorParams,
+    _deeper_beyond_chance,
     _effective_points,
     _rays,
     detect_hole,
@@ -276,6 +277,19 @@ def test_hole_sized_invalid_patches_with_border_outliers_are_never_a_hole(share)
         scene = wall_ahead(dist, holes=(), b_deg=2.0 * seed)
         det = detect(shot(scene, seed=seed, artifacts=cam_arts), params=params)
         assert not det.found, (seed, det.radius_m, det.score)
+
+
+def test_a_depth_edge_is_off_wall_pixels_behind_beyond_chance():
+    # Wilcoxon's signed-rank tail, one-sided, against 1e-4: 14 pixels all behind the wall have a
+    # tail of 2^-14 (a depth edge), 13 of 2^-13 (not); a blob's symmetric outliers never.
+    assert _deeper_beyond_chance(np.linspace(0.01, 0.1, 14))
+    assert not _deeper_beyond_chance(np.linspace(0.01, 0.1, 13))
+    mirror = np.linspace(0.01, 0.1, 200)
+    assert not _deeper_beyond_chance(np.concatenate((mirror, -mirror)))
+    assert not _deeper_beyond_chance(np.zeros(0))
+    # 60 behind and 20 in front, those in front the nearer to the wall: a hole's rim, not a
+    # sign count's 4e-6 but the ranks' 1e-14.
+    assert _deeper_beyond_chance(np.concatenate((np.linspace(0.02, 0.2, 60), -np.full(20, 0.01))))
 
 
 def test_an_invalid_patch_over_the_rim_gives_no_confident_wrong_pose():
