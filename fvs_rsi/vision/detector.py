@@ -698,8 +698,10 @@ class _Run:
         )
         if cand.reason is None:
             # A pixel nearer than the minimum range (or beyond the maximum) reads no depth: the
-            # test looks only as far off the wall as both sides can show (at 0.32 m a blob's
-            # outliers in front fall below 0.3 m and out, those behind stay).
+            # test looks only as far off the wall as both sides can show, so that a blob's
+            # outliers stay symmetric. The detector's range (0.15 m), not the synthetic camera's
+            # 0.3 m cut: a D435 reports to f·B/126 ≈ 0.17 m; taking 0.3 m here cost 2-5 % found
+            # on bench_vision's target sets (docs/vision.md, honest invalid patches).
             room = np.minimum(
                 np.float32(1.0 / self.p.min_range_m) - wp,
                 wp - np.float32(1.0 / self.p.max_range_m),
