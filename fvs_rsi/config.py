@@ -258,6 +258,8 @@ class SyntheticVisionConfig(_Model):
     # any depth edge (false: they reach only the wall, the one-sided camera before issue 11's
     # sixth wave, which hid a camera-x bias of the rim fit).
     mixed_across_shadow: bool = True
+    # share of an invalid patch's kept border pixels with a disparity error of ±(0.5-3) px
+    patch_edge_outlier_share: ShareFloat = 0.25
 
     @model_validator(mode="after")
     def _share_ordered(self) -> SyntheticVisionConfig:

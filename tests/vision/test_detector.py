@@ -14,6 +14,7 @@ from fvs_rsi.vision.detector import (
     SELECTIONS,
     DetectorParams,
     _bore_side,
+    _deeper_beyond_chance,
     _effective_points,
     _plane_axes,
     _rays,
@@ -263,6 +264,36 @@ def test_no_hole_in_a_wall_with_invalid_patches(seed):
     assert not det.found and det.t_cam_hole is None
 
 
+@pytest.mark.parametrize("share", [0.25, 1.0])
+def test_hole_sized_invalid_patches_with_border_outliers_are_never_a_hole(share):
+    # A round blob of no depth the size of the hole looked for (20 mm at 0.6-1.0 m: 8-14 px),
+    # its border keeping depths with a wrong disparity in front and behind alike (a D435's low-
+    # texture or specular spot). Those behind the wall alone are not a depth edge: B9's rule
+    # (3 of them in the band) took 144 of 200 such views for a hole, main's 136.
+    arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=6.0, patch_edge_outlier_share=share)
+    params = DetectorParams(expected_radius_m=0.02)
+    for seed in range(12):
+        dist = 0.6 + 0.04 * seed
+        radius_px = 425.0 * 0.02 / dist
+        cam_arts = replace(arts, patch_radius_px=(0.8 * radius_px, 1.2 * radius_px))
+        scene = wall_ahead(dist, holes=(), b_deg=2.0 * seed)
+        det = detect(shot(scene, seed=seed, artifacts=cam_arts), params=params)
+        assert not det.found, (seed, det.radius_m, det.score)
+
+
+def test_a_depth_edge_is_off_wall_pixels_behind_beyond_chance():
+    # Wilcoxon's signed-rank tail, one-sided, against 1e-4: 14 pixels all behind the wall have a
+    # tail of 2^-14 (a depth edge), 13 of 2^-13 (not); a blob's symmetric outliers never.
+    assert _deeper_beyond_chance(np.linspace(0.01, 0.1, 14))
+    assert not _deeper_beyond_chance(np.linspace(0.01, 0.1, 13))
+    mirror = np.linspace(0.01, 0.1, 200)
+    assert not _deeper_beyond_chance(np.concatenate((mirror, -mirror)))
+    assert not _deeper_beyond_chance(np.zeros(0))
+    # 60 behind and 20 in front, those in front the nearer to the wall: a hole's rim, not a
+    # sign count's 4e-6 but the ranks' 1e-14.
+    assert _deeper_beyond_chance(np.concatenate((np.linspace(0.02, 0.2, 60), -np.full(20, 0.01))))
+
+
 def test_an_invalid_patch_over_the_rim_gives_no_confident_wrong_pose():
     frame = shot(wall_ahead(0.6), seed=1, artifacts=NO_PATCHES)
     depth = frame.depth.copy()
@@ -471,20 +502,18 @@ def test_a_small_rim_far_away_is_found_as_often_as_its_centre_is_known():
     assert max(centres) < 5.0 and np.median(centres) < 1.5
 
 
-def test_a_small_far_rim_with_nothing_behind_shows_its_depth_edge_beside_it():
+def test_a_small_far_rim_with_its_mixed_pixels_cleared_is_never_a_hole():
     # With nothing behind, a rim's only depth edge is its mixed pixels (the wall to 6 cm behind
-    # it). On a 3.5 px rim (10 mm at 1.2 m) the vote makes those next to the wall wall, and the
-    # edge points' hole side is all no depth: 0-1 of 30-45 seen, "no_depth_edge" on 6 of these
-    # 12 frames before. The deeper mixed pixels in the band beside the rim are the edge. The
-    # same frames with those cleared are a round blob of no depth in the wall: never a hole.
+    # it). The same frames of a 3.5 px rim (10 mm at 1.2 m) with those cleared are a round blob
+    # of no depth in the wall: never a hole. (Session 9 found more of these frames by counting
+    # the deeper pixels in the band as the edge, 7 of 12; with an invalid patch's honest border
+    # outliers that evidence also passed hole-sized blobs, and the signed-rank test that refuses
+    # them finds 1 of 12: docs/vision.md, seventh wave, honest invalid patches.)
     arts = replace(D435_ARTIFACTS, invalid_patches_per_frame=0.0)
     scene = wall_ahead(1.2, holes=(Hole(0.0, 0.0, 0.01),), b_deg=20.0, back_wall_m=None)
     params = DetectorParams(expected_radius_m=0.01)
-    found = 0
     for seed in range(12):
         frame = shot(scene, seed=seed, artifacts=arts)
-        det = detect(frame, params=params)
-        found += det.found
         # The wall's depth along each pixel's ray (the hole's frame holds the wall's plane).
         k, t = frame.intrinsics, frame.t_cam_hole
         v, u = np.mgrid[0 : k.height, 0 : k.width]
@@ -497,7 +526,6 @@ def test_a_small_far_rim_with_nothing_behind_shows_its_depth_edge_beside_it():
         )
         cleared = detect(replace(frame, depth=blob), params=params)
         assert not cleared.found, (seed, cleared.score)
-    assert found >= 7
 
 
 def test_the_bore_term_fades_in_with_the_view_without_a_step():
