@@ -38,10 +38,19 @@ def default_scan(tmp_path_factory) -> tuple[int, Path]:
     return main([*QUIET, "scan", "--frames", "1", "--out", str(out)]), out
 
 
+@pytest.fixture(scope="module")
+def default_scan_as_run(tmp_path_factory) -> tuple[int, Path]:
+    # The recommendation as a user gets it: [scan] frames = 10 attempts a viewpoint against
+    # min_success 0.9. With one attempt a single chance miss (session 9: 1.2 m, l 0.3 m,
+    # θ = φ = 10°, the grid's far corner, refused as doubtful) takes a whole θ row out of the box.
+    out = tmp_path_factory.mktemp("scan10") / "out"
+    return main([*QUIET, "scan", "--out", str(out)]), out
+
+
 def test_default_grid_gives_144_rows_and_a_recommendation_in_the_papers_ranges(
-    default_scan,
+    default_scan_as_run,
 ) -> None:
-    rc, out = default_scan
+    rc, out = default_scan_as_run
     assert rc == 0
     table = rows(out)
     assert len(table) == 144
