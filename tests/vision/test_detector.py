@@ -294,6 +294,28 @@ def test_a_depth_edge_is_off_wall_pixels_behind_beyond_chance():
     assert _deeper_beyond_chance(np.concatenate((np.linspace(0.02, 0.2, 60), -np.full(20, 0.01))))
 
 
+@pytest.mark.parametrize("n", [5, 14, 40, 80, 81, 300])
+def test_the_signed_rank_tail_is_scipys(n):
+    # The detector's own tail (exact up to 80 pixels, the normal approximation beyond) against
+    # scipy.stats.wilcoxon's, one-sided: the same decision at the level, and the same tail
+    # where it is exact; scipy's call costs some 0.36 ms against 0.013 ms, eight a frame.
+    from scipy.stats import wilcoxon
+
+    from fvs_rsi.vision.detector import _signed_rank_tails
+
+    rng = np.random.default_rng(n)
+    for shift in (0.0, 0.3, 0.8, 1.5):
+        x = rng.normal(shift, 1.0, n)
+        ranks = np.empty(n)
+        ranks[np.argsort(np.abs(x), kind="stable")] = np.arange(1, n + 1)
+        w_plus = int(ranks[x > 0.0].sum())
+        ref = wilcoxon(x, alternative="greater", method="exact" if n <= 80 else "approx")
+        if n <= 80:
+            assert float(_signed_rank_tails(n)[w_plus]) == pytest.approx(ref.pvalue, rel=1e-9)
+        if not 10**-4.05 < ref.pvalue < 10**-3.95:  # clear of the level itself
+            assert _deeper_beyond_chance(x) is bool(ref.pvalue < 1e-4)
+
+
 def test_an_invalid_patch_over_the_rim_gives_no_confident_wrong_pose():
     frame = shot(wall_ahead(0.6), seed=1, artifacts=NO_PATCHES)
     depth = frame.depth.copy()
