@@ -26,6 +26,7 @@ from fvs_rsi.protocol.rob_scan import (
     AXIS_NAMES,
     EXTERNAL_NAMES,
     POSE_NAMES,
+    TYPED,
     Groups,
     Scanned,
     scan_rob,
@@ -60,7 +61,7 @@ def _read_delay(element: etree._Element) -> int:
 
 
 # The typed elements, in RobotFrame's field order after ipoc and rob_type: wire tag -> slot.
-_TYPED = ("RIst", "RSol", "AIPos", "ASPos", "EIPos", "ESPos", "Delay")
+_TYPED = (*(tag for tag, _ in TYPED), "Delay")
 _SLOT = {tag: slot for slot, tag in enumerate(_TYPED)}
 _READERS = (
     read_pose,

@@ -38,7 +38,9 @@ from fvs_rsi.protocol.messages import EMPTY_MAPPING
 POSE_NAMES = ["X", "Y", "Z", "A", "B", "C"]
 AXIS_NAMES = ["A1", "A2", "A3", "A4", "A5", "A6"]
 EXTERNAL_NAMES = ["E1", "E2", "E3", "E4", "E5", "E6"]
-_TYPED = (
+# The typed elements with their attributes, in RobotFrame's field order (the full parser's
+# element walk, rob.py, takes its slots from this table too).
+TYPED = (
     ("RIst", POSE_NAMES),
     ("RSol", POSE_NAMES),
     ("AIPos", AXIS_NAMES),
@@ -71,7 +73,7 @@ def _attributes(names: list[str]) -> str:
 # values, six each, in RobotFrame's order; 38 Delay D; 39 IPOC.
 _CANONICAL = re.compile(
     '<Rob Type="([A-Za-z0-9_]{0,32})">'
-    + "".join("(?:<" + tag + _attributes(names) + "/>)?" for tag, names in _TYPED)
+    + "".join("(?:<" + tag + _attributes(names) + "/>)?" for tag, names in TYPED)
     + "(?:"
     + _DELAY
     + "/>)?<IPOC>"
@@ -115,7 +117,7 @@ _ATTR = re.compile(" (" + _NAME + ')="(' + _CHARS + ')"')
 _TAIL = re.compile(_W + "</Rob" + _W + ">" + _W + r"\Z")
 
 # A typed element's tag -> index in Groups of its first value.
-_FIRST = {tag: 1 + 6 * slot for slot, (tag, _) in enumerate(_TYPED)}
+_FIRST = {tag: 1 + 6 * slot for slot, (tag, _) in enumerate(TYPED)}
 _RESERVED = frozenset(_FIRST) | {"Delay", "IPOC"}
 
 Extra = Mapping[str, Mapping[str, str] | str]  # RobotFrame.extra: attributes, or text
