@@ -9,9 +9,11 @@ Servers, one after the other in every run (the same machine state for all of the
   benchmark, not a dependency of the project; skipped with one line where it cannot be
   installed; at the default scheduler (it asks for no realtime priority itself);
 - service: fvs-rsi's Service in this process on uvloop: without vision, and with the synthetic
-  D435 (its worker process) at 30 and at 90 fps on the paper's move; ``nonewarm``, ``30warm``,
-  ``90warm``: the same with ``[rsi] keep_warm_*`` at ``--keep-warm LEAD_US,CAP_US`` (500,1500,
-  docs/service.md's advice), beside the same service with it off (none, 30, 90) in the run.
+  D435 (its worker process) at 30 and at 90 fps on the paper's move, with ``[rsi] keep_warm =
+  "off"``; ``nonewarm``, ``30warm``, ``90warm``: the same with it ``"on"`` at ``--keep-warm
+  LEAD_US,CAP_US`` (500,1500: the defaults), beside the same service off (none, 30, 90) in the
+  run. (Neither is the default "auto", so a label says what ran: at SCHED_FIFO with 2 CPUs,
+  "auto" is the warm server.)
 
 Clients, each against every server:
 - emulator: the bundled KR 120 emulator (sim, its own process);
@@ -272,10 +274,13 @@ async def _service_session(
     keep_warm_us: tuple[int, int] | None,
 ):
     settings = demo_settings(fps=fps, realtime_priority=prio)
-    lead_us, cap_us = keep_warm_us or (0, 0)  # off unless asked for, whatever the default
-    rsi = settings.rsi.model_copy(
-        update={"keep_warm_lead_us": lead_us, "keep_warm_spin_cap_us": cap_us}
-    )
+    # On at the given lead and cap, or off: never the default's "auto", so a server's label
+    # says what ran.
+    warm: dict[str, object] = {"keep_warm": "off"}
+    if keep_warm_us is not None:
+        lead_us, cap_us = keep_warm_us
+        warm = {"keep_warm": "on", "keep_warm_lead_us": lead_us, "keep_warm_spin_cap_us": cap_us}
+    rsi = settings.rsi.model_copy(update=warm)
     settings = settings.model_copy(update={"rsi": rsi})
     service = make_service(settings, None, with_vision=fps is not None)
     task = await serve_in_background(service)

@@ -140,27 +140,33 @@ class RsiConfig(_Model):
     sensor_ready_input: Annotated[int, Field(ge=0, le=8192)] = 0
     # ETHERNET object Timeout: late answers before RSI stops with KSS29002 RSITimeout.
     ethernet_timeout_packets: Annotated[int, Field(ge=1, le=1000)] = 100
-    # Keep-warm (service/keep_warm.py): this long before the next packet is due the service
-    # rehearses the answer path on a shadow core, then busy-polls the socket for the packet
-    # until keep_warm_spin_cap_us after that; either 0: off (the default). µs, at most one 4 ms
-    # cycle. With realtime_priority, 500 / 1500 take 60-100 µs off the answer for a quarter of
-    # one core; at the default scheduler its tail was worse (docs/service.md).
-    keep_warm_lead_us: Annotated[int, Field(ge=0, le=4000)] = 0
-    keep_warm_spin_cap_us: Annotated[int, Field(ge=0, le=4000)] = 0
+    # Keep-warm (service/keep_warm.py): keep_warm_lead_us before the next packet is due the
+    # service rehearses the answer path on a shadow core, then busy-polls the socket for the
+    # packet until keep_warm_spin_cap_us after that (µs, at most one 4 ms cycle). It pays only
+    # where the spin cannot be preempted: at SCHED_FIFO, 500 / 1500 took 60-100 µs off the
+    # answer for a quarter of one core; at the default scheduler its tail was worse
+    # (docs/service.md). So "auto" (the default) turns it on only when realtime_priority was
+    # granted and the service has 2 or more CPUs; "on" and "off" decide regardless.
+    keep_warm: Literal["auto", "on", "off"] = "auto"
+    keep_warm_lead_us: Annotated[int, Field(ge=1, le=4000)] = 500
+    keep_warm_spin_cap_us: Annotated[int, Field(ge=1, le=4000)] = 1500
+
+    @field_validator("keep_warm_lead_us", "keep_warm_spin_cap_us", mode="before")
+    @classmethod
+    def _zero_is_not_off(cls, v: object) -> object:
+        if v == 0 and not isinstance(v, bool):  # what "off" was written as before keep_warm
+            raise ValueError('0 µs does not turn keep-warm off: set keep_warm = "off"')
+        return v
 
     @model_validator(mode="after")
     def _spin_covers_lead(self) -> RsiConfig:
         lead, cap = self.keep_warm_lead_us, self.keep_warm_spin_cap_us
-        if lead and cap and cap < lead:
+        if cap < lead:
             raise ValueError(
                 f"keep_warm_spin_cap_us ({cap}) must be at least keep_warm_lead_us ({lead}): "
                 "the spin starts that long before the packet is due"
             )
         return self
-
-    @property
-    def keep_warm(self) -> bool:
-        return bool(self.keep_warm_lead_us and self.keep_warm_spin_cap_us)
 
     @field_validator("host")
     @classmethod

@@ -32,6 +32,15 @@ def realtime_priority(priority: int) -> Iterator[str | None]:
         os.sched_setscheduler(0, before[0], before[1])
 
 
+def running_sched_fifo() -> bool:
+    """Whether this thread runs at SCHED_FIFO now: set by ``realtime_priority`` or from outside
+    (``chrt -f``), the reset-on-fork flag aside."""
+    try:
+        return os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK == os.SCHED_FIFO
+    except (OSError, AttributeError):
+        return False
+
+
 @contextmanager
 def cpu_affinity(cpus: list[int]) -> Iterator[str | None]:
     """Run the block on the given CPUs ([]: leave the affinity alone); yields None or why not."""

@@ -65,8 +65,15 @@ def config_error(path: Path | str | None) -> str:
         (
             "[rsi]\nkeep_warm_spin_cap_us = -5\n",
             "rsi.keep_warm_spin_cap_us",
-            "greater than or equal to 0",
+            "greater than or equal to 1",
         ),
+        # Before [rsi] keep_warm, 0 µs meant off: now it is refused and says what to write.
+        (
+            "[rsi]\nkeep_warm_lead_us = 0\n",
+            "rsi.keep_warm_lead_us",
+            'does not turn keep-warm off: set keep_warm = "off"',
+        ),
+        ('[rsi]\nkeep_warm = "yes"\n', "rsi.keep_warm", "'auto', 'on' or 'off'"),
         (
             "[rsi]\nkeep_warm_lead_us = 2000\nkeep_warm_spin_cap_us = 1000\n",
             "rsi",

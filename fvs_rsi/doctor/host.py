@@ -10,6 +10,7 @@ from pathlib import Path
 from fvs_rsi.config import RsiConfig
 from fvs_rsi.doctor.result import Check
 from fvs_rsi.files import FileRefused, read_bounded
+from fvs_rsi.service.keep_warm import keep_warm_wanted
 
 _CPU = Path("/sys/devices/system/cpu")
 _CLOCKSOURCE = Path("/sys/devices/system/clocksource/clocksource0/current_clocksource")
@@ -33,6 +34,8 @@ def check_realtime(rsi: RsiConfig) -> Check:
         f"SCHED_FIFO {'permitted' if allowed else 'not permitted'} (tried; rtprio limit {limit}"
     )
     detail += ", root)" if os.geteuid() == 0 else ")"
+    _, warm = keep_warm_wanted(rsi, allowed and wanted > 0, len(os.sched_getaffinity(0)))
+    detail += f"; keep-warm {warm}"
     if wanted == 0:
         return Check(
             "realtime",

@@ -1,4 +1,4 @@
-"""Keep the answer path warm between the robot's packets (issue 14, ``[rsi] keep_warm_*``).
+"""Keep the answer path warm between the robot's packets (issue 14, ``[rsi] keep_warm*``).
 
 On this VM a packet that comes after an idle wait costs about twice one that comes back to
 back (bench_core: p50 45 µs hot, ~100 µs after a 4 ms sleep): a halted vCPU loses its caches
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fvs_rsi.config import Settings
+from fvs_rsi.config import RsiConfig, Settings
 from fvs_rsi.logs import get_logger
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.vision.observation import HoleObservation
@@ -102,12 +102,25 @@ class Rehearsal:
         return len(pending)
 
 
-def keep_warm_for(settings: Settings) -> KeepWarm | None:
-    """Keep-warm as ``[rsi] keep_warm_*`` configure it (None: off), its shadow core built from
-    the same settings, with no record sink."""
+def keep_warm_wanted(rsi: RsiConfig, sched_fifo: bool, cpus: int) -> tuple[bool, str]:
+    """Whether keep-warm runs (``[rsi] keep_warm``), and why, for the serving line. ``auto``:
+    only at SCHED_FIFO (``sched_fifo``: realtime_priority was granted) with ``cpus`` >= 2 the
+    process may use. A spinning process at SCHED_OTHER is preempted and then misses its packet
+    (its tail was worse than off, docs/service.md); on one CPU the spin's quarter of a core
+    would be the camera worker's."""
+    if rsi.keep_warm != "auto":
+        return rsi.keep_warm == "on", f"keep_warm = {rsi.keep_warm}"
+    if not sched_fifo:
+        return False, "auto: off without SCHED_FIFO ([rsi] realtime_priority not in effect)"
+    if cpus < 2:
+        return False, "auto: off on one CPU (the spin would take the camera worker's time)"
+    return True, f"auto: on (SCHED_FIFO, {cpus} CPUs)"
+
+
+def keep_warm_for(settings: Settings) -> KeepWarm:
+    """Keep-warm at ``[rsi] keep_warm_lead_us`` / ``keep_warm_spin_cap_us``, its shadow core
+    built from the same settings, with no record sink."""
     rsi = settings.rsi
-    if not rsi.keep_warm:
-        return None
     return KeepWarm(
         Rehearsal(ServiceCore(settings)),
         rsi.keep_warm_lead_us * 1e-6,

@@ -30,11 +30,11 @@ import numpy as np
 from fvs_rsi.config import ANY_ROBOT, Settings
 from fvs_rsi.control.supervisor import State
 from fvs_rsi.logs import get_logger
-from fvs_rsi.realtime import cpu_affinity, realtime_priority
+from fvs_rsi.realtime import cpu_affinity, realtime_priority, running_sched_fifo
 from fvs_rsi.service.core import SESSION_GAP_S, ServiceCore
 from fvs_rsi.service.cycle_timing import CycleTiming
 from fvs_rsi.service.events import RecordSink
-from fvs_rsi.service.keep_warm import keep_warm_for
+from fvs_rsi.service.keep_warm import KeepWarm, keep_warm_for, keep_warm_wanted
 from fvs_rsi.service.publisher import TelemetryPublisher
 from fvs_rsi.service.safety_checks import simulated_with_real_robot
 from fvs_rsi.service.status_file import StatusFile
@@ -110,7 +110,7 @@ class Service:
             publisher.forward = records
             records = publisher.records
         self.core = ServiceCore(settings, records=records)
-        self.keep_warm = keep_warm_for(settings)
+        self.keep_warm: KeepWarm | None = None  # decided in run(), once the scheduler is set
         self.vision = vision
         self.listeners: list[ReplyListener] = []
         self.status = status
@@ -151,7 +151,6 @@ class Service:
                     [robot for robot in rsi.allowed_robots if robot != ANY_ROBOT],
                     self.listeners,
                     self.timing,
-                    self.keep_warm,
                 ),
                 local_addr=(rsi.host, rsi.port),
             )
@@ -177,9 +176,14 @@ class Service:
         gc.collect()
         gc.freeze()
         gc.callbacks.append(self.gc_watch)
+        cpus = len(os.sched_getaffinity(0))  # the process tree's, before the service is pinned
         with contextlib.ExitStack() as realtime:
             affinity_problem = realtime.enter_context(cpu_affinity(rsi.cpu_affinity))
             fifo_problem = realtime.enter_context(realtime_priority(rsi.realtime_priority))
+            warm, warm_why = keep_warm_wanted(rsi, running_sched_fifo(), cpus)
+            if warm:
+                self.keep_warm = keep_warm_for(self.settings)
+                protocol.use_keep_warm(self.keep_warm)
             log.info(
                 "serving",
                 address=f"{self.local_addr[0]}:{self.local_addr[1]}",
@@ -193,9 +197,8 @@ class Service:
                 else 0,
                 realtime_problems=[p for p in (affinity_problem, fifo_problem) if p] or None,
                 rcvbuf_bytes=rcvbuf,
-                keep_warm_us=[rsi.keep_warm_lead_us, rsi.keep_warm_spin_cap_us]
-                if rsi.keep_warm
-                else None,
+                keep_warm_us=[rsi.keep_warm_lead_us, rsi.keep_warm_spin_cap_us] if warm else None,
+                keep_warm=warm_why,
             )
             return await self._serve(loop, transport, pump)
 

@@ -7,9 +7,9 @@ shared-memory handoff into the core (for the next cycle: the frame is fused by i
 so 4 ms later changes nothing but its age, while taking it in costs ~0.2 ms of the answer when a
 frame is new, measured with --timing-dump) and notes how long the answer took. Datagrams from a
 source other than the session's robot (service.binding) are dropped before any of that. With
-``[rsi] keep_warm_*`` on, the answer's last act is to hand the packet (and the observation taken
-in after it) to keep-warm, which sets the timer for the rehearsal before the next one
-(service/keep_warm.py).
+keep-warm on (``[rsi] keep_warm``), the answer's last act is to hand the packet (and the
+observation taken in after it) to keep-warm, which sets the timer for the rehearsal before the
+next one (service/keep_warm.py).
 """
 
 from __future__ import annotations
@@ -99,9 +99,22 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         # uvloop's UDPTransport has the DatagramTransport methods without subclassing it.
         self.transport = transport  # type: ignore[assignment]
-        sock = transport.get_extra_info("socket")
-        if self.keep_warm is not None and sock is not None:
-            self.keep_warm.attach(asyncio.get_running_loop(), sock.fileno())
+        if self.keep_warm is not None:
+            self._attach(self.keep_warm)
+
+    def use_keep_warm(self, keep_warm: KeepWarm) -> None:
+        """Keep-warm from the next answer on (the runner decides once the scheduler is set)."""
+        if self.keep_warm is not None:
+            self.keep_warm.close()
+        self.keep_warm = keep_warm
+        if self.transport is not None:
+            self._attach(keep_warm)
+
+    def _attach(self, keep_warm: KeepWarm) -> None:
+        assert self.transport is not None
+        sock = self.transport.get_extra_info("socket")
+        if sock is not None:
+            keep_warm.attach(asyncio.get_running_loop(), sock.fileno())
 
     def connection_lost(self, exc: Exception | None) -> None:
         if self.keep_warm is not None:

@@ -66,6 +66,14 @@ def test_a_consistent_loopback_cell_passes(tmp_path: Path) -> None:
     assert checks["robot files"]["status"] == "ok"
     assert checks["camera"]["status"] == "warn"  # a simulated camera is never "ok" for a cell
     assert "clocksource" in checks["clock"]["detail"]
+    realtime = checks["realtime"]
+    if realtime["status"] == "ok":  # SCHED_FIFO 10 permitted (root here): keep-warm says auto
+        assert (
+            "keep-warm auto: on (SCHED_FIFO" in realtime["detail"]
+            or "auto: off on one CPU" in (realtime["detail"])
+        )
+    else:
+        assert "keep-warm auto: off without SCHED_FIFO" in realtime["detail"]
     assert rc == (1 if any(c["status"] == "fail" for c in checks.values()) else 0)
 
 

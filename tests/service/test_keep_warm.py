@@ -10,6 +10,7 @@ its cap when no packet comes, and a stranger's datagram or a session gap changes
 from __future__ import annotations
 
 import asyncio
+import os
 import socket
 import time
 from collections.abc import Callable
@@ -22,9 +23,12 @@ import uvloop
 from fvs_rsi.config import Settings
 from fvs_rsi.control.rkorr import apply_relative_correction
 from fvs_rsi.protocol.sen import parse_sen
+from fvs_rsi.realtime import realtime_priority
+from fvs_rsi.service.app import make_service, serve_in_background
+from fvs_rsi.service.bundled import demo_settings
 from fvs_rsi.service.core import ServiceCore
 from fvs_rsi.service.events import CycleRecord, Reply
-from fvs_rsi.service.keep_warm import KeepWarm, Rehearsal, keep_warm_for
+from fvs_rsi.service.keep_warm import KeepWarm, Rehearsal, keep_warm_for, keep_warm_wanted
 from fvs_rsi.service.udp import RsiDatagramProtocol
 from fvs_rsi.vision.observation import HoleObservation
 from sim import paper_scenario
@@ -34,8 +38,13 @@ LEAD_US, CAP_US = 1000, 2000
 
 
 def settings(keep_warm: bool) -> Settings:
-    lead, cap = (LEAD_US, CAP_US) if keep_warm else (0, 0)
-    return paper_settings(rsi={"keep_warm_lead_us": lead, "keep_warm_spin_cap_us": cap})
+    return paper_settings(
+        rsi={
+            "keep_warm": "on" if keep_warm else "off",
+            "keep_warm_lead_us": LEAD_US,
+            "keep_warm_spin_cap_us": CAP_US,
+        }
+    )
 
 
 class TruthCamera:
@@ -99,7 +108,7 @@ def closed_loop(
     records: list[CycleRecord] = []
     heard: list[Reply] = []
     camera = TruthCamera()
-    keep_warm = keep_warm_for(cfg)
+    keep_warm = keep_warm_for(cfg) if cfg.rsi.keep_warm == "on" else None
     if sabotage is not None:
         assert keep_warm is not None
         sabotage(keep_warm)
@@ -286,3 +295,47 @@ def test_a_packet_read_late_does_not_put_the_next_rehearsal_late() -> None:
         assert abs(at[k] - (0.004 * (k + 1) - lead_s)) < 0.0001, k
     for k in (15, 16, 19):  # an earlier clock is followed at once
         assert abs(at[k] - (0.004 * (k + 1) - 0.0003 - lead_s)) < 0.0001, k
+
+
+@pytest.mark.parametrize(
+    ("mode", "sched_fifo", "cpus", "runs"),
+    [
+        ("auto", True, 2, True),  # a cell PC: SCHED_FIFO and a core for the camera worker
+        ("auto", False, 8, False),  # the default scheduler preempts the spin
+        ("auto", True, 1, False),  # one CPU: the spin would be the camera worker's time
+        ("on", False, 1, True),
+        ("off", True, 8, False),
+    ],
+)
+def test_keep_warm_runs_by_default_only_where_its_spin_is_not_preempted(
+    mode: str, sched_fifo: bool, cpus: int, runs: bool
+) -> None:
+    rsi = paper_settings(rsi={"keep_warm": mode}).rsi
+    assert keep_warm_wanted(rsi, sched_fifo, cpus)[0] is runs
+
+
+def fifo_permitted() -> bool:
+    with realtime_priority(10) as problem:
+        return problem is None
+
+
+@pytest.mark.skipif(
+    len(os.sched_getaffinity(0)) < 2 or not fifo_permitted(), reason="needs SCHED_FIFO, 2 CPUs"
+)
+def test_a_service_at_sched_fifo_keeps_warm_with_the_default_config() -> None:
+    """What `serve` does with no keep_warm key: on at the priority a cell runs it at, off
+    without it, and the serving line says which and why."""
+
+    async def served(priority: int) -> KeepWarm | None:
+        service = make_service(demo_settings(realtime_priority=priority), None, with_vision=False)
+        task = await serve_in_background(service)
+        protocol = service.protocol
+        assert protocol is not None
+        warm = protocol.keep_warm
+        assert warm is service.keep_warm
+        service.stop()
+        assert await task == 0
+        return warm
+
+    assert uvloop.run(served(10)) is not None
+    assert uvloop.run(served(0)) is None
