@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import socket
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -140,22 +141,33 @@ class RsiDatagramProtocol(asyncio.DatagramProtocol):
         core = self.core
         hard_stops = core.counters.hard_stops
         t_admitted_ns = time.perf_counter_ns() if timing is not None else 0
+        # No garbage collection between the packet and its answer: one that falls due here
+        # (100-400 µs each in 30 fps closed loops, the timing dump's gc spans) runs at the first
+        # allocation after the answer is out instead, in the cycle's idle rest. Only a
+        # collector that is on is held (an embedding program may have turned it off).
+        held = gc.isenabled()
+        if held:
+            gc.disable()
         try:
-            reply = core.on_datagram(data, now_s)
-        except Exception as exc:  # an internal error: the one stop that does not ramp
-            core.request_stop(f"internal error: {type(exc).__name__}", hard=True)
-            reply = None
-            log.error("internal error: hard stop", error=repr(exc)[:200])
-        t_computed_ns = time.perf_counter_ns() if timing is not None else 0
-        if core.last_packet_s == now_s:  # well-formed: this source is the session's robot
-            binding.claim(addr[:2], now_s)
-        if core.counters.hard_stops != hard_stops:
-            log.error("hard stop: Stop = 1 without a ramp", reason=core.reason)
-        if reply is None:
-            return
-        assert self.transport is not None
-        self.transport.sendto(reply.payload, addr)
-        t_sent_ns = time.perf_counter_ns()
+            try:
+                reply = core.on_datagram(data, now_s)
+            except Exception as exc:  # an internal error: the one stop that does not ramp
+                core.request_stop(f"internal error: {type(exc).__name__}", hard=True)
+                reply = None
+                log.error("internal error: hard stop", error=repr(exc)[:200])
+            t_computed_ns = time.perf_counter_ns() if timing is not None else 0
+            if core.last_packet_s == now_s:  # well-formed: this source is the session's robot
+                binding.claim(addr[:2], now_s)
+            if core.counters.hard_stops != hard_stops:
+                log.error("hard stop: Stop = 1 without a ramp", reason=core.reason)
+            if reply is None:
+                return
+            assert self.transport is not None
+            self.transport.sendto(reply.payload, addr)
+            t_sent_ns = time.perf_counter_ns()
+        finally:
+            if held:
+                gc.enable()
         self.answer_times_ns.append(t_sent_ns - t0_ns)
         self.robot_addr = addr
         self.last_packet_s = now_s

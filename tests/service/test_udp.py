@@ -2,11 +2,16 @@
 the waiter the runner's once-a-second work waits on."""
 
 import asyncio
+import contextlib
+import gc
 import socket
 
 import uvloop
 
 from fvs_rsi.service.core import ServiceCore
+from fvs_rsi.service.cycle_timing import CycleTiming
+from fvs_rsi.service.events import CycleRecord
+from fvs_rsi.service.runner import GcWatch
 from fvs_rsi.service.udp import RSI_RCVBUF_BYTES, RsiDatagramProtocol, enlarge_receive_buffer
 
 ROB = (
@@ -66,3 +71,50 @@ def test_the_answer_waiter_is_resolved_once_the_answer_is_out() -> None:
 
     resolved, answer = uvloop.run(scenario())
     assert resolved and b"<IPOC>104</IPOC>" in answer
+
+
+def test_no_garbage_collection_runs_between_a_packet_and_its_answer() -> None:
+    """A collection that falls due while the core computes runs once the answer is out: the
+    timing ring's gc spans (gc.callbacks, as serve --timing-dump has them) never start between
+    a packet's receive and its send. A low threshold makes one fall due in most packets."""
+    timing = CycleTiming(capacity=1000)
+    watch = GcWatch(timing=timing)
+    records: list[CycleRecord] = []  # kept: the core's allocations are not all freed at once
+
+    async def scenario() -> None:
+        loop = asyncio.get_running_loop()
+        transport, _ = await loop.create_datagram_endpoint(
+            lambda: RsiDatagramProtocol(
+                ServiceCore(records=records), None, ["127.0.0.1"], timing=timing
+            ),
+            local_addr=("127.0.0.1", 0),
+        )
+        robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        robot.setblocking(False)
+        try:
+            addr = transport.get_extra_info("sockname")
+            for k in range(300):
+                robot.sendto(ROB.replace(b"104", str(104 + 4 * k).encode()), addr)
+                for _ in range(200):  # the answer, before the next packet (as the robot does)
+                    await asyncio.sleep(0.001)
+                    with contextlib.suppress(BlockingIOError):
+                        robot.recv(4096)
+                        break
+        finally:
+            robot.close()
+            transport.close()
+
+    threshold = gc.get_threshold()
+    gc.callbacks.append(watch)
+    gc.set_threshold(20)
+    try:
+        uvloop.run(scenario())
+    finally:
+        gc.set_threshold(*threshold)
+        gc.callbacks.remove(watch)
+    rows = timing.rows()
+    assert len(rows) == 300 and len(records) == 300
+    spans = [start for kind, start, _ in timing.spans() if kind == "gc"]
+    assert len(spans) > 50  # collections did fall due, many times
+    inside = [k for k, received, _, _, sent, _ in rows for t in spans if received <= t < sent]
+    assert inside == []
