@@ -173,6 +173,9 @@ class Service:
         for sig in (signal.SIGINT, signal.SIGTERM):
             with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
                 loop.add_signal_handler(sig, self._stop.set)
+        # Built before the heap is frozen (its shadow core then stays out of every collection),
+        # run only if the scheduler below says so.
+        warm_core = keep_warm_for(self.settings) if rsi.keep_warm != "off" else None
         gc.collect()
         gc.freeze()
         gc.callbacks.append(self.gc_watch)
@@ -181,9 +184,9 @@ class Service:
             affinity_problem = realtime.enter_context(cpu_affinity(rsi.cpu_affinity))
             fifo_problem = realtime.enter_context(realtime_priority(rsi.realtime_priority))
             warm, warm_why = keep_warm_wanted(rsi, running_sched_fifo(), cpus)
-            if warm:
-                self.keep_warm = keep_warm_for(self.settings)
-                protocol.use_keep_warm(self.keep_warm)
+            if warm and warm_core is not None:
+                self.keep_warm = warm_core
+                protocol.use_keep_warm(warm_core)
             log.info(
                 "serving",
                 address=f"{self.local_addr[0]}:{self.local_addr[1]}",
