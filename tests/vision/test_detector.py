@@ -213,13 +213,15 @@ def test_tracking_searches_around_the_previous_pose_first():
     u, v = frames[0].intrinsics.project(first.t_cam_hole[None, :3, 3])[0]
     assert u0 < u < u1 and v0 < v < v1
     assert (v1 - v0) * (u1 - u0) < 0.25 * 848 * 480
+    # The thread's CPU time, not the wall clock: what another process on a loaded machine takes
+    # of the core is not counted in either.
     full_s, tracked_s = [], []
     for frame in frames[1:]:
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         detect(frame)
-        t1 = time.perf_counter()
+        t1 = time.thread_time()
         det = detect(frame, previous=first.t_cam_hole)
-        tracked_s.append(time.perf_counter() - t1)
+        tracked_s.append(time.thread_time() - t1)
         full_s.append(t1 - t0)
         assert det.found and det.selection in ("tracked", "only")
         if det.score >= MIN_QUALITY:
