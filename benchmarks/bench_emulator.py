@@ -24,6 +24,7 @@ from multiprocessing.connection import Connection
 
 import uvloop
 
+from fvs_rsi.child_lifetime import die_with_parent, exit_on_sigterm
 from fvs_rsi.protocol import (
     CartesianPose,
     ProtocolError,
@@ -38,7 +39,9 @@ _ZERO = CartesianPose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def zero_sensor(conn: Connection, priority: int) -> None:
-    """Answer each datagram at once with a zero RKorr; runs until terminated."""
+    """Answer each datagram at once with a zero RKorr; runs until terminated (or the benchmark
+    dies: child_lifetime)."""
+    die_with_parent()
     if priority > 0:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     # This process imported numpy & co. with the benchmark module: a full collection would cost
@@ -90,6 +93,7 @@ def main() -> None:
     )
     ap.add_argument("--spin-us", type=float, default=1000.0, help="busy-wait before each send")
     args = ap.parse_args()
+    exit_on_sigterm()
     rows = []
     for i in range(args.runs):
         s = one_run(args.cycles, args.cycle_ms / 1e3, args.realtime_priority, args.spin_us * 1e-6)

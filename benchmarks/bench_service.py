@@ -56,10 +56,12 @@ import uvloop
 from host_freeze import HostFreezeProbe
 from host_freeze import summary as freeze_summary
 
+from fvs_rsi.child_lifetime import die_with_parent, exit_on_sigterm
 from fvs_rsi.logs import configure_logging
 from fvs_rsi.realtime import realtime_priority
 from fvs_rsi.service.app import make_service, serve_in_background
 from fvs_rsi.service.bundled import demo_settings, emulator_command
+from fvs_rsi.service.runner import Service
 from sim import paper_scenario
 
 _HERE = Path(__file__).resolve().parent
@@ -118,6 +120,8 @@ class _Echo(asyncio.DatagramProtocol):
 
 
 def _echo_server(conn: Connection, priority: int) -> None:
+    die_with_parent()  # it serves until terminated: it must not outlive a killed benchmark
+
     async def serve() -> None:
         loop = asyncio.get_running_loop()
         transport, _ = await loop.create_datagram_endpoint(_Echo, local_addr=("127.0.0.1", 0))
@@ -279,6 +283,7 @@ async def _service_session(
     settings = settings.model_copy(update={"rsi": rsi})
     service = make_service(settings, None, with_vision=fps is not None)
     task = await serve_in_background(service)
+    signalled = _end_on_signal(service)
     try:
         assert service.local_addr is not None
         true_mount = (settings.vision.synthetic.mount or settings.camera.mount).matrix()
@@ -292,17 +297,42 @@ async def _service_session(
         cpu0_s, wall0_s = time.thread_time(), time.monotonic()
         with (out / "client.log").open("wb") as log:
             proc = await asyncio.create_subprocess_exec(*cmd, stdout=log, stderr=log)
-            await proc.wait()
+            try:  # until the client ends, or the service does (a signal)
+                client = asyncio.ensure_future(proc.wait())
+                await asyncio.wait({client, task}, return_when=asyncio.FIRST_COMPLETED)
+            finally:
+                if proc.returncode is None:
+                    proc.kill()
+                    await proc.wait()
         cpu_share = (time.thread_time() - cpu0_s) / (time.monotonic() - wall0_s)
     finally:
         service.stop()
         await task
+    if signalled:
+        raise SystemExit(128 + signalled[0])
     summary = _with_freezes(_read_summary(out), watch)
     totals = service.totals()
     summary["service_answer_us"] = totals["answer_us"]
     summary["keep_warm"] = totals["keep_warm"]
     summary["cpu_share"] = cpu_share
     return summary
+
+
+def _end_on_signal(service: Service) -> list[int]:
+    """SIGINT/SIGTERM during a service's session: that service stops as serve's own handler
+    stops it (the robot braked, then let go), and then the benchmark ends (the returned list
+    gets the signal) instead of going on to its next loop. In place of the service's handlers;
+    it removes them at its end."""
+    loop = asyncio.get_running_loop()
+    signalled: list[int] = []
+
+    def end(sig: int) -> None:
+        signalled.append(sig)
+        service.stop()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, end, sig)
+    return signalled
 
 
 def service_run(
@@ -431,6 +461,9 @@ def main() -> int:
             for client in clients:
                 refs: dict[str, dict] = {}  # the echo's and RSIPI's figures of this run
                 for server in servers:
+                    # Again before each loop: a service's session owns SIGTERM (it stops that
+                    # service, as serve does) and leaves it at the default action after.
+                    exit_on_sigterm()
                     out = Path(tmp) / f"{run}-{client}-{server}"
                     out.mkdir()
                     if server == "echo":

@@ -26,6 +26,7 @@ from typing import Any
 import uvloop
 import websockets
 
+from fvs_rsi.child_lifetime import die_with_parent
 from fvs_rsi.logs import configure_logging
 from fvs_rsi.service.bundled import demo_settings, run_demo
 from fvs_rsi.service.runner import Service
@@ -34,6 +35,7 @@ from fvs_rsi.service.runner import Service
 def _viewer_process(port: int, received: Any) -> None:
     """A viewer in its own process (as Foxglove would be), subscribed to every channel,
     reading everything it is sent; the count goes into ``received``."""
+    die_with_parent()
 
     async def view() -> None:
         url = f"ws://127.0.0.1:{port}"

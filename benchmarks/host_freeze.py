@@ -22,6 +22,8 @@ import os
 import time
 from multiprocessing.connection import Connection
 
+from fvs_rsi.child_lifetime import die_with_parent, exit_on_sigterm
+
 FREEZE_S = 0.003  # over 6 wake-ups missed in a row
 _SLEEP_S = 0.0005
 
@@ -48,6 +50,7 @@ def probe(cpu: int, seconds: float, priority: int) -> list[tuple[float, float]]:
 
 
 def _child(conn: Connection, cpu: int, seconds: float, priority: int) -> None:
+    die_with_parent()  # a probe at SCHED_FIFO 60 left running would take its CPU from others
     conn.send(probe(cpu, seconds, priority))
 
 
@@ -89,6 +92,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.seconds <= 0:
         parser.error("--seconds > 0")
+    exit_on_sigterm()
     freezes = HostFreezeProbe(args.seconds, args.priority).result()
     for cpu, f in freezes.items():
         print(f"cpu {cpu}: {summary({cpu: f})}")

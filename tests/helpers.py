@@ -8,6 +8,7 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -68,3 +69,41 @@ def run_serve(
         timeout=60,
         env=env,
     )
+
+
+def _state_and_parent(pid: int) -> tuple[str, int] | None:
+    """/proc/PID/stat's state letter and parent pid; None once the process is gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    fields = text[text.rindex(")") + 2 :].split()  # after "pid (comm) ": the name may hold ")"
+    return fields[0], int(fields[1])
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process now alive whose chain of parents leads to ``pid`` (from /proc)."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and (got := _state_and_parent(int(entry.name))) is not None:
+            parents[int(entry.name)] = got[1]
+    found: set[int] = set()
+    frontier = {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def running(pid: int) -> bool:
+    """Alive: in /proc and not a zombie (a dead child its new parent has not reaped yet)."""
+    got = _state_and_parent(pid)
+    return got is not None and got[0] != "Z"
+
+
+def still_running_after(pids: set[int], timeout_s: float) -> set[int]:
+    """The ``pids`` still running after up to ``timeout_s`` (empty as soon as all are gone)."""
+    end = time.monotonic() + timeout_s
+    while (left := {pid for pid in pids if running(pid)}) and time.monotonic() < end:
+        time.sleep(0.01)
+    return left

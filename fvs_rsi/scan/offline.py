@@ -11,12 +11,14 @@ not depend on how the viewpoints are shared out between processes.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Protocol, TypeVar
 
 import numpy as np
 
+from fvs_rsi.child_lifetime import die_with_parent
 from fvs_rsi.scan.attempts import ViewpointResult, judge_attempt, summarise
 from fvs_rsi.scan.grid import Grid, Viewpoint
 from fvs_rsi.vision.detector import detect_hole
@@ -107,7 +109,15 @@ def run_offline(
         for i, job in enumerate(jobs):
             done(i, measure_viewpoint(*job))
     else:
-        with ProcessPoolExecutor(processes, mp_context=mp.get_context("spawn")) as pool:
+        # Workers that die with this process: a pool's worker waits for its next job for ever
+        # (it holds the job queue's write end itself), so a scan killed mid-way left them all.
+        # Spawned from this thread, in submit (the kernel's "parent": child_lifetime).
+        with ProcessPoolExecutor(
+            processes,
+            mp_context=mp.get_context("spawn"),
+            initializer=die_with_parent,
+            initargs=(os.getpid(),),
+        ) as pool:
             futures = {pool.submit(measure_viewpoint, *job): i for i, job in enumerate(jobs)}
             try:
                 for future in as_completed(futures):

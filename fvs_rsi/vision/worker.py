@@ -23,8 +23,13 @@ In the worker, for each frame:
 A crash (an exception in the camera or the detector, or the process killed) ends the process:
 ``alive`` turns False and ``error`` tells why; the service decides what to do (``restart``).
 The other way round, a service process that dies without stopping the worker (SIGKILL, a
-crash) is noticed within a frame: the worker ends too, so it never outlives the service, keeps
-rendering for no one or holds the camera a restarted service needs.
+crash, the OOM killer) takes the worker with it: on Linux the kernel kills the worker at once,
+even one blocked inside its camera (child_lifetime.die_with_parent); elsewhere the worker sees it
+within a frame (``parent.is_alive()``). So it never outlives the service, keeps rendering for no
+one or holds the camera a restarted service needs. The worker is spawned from the thread that
+calls ``start`` (the kernel's "parent"): the service's loop thread, or for a restart the
+loop's default executor's thread, which lives until the loop is closed, after the service has
+stopped the worker.
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from fvs_rsi.child_lifetime import die_with_parent
 from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.logs import LogFormat, configure_logging, get_logger
 from fvs_rsi.pose import interpolate
@@ -243,6 +249,7 @@ def _worker_main(
     tap: DepthTap | None = None,
     placement: tuple[list[int], str, int, bool] = ([], "idle", 19, False),
 ) -> None:
+    die_with_parent()  # before the camera is opened: a worker blocked in it still ends
     configure_logging(*log)
     logger = get_logger("fvs_rsi.vision.worker")
     _step_aside(*placement, logger)

@@ -2,6 +2,7 @@
 
 import contextlib
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -9,8 +10,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from fvs_rsi.protocol.sen import parse_sen
-from tests.helpers import run_serve
+from tests.helpers import descendants, run_serve, still_running_after
+from tests.reliability.serve_process import write_paper_config
 
 ROB = (
     b'<Rob Type="KUKA"><RIst X="1400.0" Y="0.0" Z="1200.0" A="0.0" B="0.0" C="0.0"/>'
@@ -169,3 +173,40 @@ def test_missing_config_file_names_it_and_in_a_container_the_mount(tmp_path: Pat
     assert lines[1].endswith(
         "docker run --network host -v /path/to/cell.toml:/etc/fvs-rsi/config.toml:ro fvs-rsi serve"
     )
+
+
+@pytest.mark.parametrize("session", ["service", "own"])
+def test_a_killed_serve_leaves_no_process_behind(tmp_path: Path, session: str) -> None:
+    # SIGKILL (docker kill, the OOM killer, kill -9): no handler, no atexit, no daemon clean-up.
+    # "own": the worker in a session of its own, where a kill of the process group misses it.
+    cfg = write_paper_config(tmp_path / "cell.toml", 0)
+    text = cfg.read_text().replace("[vision]\n", f'[vision]\nworker_session = "{session}"\n', 1)
+    cfg.write_text(text)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fvs_rsi", "serve", "--config", str(cfg)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
+    assert proc.stdout is not None
+    started = set()
+    try:
+        deadline = time.monotonic() + 60
+        events: list[str] = []
+        while "vision worker started" not in events and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            with contextlib.suppress(ValueError):
+                events.append(json.loads(line).get("event"))
+        assert "vision worker started" in events, events
+        started = descendants(proc.pid)
+        assert len(started) >= 2  # the camera worker and multiprocessing's resource tracker
+        proc.kill()
+        proc.wait(10)
+        assert still_running_after(started, 1.0) == set()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+        for pid in still_running_after(started, 0.0):
+            os.kill(pid, signal.SIGKILL)

@@ -1,8 +1,11 @@
 """The worker process: start, observations from the synthetic camera, crash, restart, stop."""
 
+import multiprocessing as mp
 import os
 import signal
 import time
+from multiprocessing.connection import Connection
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +14,7 @@ from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.pose import angle_between_deg, invert, make_transform, pose_to_matrix
 from fvs_rsi.vision.worker import VisionWorker, pose_at
 from sim.synthetic_camera import SyntheticSourceFactory
+from tests.helpers import still_running_after
 
 # Camera looking along base +x (the default [vision.synthetic] hole is at x = 2.4 m, z = 1.1 m,
 # axis +x), image down = base −z; mounted on the flange with the optical axis along tool x.
@@ -23,6 +27,35 @@ class FailingFactory:
 
     def __call__(self):
         raise RuntimeError("no RealSense device connected")
+
+
+class _StuckSource:
+    """A camera whose read never comes back (a USB device hung in the driver's call)."""
+
+    def __init__(self, inside: Path) -> None:
+        self.inside = inside
+
+    def start(self) -> None:
+        pass
+
+    def next_frame(self, camera_pose):
+        self.inside.write_text("reading")
+        time.sleep(600.0)
+
+    @property
+    def finished(self) -> bool:
+        return False
+
+    def stop(self) -> None:
+        pass
+
+
+class StuckFactory:
+    def __init__(self, inside: Path) -> None:
+        self.inside = inside
+
+    def __call__(self) -> _StuckSource:
+        return _StuckSource(self.inside)
 
 
 def tcp_for_camera(worker: VisionWorker, cam_pos: tuple[float, float, float]) -> np.ndarray:
@@ -179,3 +212,30 @@ def test_the_worker_runs_below_the_service_on_the_other_cores(
         assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the service itself is untouched
     finally:
         worker.stop()
+
+
+def _service_with_a_stuck_camera(conn: Connection, inside: Path) -> None:
+    worker = VisionWorker(VisionConfig(), MOUNT, source_factory=StuckFactory(inside))
+    worker.start()  # from this process's main thread: the one the kernel watches
+    conn.send(worker.pid)
+    time.sleep(600.0)
+
+
+def test_a_worker_stuck_in_its_camera_ends_with_the_killed_service(tmp_path: Path) -> None:
+    # Its loop's parent.is_alive() check is never reached: only the kernel can end it.
+    inside = tmp_path / "inside"
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe()
+    service = ctx.Process(target=_service_with_a_stuck_camera, args=(child, inside))
+    service.start()
+    assert parent.poll(60.0)
+    worker_pid = parent.recv()
+    try:
+        assert wait_for(inside.exists, 60.0)
+        os.kill(service.pid, signal.SIGKILL)
+        assert still_running_after({worker_pid}, 1.0) == set()
+    finally:
+        service.kill()
+        service.join(5.0)
+        if still_running_after({worker_pid}, 0.0):
+            os.kill(worker_pid, signal.SIGKILL)
