@@ -56,7 +56,12 @@ PLACEMENTS = (
     "other:0",
 )
 _ROBOT_FIFO = 20
-_BUSY = "while True: pass"
+# Each load and share process first asks to die with this benchmark (child_lifetime): a busy
+# loop left behind by a killed benchmark would take a core until someone found it.
+_WITH_BENCH = (
+    f"from fvs_rsi.child_lifetime import die_with_parent; die_with_parent({os.getpid()})\n"
+)
+_BUSY = _WITH_BENCH + "while True: pass"
 
 
 def start_load(n: int) -> list[subprocess.Popen]:
@@ -76,7 +81,8 @@ def stop_load(load: list[subprocess.Popen]) -> None:
 
 _PINNED = "import os, sys; os.sched_setaffinity(0, [1]); os.nice(int(sys.argv[1])); exec({!r})"
 _SERVICE_LIKE = (  # 0.6 ms of work every 4 ms on core 0, like the service at the default scheduler
-    "import os, time\nos.sched_setaffinity(0, [0])\nwhile True:\n t = time.perf_counter()\n"
+    _WITH_BENCH
+    + "import os, time\nos.sched_setaffinity(0, [0])\nwhile True:\n t = time.perf_counter()\n"
     " while time.perf_counter() - t < 0.0006: pass\n time.sleep(0.0034)"
 )
 

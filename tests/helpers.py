@@ -5,11 +5,17 @@ Tests import from here, never from one another (a test module's tables belong to
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
+import signal
 import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
+from multiprocessing.connection import Connection
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,3 +113,36 @@ def still_running_after(pids: set[int], timeout_s: float) -> set[int]:
     while (left := {pid for pid in pids if running(pid)}) and time.monotonic() < end:
         time.sleep(0.01)
     return left
+
+
+def survivors_of_a_killed_parent(
+    parent_main: Callable[..., None], *args: Any, timeout_s: float = 1.0
+) -> set[int]:
+    """Run ``parent_main(conn, *args)`` in a spawned process, which sends the pids of the
+    children it started (once they run) and waits; SIGKILL it then (no handler, no atexit:
+    as docker kill or the OOM killer end a process); the children still running
+    ``timeout_s`` later. Every survivor is killed before this returns."""
+    ctx = mp.get_context("spawn")
+    conn, child_end = ctx.Pipe()
+    parent = ctx.Process(target=parent_main, args=(child_end, *args))
+    parent.start()
+    children: set[int] = set()
+    try:
+        assert conn.poll(120.0), "the parent process never said its children were running"
+        children = set(conn.recv())
+        assert children
+        os.kill(parent.pid, signal.SIGKILL)  # type: ignore[arg-type]
+        parent.join(10.0)
+        return still_running_after(children, timeout_s)
+    finally:
+        parent.kill()
+        parent.join(10.0)
+        for pid in still_running_after(children, 0.0):
+            os.kill(pid, signal.SIGKILL)
+
+
+def tell_pids(conn: Connection, pids: list[int]) -> None:
+    """What a ``survivors_of_a_killed_parent`` parent does once its children run: say who
+    they are, then wait to be killed."""
+    conn.send(pids)
+    time.sleep(600.0)

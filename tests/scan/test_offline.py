@@ -1,8 +1,6 @@
 """fvs_rsi.scan.offline against the synthetic D435: found in view, 0 % out of view, repeatable."""
 
-import multiprocessing as mp
 import os
-import signal
 from multiprocessing.connection import Connection
 
 import pytest
@@ -11,7 +9,7 @@ from fvs_rsi.config import VisionConfig
 from fvs_rsi.scan.grid import Grid, Viewpoint
 from fvs_rsi.scan.offline import measure_viewpoint, run_offline
 from sim.scan_cell import SyntheticViewpointCamera
-from tests.helpers import descendants, still_running_after
+from tests.helpers import descendants, survivors_of_a_killed_parent, tell_pids
 
 CAMERA = SyntheticViewpointCamera(VisionConfig())
 HOLE = CAMERA.t_base_hole()
@@ -51,26 +49,14 @@ def test_results_do_not_depend_on_the_number_of_processes() -> None:
 
 def _long_scan(conn: Connection) -> None:
     grid = Grid((0.6, 0.7, 0.8, 0.9), (0.0, 0.15), (0.0, 10.0), (0.0, 10.0))  # 32 viewpoints
-    run_offline(grid, CAMERA, HOLE, 50, 0.5, processes=2, on_result=lambda i, r: conn.send(i))
+
+    def first_done(_index: int, _result: object) -> None:  # the pool is working: its workers
+        tell_pids(conn, sorted(descendants(os.getpid())))
+
+    run_offline(grid, CAMERA, HOLE, 50, 0.5, processes=2, on_result=first_done)
 
 
 def test_a_killed_scan_leaves_no_pool_worker_behind() -> None:
     # A pool's worker waits for its next job for ever (it holds the job queue's write end
     # itself): SIGKILL the scan mid-way, and its two workers must go with it.
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe()
-    scan = ctx.Process(target=_long_scan, args=(child,))
-    scan.start()
-    started: set[int] = set()
-    try:
-        assert parent.poll(120.0)  # a first viewpoint done: the pool is working
-        started = descendants(scan.pid)
-        assert len(started) == 2  # the pool's workers (the resource tracker is this test's)
-        os.kill(scan.pid, signal.SIGKILL)
-        scan.join(10.0)
-        assert still_running_after(started, 1.0) == set()
-    finally:
-        scan.kill()
-        scan.join(10.0)
-        for pid in still_running_after(started, 0.0):
-            os.kill(pid, signal.SIGKILL)
+    assert survivors_of_a_killed_parent(_long_scan) == set()

@@ -1,6 +1,5 @@
 """The worker process: start, observations from the synthetic camera, crash, restart, stop."""
 
-import multiprocessing as mp
 import os
 import signal
 import time
@@ -14,7 +13,7 @@ from fvs_rsi.config import PoseConfig, VisionConfig
 from fvs_rsi.pose import angle_between_deg, invert, make_transform, pose_to_matrix
 from fvs_rsi.vision.worker import VisionWorker, pose_at
 from sim.synthetic_camera import SyntheticSourceFactory
-from tests.helpers import still_running_after
+from tests.helpers import survivors_of_a_killed_parent, tell_pids
 
 # Camera looking along base +x (the default [vision.synthetic] hole is at x = 2.4 m, z = 1.1 m,
 # axis +x), image down = base −z; mounted on the flange with the optical axis along tool x.
@@ -217,25 +216,11 @@ def test_the_worker_runs_below_the_service_on_the_other_cores(
 def _service_with_a_stuck_camera(conn: Connection, inside: Path) -> None:
     worker = VisionWorker(VisionConfig(), MOUNT, source_factory=StuckFactory(inside))
     worker.start()  # from this process's main thread: the one the kernel watches
-    conn.send(worker.pid)
-    time.sleep(600.0)
+    assert wait_for(inside.exists, 60.0)
+    tell_pids(conn, [worker.pid])
 
 
 def test_a_worker_stuck_in_its_camera_ends_with_the_killed_service(tmp_path: Path) -> None:
     # Its loop's parent.is_alive() check is never reached: only the kernel can end it.
-    inside = tmp_path / "inside"
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe()
-    service = ctx.Process(target=_service_with_a_stuck_camera, args=(child, inside))
-    service.start()
-    assert parent.poll(60.0)
-    worker_pid = parent.recv()
-    try:
-        assert wait_for(inside.exists, 60.0)
-        os.kill(service.pid, signal.SIGKILL)
-        assert still_running_after({worker_pid}, 1.0) == set()
-    finally:
-        service.kill()
-        service.join(5.0)
-        if still_running_after({worker_pid}, 0.0):
-            os.kill(worker_pid, signal.SIGKILL)
+    survivors = survivors_of_a_killed_parent(_service_with_a_stuck_camera, tmp_path / "inside")
+    assert survivors == set()
