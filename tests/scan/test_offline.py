@@ -1,11 +1,15 @@
 """fvs_rsi.scan.offline against the synthetic D435: found in view, 0 % out of view, repeatable."""
 
+import os
+from multiprocessing.connection import Connection
+
 import pytest
 
 from fvs_rsi.config import VisionConfig
 from fvs_rsi.scan.grid import Grid, Viewpoint
 from fvs_rsi.scan.offline import measure_viewpoint, run_offline
 from sim.scan_cell import SyntheticViewpointCamera
+from tests.helpers import descendants, survivors_of_a_killed_parent, tell_pids
 
 CAMERA = SyntheticViewpointCamera(VisionConfig())
 HOLE = CAMERA.t_base_hole()
@@ -41,3 +45,18 @@ def test_results_do_not_depend_on_the_number_of_processes() -> None:
     )
     assert one == two and sorted(seen) == [0, 1]
     assert [r.viewpoint for r in one] == grid.viewpoints()
+
+
+def _long_scan(conn: Connection) -> None:
+    grid = Grid((0.6, 0.7, 0.8, 0.9), (0.0, 0.15), (0.0, 10.0), (0.0, 10.0))  # 32 viewpoints
+
+    def first_done(_index: int, _result: object) -> None:  # the pool is working: its workers
+        tell_pids(conn, sorted(descendants(os.getpid())))
+
+    run_offline(grid, CAMERA, HOLE, 50, 0.5, processes=2, on_result=first_done)
+
+
+def test_a_killed_scan_leaves_no_pool_worker_behind() -> None:
+    # A pool's worker waits for its next job for ever (it holds the job queue's write end
+    # itself): SIGKILL the scan mid-way, and its two workers must go with it.
+    assert survivors_of_a_killed_parent(_long_scan) == set()
