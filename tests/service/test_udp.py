@@ -73,19 +73,30 @@ def test_the_answer_waiter_is_resolved_once_the_answer_is_out() -> None:
     assert resolved and b"<IPOC>104</IPOC>" in answer
 
 
+class KeepingSink:
+    """A record sink that keeps 30 new lists a record: a collection falls due (threshold 20)
+    inside every packet's answer, whatever state the heap of this test process is in."""
+
+    def __init__(self) -> None:
+        self.kept: list[list[list[CycleRecord]]] = []
+
+    def append(self, record: CycleRecord) -> None:
+        self.kept.append([[record] for _ in range(30)])
+
+
 def test_no_garbage_collection_runs_between_a_packet_and_its_answer() -> None:
     """A collection that falls due while the core computes runs once the answer is out: the
     timing ring's gc spans (gc.callbacks, as serve --timing-dump has them) never start between
-    a packet's receive and its send. A low threshold makes one fall due in most packets."""
+    a packet's receive and its send."""
     timing = CycleTiming(capacity=1000)
     watch = GcWatch(timing=timing)
-    records: list[CycleRecord] = []  # kept: the core's allocations are not all freed at once
+    sink = KeepingSink()
 
     async def scenario() -> None:
         loop = asyncio.get_running_loop()
         transport, _ = await loop.create_datagram_endpoint(
             lambda: RsiDatagramProtocol(
-                ServiceCore(records=records), None, ["127.0.0.1"], timing=timing
+                ServiceCore(records=sink), None, ["127.0.0.1"], timing=timing
             ),
             local_addr=("127.0.0.1", 0),
         )
@@ -113,8 +124,8 @@ def test_no_garbage_collection_runs_between_a_packet_and_its_answer() -> None:
         gc.set_threshold(*threshold)
         gc.callbacks.remove(watch)
     rows = timing.rows()
-    assert len(rows) == 300 and len(records) == 300
+    assert len(rows) == 300 and len(sink.kept) == 300
     spans = [start for kind, start, _ in timing.spans() if kind == "gc"]
-    assert len(spans) > 50  # collections did fall due, many times
+    assert len(spans) >= 300  # one fell due in every packet's answer, at least
     inside = [k for k, received, _, _, sent, _ in rows for t in spans if received <= t < sent]
     assert inside == []
