@@ -19,9 +19,16 @@ random axis in the image plane and rolled ±20°; the detector is told the radiu
 Then hole-less views (flat and tilted walls, spheres, flying pixels, a hole of twice the expected
 radius): any find is false. Then the time per 848x480 frame, full frame and tracked.
 
+``--hostile N``: N more hole-less views made to look like holes: flat and ±25° walls at
+0.25-1.5 m, each with invalid patches of the size looked for (radius f·(14-26 mm)/z, i.e.
+20 mm ± 30 %; Poisson mean 6, more at close range as the camera gives them) whose borders keep
+the default share of wrong disparities. Every find is listed with its range; the counts of
+depth-edge tests run and passed tell what the test's level (1e-4) explains.
+
     python benchmarks/bench_vision.py            # the short run (about a minute)
     python benchmarks/bench_vision.py --full     # the whole matrix (long)
     python benchmarks/bench_vision.py --repeat 3 # each detection timed 3 times, the least kept
+    python benchmarks/bench_vision.py --hostile 2000 --seed 1  # and the hostile hole-less set
 
 ``--repeat``: on a shared machine a detection is now and then slowed by the other processes (its
 thread CPU time too: caches, the other hyperthread); detect_hole is deterministic, so the least of
@@ -41,6 +48,7 @@ import numpy as np
 
 from fvs_rsi.config import VisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, invert
+from fvs_rsi.vision import detector
 from fvs_rsi.vision.detector import DetectorParams, HoleDetection, detect_hole
 from sim.d435 import REALISTIC, DepthArtifacts, SyntheticD435
 from sim.scene import BASE_DOWN, Hole, Scene, Sphere, single_hole_scene
@@ -148,6 +156,7 @@ def measure(
         "used": det.found and det.score >= MIN_QUALITY,
         "visible": frame.hole_visible,
         "reason": det.reason,
+        "score": det.score,
     }
     if det.found and det.t_cam_hole is not None and frame.t_cam_hole is not None:
         truth = frame.t_cam_hole
@@ -280,6 +289,68 @@ def blanks(count: int, seed: int) -> tuple[int, list[float], list[float]]:
     return false, times, cpu
 
 
+HOSTILE_PATCHES = 6.0  # Poisson mean of hole-sized invalid patches a hostile view
+HOSTILE_RADIUS_M = 0.02  # the hole looked for; its patches' radii within ± the tolerance
+HOSTILE_RANGE_M = (0.25, 1.5)  # the wall's distance along the optical axis before the view's tilt
+
+
+def hostile(count: int, seed: int) -> None:
+    """Hole-less views whose only round things are invalid patches of the hole's size, with
+    their borders' wrong disparities (in front and behind alike): every find is false. Prints
+    each find, and the depth-edge tests run and passed (each passes by chance with probability
+    below the test's level)."""
+    rng = np.random.default_rng(seed + 3)
+    cam = SyntheticD435(artifacts=REALISTIC, seed=seed + 3)
+    params = DetectorParams(expected_radius_m=HOSTILE_RADIUS_M)
+    r_lo_m, r_hi_m = (HOSTILE_RADIUS_M * (1.0 + k * params.radius_tolerance) for k in (-1, 1))
+    tests = [0, 0]  # depth-edge tests run, passed
+    real_test = detector._deeper_beyond_chance
+
+    def counted(behind_w: np.ndarray) -> bool:
+        passed = real_test(behind_w)
+        tests[0] += 1
+        tests[1] += passed
+        return passed
+
+    print("\n| hostile find | wall | range m | tilt deg | score | confident |")
+    print("|---|---|---|---|---|---|")
+    finds = confident = 0
+    detector._deeper_beyond_chance = counted
+    try:
+        for i in range(count):
+            tilted = i % 2 == 1
+            t_wall = T_WORLD_HOLE
+            if tilted:
+                turn = abc_to_matrix(0.0, rng.uniform(-25, 25), rng.uniform(-25, 25))
+                t_wall = T_WORLD_HOLE @ np.block(
+                    [[turn, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]
+                )
+            dist = rng.uniform(*HOSTILE_RANGE_M)
+            tilt = rng.uniform(0.0, 20.0)
+            f_px = cam.intrinsics.fx / dist
+            cam.artifacts = replace(
+                REALISTIC,
+                invalid_patches_per_frame=HOSTILE_PATCHES,
+                patch_radius_px=(f_px * r_lo_m, f_px * r_hi_m),
+            )
+            scene = Scene(t_world_wall=t_wall, holes=())
+            res = measure(cam, scene, view(rng, dist, tilt), params)
+            if res["reason"] is None:
+                finds += 1
+                confident += res["used"]
+                print(
+                    f"| {i} | {'tilted' if tilted else 'flat'} | {dist:.3f} | {tilt:.1f} | "
+                    f"{res['score']:.2f} | {'yes' if res['used'] else 'no'} |"
+                )
+    finally:
+        detector._deeper_beyond_chance = real_test
+    print(
+        f"\nhostile hole-less views: {count}, finds: {finds}, confident false finds "
+        f"(quality >= {MIN_QUALITY}): {confident}; depth-edge tests run {tests[0]}, passed "
+        f"{tests[1]} (chance at the level 1e-4: {tests[0] * 1e-4:.2f})"
+    )
+
+
 def tracked(frames: int, seed: int) -> tuple[list[float], list[float], int]:
     """A camera approaching the hole from 0.9 to 0.5 m, 1 mm and 0.05° a frame (about what the
     servo does at 30 fps): each frame detected in full and tracked (told the previous pose).
@@ -317,13 +388,26 @@ def main() -> None:
     parser.add_argument(
         "--repeat", type=int, default=1, help="time each detection N times, keep the least"
     )
+    parser.add_argument(
+        "--hostile", type=int, default=0, metavar="N", help="N hostile hole-less views too"
+    )
+    parser.add_argument(
+        "--hostile-only", action="store_true", help="only the hostile set (with --hostile N)"
+    )
     args = parser.parse_args()
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
+    if args.hostile < 0 or (args.hostile_only and args.hostile == 0):
+        parser.error("--hostile must be at least 0, and at least 1 with --hostile-only")
     global REPEAT
     REPEAT = args.repeat
     plan = FULL if args.full else SHORT
     t0 = time.perf_counter()
+    if args.hostile:
+        hostile(args.hostile, args.seed)
+        if args.hostile_only:
+            print(f"wall time {time.perf_counter() - t0:.0f} s")
+            return
     times, cpu = matrix(plan, args.seed)
     false, blank_times, blank_cpu = blanks(plan["blank"], args.seed)
     print(f"\nhole-less views: {plan['blank']}, false finds (quality >= {MIN_QUALITY}): {false}")

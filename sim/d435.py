@@ -26,10 +26,11 @@ or what lies behind), the back wall, spheres. Then, as a D435 gives it:
 - invalid patches (low texture, a specular spot): ragged blobs of no depth, on whose border
   ``patch_edge_outlier_share`` of the pixels that keep a depth keep it with a wrong disparity
   (±0.5-3 px: at 1 m, d = f·B/z ≈ 21 px, centimetres in front or behind alike);
-- close range (below ``close_range_m``, worst at the minimum range): speckle, i.e. up to
+- close range (below ``close_range_m``, worst from 0.3 m down to MinZ): speckle, i.e. up to
   ``close_speckle_max`` of the pixels drop out and the matching noise doubles, and more invalid
   patches;
-- range 0.3–3 m (outside -> 0) and Z16 quantisation at 1 mm units.
+- range MinZ–3 m (outside -> 0), MinZ = f·B/126 px (0.17 m at 848x480: the nearest depth whose
+  disparity the D4 matcher's 126 px search reaches), and Z16 quantisation at 1 mm units.
 
 Deterministic for a given seed and sequence of calls. Every frame carries its ground truth.
 """
@@ -48,6 +49,12 @@ from fvs_rsi.vision.intrinsics import D435_848X480, Intrinsics
 from sim.scene import Hole, Scene, Sphere
 
 BASELINE_M = 0.05  # D435 stereo baseline
+# The D4 ASIC's disparity search range at its default disparity shift (0): a point nearer than
+# f·B/126 has a disparity the matcher never tries, and gets no depth (MinZ).
+DISPARITY_SEARCH_PX = 126
+# Speckle is at its worst from here down to MinZ: the reference's "usable from about 0.2-0.3 m";
+# nearer than 0.3 m the projector's pattern saturates the imagers further, not less.
+_CLOSE_WORST_M = 0.3
 _RIM_SAMPLES = 64  # points on a rim circle used to bound its image box and judge visibility
 _PAD_PX = 3
 _VISIBLE_MARGIN_PX = 4.0
@@ -62,7 +69,7 @@ class DepthArtifacts:
 
     The defaults are what a D435 shows (issue #11): noise, invalid patches, the stereo shadow,
     and flying pixels in 10-50 % of the edge band (beside the shadow as at any other edge), rim
-    dropouts of up to a quarter of the rim, speckle of up to 15 % at the minimum range.
+    dropouts of up to a quarter of the rim, speckle of up to 15 % at 0.3 m and nearer.
     ``REALISTIC`` is the defaults, by name."""
 
     subpixel_rms_px: float = 0.08  # σ_d of stereo matching
@@ -74,7 +81,7 @@ class DepthArtifacts:
     patch_radius_px: tuple[float, float] = (4.0, 14.0)
     stereo_occlusion: bool = True  # the left band and the shadows beside foreground edges
     close_range_m: float = 0.45  # below this depth speckle and invalid patches grow
-    close_speckle_max: float = 0.15  # share of pixels dropped at the minimum range
+    close_speckle_max: float = 0.15  # share of pixels dropped at 0.3 m and nearer
     # An invalid patch's border as a D435 gives it: the matcher's confidence fails gradually
     # there, and of the border pixels that keep a depth (the ragged ±1.5 px band, about half
     # kept: 1-2 px wide) this share keeps one with a disparity error of ±(0.5-3) px, in front
@@ -122,7 +129,7 @@ IDEAL = DepthArtifacts(
 
 
 # What a D435 shows (the issue's ranges): mixed pixels in 10-50 % of the edge band, rim dropouts
-# of up to a quarter of the rim, speckle of up to 15 % at the minimum range: the defaults.
+# of up to a quarter of the rim, speckle of up to 15 % at 0.3 m and nearer: the defaults.
 REALISTIC = DepthArtifacts()
 
 
@@ -169,11 +176,18 @@ class SyntheticD435:
         intrinsics: Intrinsics = D435_848X480,
         artifacts: DepthArtifacts = DepthArtifacts(),
         seed: int = 0,
-        min_range_m: float = 0.3,
+        min_range_m: float | None = None,
         max_range_m: float = 3.0,
         depth_units_m: float = 0.001,
         baseline_m: float = BASELINE_M,
+        disparity_search_px: int = DISPARITY_SEARCH_PX,
     ) -> None:
+        """``min_range_m``: the nearest depth reported; None is the D435's MinZ, f·B over the
+        ``disparity_search_px`` (0.169 m at 848x480, f = 425 px, B = 50 mm)."""
+        if not baseline_m > 0.0 or not disparity_search_px >= 1:
+            raise ValueError("need baseline_m > 0 and disparity_search_px >= 1")
+        if min_range_m is None:
+            min_range_m = intrinsics.fx * baseline_m / disparity_search_px
         if not 0.0 < min_range_m < max_range_m:
             raise ValueError("need 0 < min_range_m < max_range_m")
         if not depth_units_m > 0.0 or max_range_m / depth_units_m > 65535:
@@ -440,6 +454,8 @@ class SyntheticD435:
         if scene.back_wall_m is None:
             return
         fx = self.intrinsics.fx
+        # The widest shadow, f·B·(1/z_front − 1/z_back) < f·B/z_front: nothing nearer than the
+        # minimum range has depth, so the D435's shadow is at most its disparity search wide.
         width_px = math.ceil(fx * self.baseline_m / self.min_range_m) + 1
         w = depth.shape[1]
         rows = np.nonzero((lo <= hi) & (lo > 0.0) & (lo < w))[0]
@@ -461,6 +477,8 @@ class SyntheticD435:
 
     def _occlude_left_band(self, depth: np.ndarray) -> None:
         """Pixels whose point falls left of the right imager's image (u − f·B/z < −0.5)."""
+        # The band is f·B/z wide (Intel's "invalid depth band"), so at most f·B/min_range: the
+        # disparity search range (126 px) at MinZ, where the nearest reported depth lies.
         fb = self.intrinsics.fx * self.baseline_m
         cols = min(depth.shape[1], math.ceil(fb / self.min_range_m) + 1)
         band = depth[:, :cols]
@@ -533,15 +551,17 @@ class SyntheticD435:
         depth[box][ring & (np.abs(off) < share * np.pi)] = 0.0
 
     def _closeness(self, depth: np.ndarray) -> np.ndarray | None:
-        """Per pixel, 0 at ``close_range_m`` and beyond, rising to 1 at the minimum range; None
-        when nothing is that close (or close-range effects are off)."""
+        """Per pixel, 0 at ``close_range_m`` and beyond, rising to 1 at 0.3 m (or the minimum
+        range, if farther) and 1 nearer; None when nothing is that close (or close-range effects
+        are off)."""
         arts = self.artifacts
-        if arts.close_speckle_max <= 0.0 or arts.close_range_m <= self.min_range_m:
+        worst_m = max(_CLOSE_WORST_M, self.min_range_m)
+        if arts.close_speckle_max <= 0.0 or arts.close_range_m <= worst_m:
             return None
         valid = depth > 0.0
         if not np.any(valid & (depth < arts.close_range_m)):
             return None
-        span = arts.close_range_m - self.min_range_m
+        span = arts.close_range_m - worst_m
         c = np.clip((arts.close_range_m - depth) / np.float32(span), 0.0, 1.0)
         c[~valid] = 0.0
         return c
@@ -581,7 +601,7 @@ class SyntheticD435:
         Returns the image box (v0, v1, u0, u1) of each."""
         lam = self.artifacts.invalid_patches_per_frame
         if closeness is not None:
-            lam *= 1.0 + 4.0 * float(np.mean(closeness))  # up to 5x at the minimum range
+            lam *= 1.0 + 4.0 * float(np.mean(closeness))  # up to 5x at 0.3 m and nearer
         boxes: list[tuple[int, int, int, int]] = []
         if lam <= 0.0:
             return boxes
@@ -635,6 +655,9 @@ class SyntheticD435:
         patch[hit] = (fb / disparity).astype(np.float32)
 
     def _quantise(self, depth: np.ndarray) -> np.ndarray:
+        # Nearer than MinZ the disparity lies beyond the matcher's search: no depth, never a
+        # clipped one. Only what falls nearer is cut: a patch border's outlier in front of a wall
+        # at 0.3 m (0.27 m at +3 px) is reported, as by a D435, and as those behind it are.
         in_range = (depth >= self.min_range_m) & (depth <= self.max_range_m)
         scaled = depth * np.float32(1.0 / self.depth_units_m) + np.float32(0.5)
         scaled[~in_range] = 0.0

@@ -113,9 +113,9 @@ _MIXED_BAND_PX = 2
 # A depth edge needs the off-wall pixels in that band to lie deeper than the wall beyond chance:
 # at most this probability that they would lie as far behind the wall as they do if each were in
 # front or behind with even odds and at like distances, as an invalid patch's border outliers
-# are (a disparity error of either sign; _deeper_beyond_chance). About 2.6 blobs a view reach
-# this test in a hostile hole-less set, six hole-sized blobs a view (docs/vision.md, honest
-# invalid patches): 0.5 false finds expected in 2,000 such views. 1e-5 lost frames of 20 mm
+# are (a disparity error of either sign; _deeper_beyond_chance). About 2.4 blobs a view reach
+# this test in a hostile hole-less set, six hole-sized blobs a view (bench_vision.py --hostile):
+# 0.5 false finds expected in 2,000 such views. 1e-5 lost frames of 20 mm
 # holes with nothing behind at 0.6 m (test_each_artifact_at_its_worst) and of a 10 mm one with
 # the stereo shadow over it (test_a_small_hole_at_working_range_is_found_in_every_frame).
 _DEPTH_EDGE_ALPHA = 1e-4
@@ -702,9 +702,9 @@ class _Run:
         if cand.reason is None:
             # A pixel nearer than the minimum range (or beyond the maximum) reads no depth: the
             # test looks only as far off the wall as both sides can show, so that a blob's
-            # outliers stay symmetric. The detector's range (0.15 m), not the synthetic camera's
-            # 0.3 m cut: a D435 reports to f·B/126 ≈ 0.17 m; taking 0.3 m here cost 2-5 % found
-            # on bench_vision's target sets (docs/vision.md, honest invalid patches).
+            # outliers stay symmetric. The detector's range (0.15 m), a little nearer than a
+            # D435's f·B/126 ≈ 0.17 m (the synthetic camera's too); taking 0.3 m here cost 2-5 %
+            # found on bench_vision's target sets (docs/vision.md, honest invalid patches).
             room = np.minimum(
                 np.float32(1.0 / self.p.min_range_m) - wp,
                 wp - np.float32(1.0 / self.p.max_range_m),

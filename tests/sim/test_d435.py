@@ -6,6 +6,7 @@ from scipy import ndimage
 
 from fvs_rsi.config import SyntheticVisionConfig
 from fvs_rsi.pose import abc_to_matrix, angle_between_deg, make_transform
+from fvs_rsi.vision.intrinsics import nominal_d435
 from sim.d435 import BASELINE_M, IDEAL, DepthArtifacts, SyntheticD435, artifacts_from_config
 from sim.scene import Hole, Scene, Sphere
 
@@ -51,8 +52,61 @@ def test_truth_follows_the_hole_frame_convention():
 
 
 def test_out_of_range_is_zero():
-    assert not render(wall(0.25, back_wall_m=None)).depth.any()
+    assert not render(wall(0.16, holes=())).depth.any()  # nearer than MinZ, 0.169 m
     assert not render(wall(3.2, back_wall_m=None)).depth.any()
+    # The override: a camera told 0.3 m reports nothing at 0.25 m.
+    near = SyntheticD435(artifacts=IDEAL, min_range_m=0.3).render(wall(0.25, holes=()), np.eye(4))
+    assert not near.depth.any()
+
+
+# A D435's nearest depth: f·B over the 126 px disparity search (425·0.05/126 = 0.1687 m).
+MIN_Z_M = FX * BASELINE_M / 126
+
+
+def test_the_nearest_depth_is_the_d435_min_z():
+    assert SyntheticD435().min_range_m == pytest.approx(MIN_Z_M)
+    vga = nominal_d435(640, 480)  # fx = 384 px: 0.152 m
+    assert SyntheticD435(intrinsics=vga).min_range_m == pytest.approx(384 * 0.05 / 126)
+    assert SyntheticD435(disparity_search_px=63).min_range_m == pytest.approx(2 * MIN_Z_M)
+    assert render(wall(0.2, holes=())).depth[240, 424] == 200
+    assert render(wall(0.17, holes=())).depth[240, 424] == 170
+    # A wall turned 60° about y from 0.2 m: its image-right part lies nearer than MinZ, and no
+    # pixel reads nearer, with every artifact on (noise, speckle, patches and their borders).
+    d = render(wall(0.2, holes=(), b_deg=60.0), artifacts=DepthArtifacts(), seed=2).depth
+    z = d[d > 0]
+    assert z.size > 0.2 * d.size and z.min() >= round(MIN_Z_M * 1000)
+    assert np.count_nonzero(z < 180) > 100  # ... down to it
+    assert not d[:, 560:].any()
+
+
+def test_a_patch_border_in_front_of_a_near_wall_is_reported():
+    # A wall at 0.3 m: d = f·B/z = 70.8 px, so a ±(0.5-3) px error puts a border outlier at
+    # 288-298 mm in front or 302-313 mm behind. Both are within a D435's range (0.169 m).
+    arts = replace(IDEAL, invalid_patches_per_frame=8.0, patch_edge_outlier_share=1.0)
+    d = np.concatenate(
+        [render(wall(0.3, holes=()), artifacts=arts, seed=s).depth.ravel() for s in range(4)]
+    ).astype(int)
+    front, behind = d[(d > 0) & (d < 300)], d[d > 300]
+    assert front.size > 100 and behind.size > 100
+    assert 0.8 < front.size / behind.size < 1.25
+    assert front.min() >= 287 and behind.max() <= 314
+
+
+def test_left_band_and_wall_shadow_of_a_near_wall():
+    # At 0.2 m the left band is f·B/z = 106 px wide (beyond the 72 px it could be at 0.3 m).
+    near = render(wall(0.2, holes=()), artifacts=OCCLUSION_ONLY).depth
+    assert not near[:, :105].any() and near[:, 108:].all()
+    # A 0.1 m wide wall at 0.2 m, a back wall 0.5 m behind it: the right imager misses
+    # f·B·(1/0.2 − 1/0.7) = 75.9 px of the back wall left of the wall's left edge (u = 318).
+    scene = wall(0.2, holes=(), width_m=0.1, back_wall_m=0.5, thickness_m=0.0)
+    row = render(scene, artifacts=OCCLUSION_ONLY).depth[240].astype(int)
+    left_edge = int(np.argmax(row == 200))
+    assert left_edge == pytest.approx(318, abs=1)
+    # Beyond the left band (f·B/0.7 m = 30.4 px) the back wall, then the shadow to the edge.
+    back = np.nonzero(row[:left_edge] == 700)[0]
+    assert back.min() == pytest.approx(30.4, abs=1.0)
+    assert left_edge - 1 - back.max() == pytest.approx(75.9, abs=1.5)
+    assert np.all(row[back.min() : back.max() + 1] == 700)
 
 
 def test_noise_follows_z_squared():

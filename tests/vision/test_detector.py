@@ -620,9 +620,10 @@ def test_camera_moved_not_the_wall():
 
 
 def test_speckle_at_the_minimum_range_is_refused_quickly():
-    # A wall at the D435's 0.3 m limit drops half its pixels one by one: ~1200 hole-sized
-    # regions. Only the largest are fitted (it once took 4–5 s a frame to fit them all).
-    frame = shot(wall_ahead(0.3), seed=1)
+    # A wall at the D435's limit (MinZ = f·B/126, 0.169 m) drops half its pixels one by one (the
+    # noise puts half of them nearer), speckle more: ~1200 hole-sized regions. Only the largest
+    # are fitted (it once took 4–5 s a frame to fit them all).
+    frame = shot(wall_ahead(SyntheticD435(artifacts=IDEAL).min_range_m), seed=1)
     assert (frame.depth == 0).mean() > 0.4
     t0 = time.perf_counter()
     det = detect(frame)
