@@ -303,14 +303,24 @@ def hostile(count: int, seed: int) -> None:
     cam = SyntheticD435(artifacts=REALISTIC, seed=seed + 3)
     params = DetectorParams(expected_radius_m=HOSTILE_RADIUS_M)
     r_lo_m, r_hi_m = (HOSTILE_RADIUS_M * (1.0 + k * params.radius_tolerance) for k in (-1, 1))
-    tests = [0, 0]  # depth-edge tests run, passed
+    # Depth-edge tests run, and passed at each level: the detector's own last. Under the
+    # symmetric null (a blob's border outliers) a test passes at level a with probability <= a,
+    # so the counts at the looser levels say whether the level explains what passes.
+    alpha = detector._DEPTH_EDGE_ALPHA
+    levels = (1e-2, 1e-3, alpha)
+    runs = [0]
+    passes = [0] * len(levels)
     real_test = detector._deeper_beyond_chance
 
     def counted(behind_w: np.ndarray) -> bool:
-        passed = real_test(behind_w)
-        tests[0] += 1
-        tests[1] += passed
-        return passed
+        runs[0] += 1
+        try:
+            for k, level in enumerate(levels):
+                detector._DEPTH_EDGE_ALPHA = level
+                passes[k] += real_test(behind_w)
+        finally:
+            detector._DEPTH_EDGE_ALPHA = alpha
+        return real_test(behind_w)
 
     print("\n| hostile find | wall | range m | tilt deg | score | confident |")
     print("|---|---|---|---|---|---|")
@@ -346,8 +356,11 @@ def hostile(count: int, seed: int) -> None:
         detector._deeper_beyond_chance = real_test
     print(
         f"\nhostile hole-less views: {count}, finds: {finds}, confident false finds "
-        f"(quality >= {MIN_QUALITY}): {confident}; depth-edge tests run {tests[0]}, passed "
-        f"{tests[1]} (chance at the level 1e-4: {tests[0] * 1e-4:.2f})"
+        f"(quality >= {MIN_QUALITY}): {confident}; depth-edge tests run {runs[0]}, passed at "
+        + ", ".join(
+            f"{level:g}: {n} (chance at most {runs[0] * level:.2f})"
+            for level, n in zip(levels, passes, strict=True)
+        )
     )
 
 

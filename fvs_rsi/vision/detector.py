@@ -710,6 +710,7 @@ class _Run:
                 wp - np.float32(1.0 / self.p.max_range_m),
             )
             band &= np.abs(diff) < room
+            band &= ~_out_of_the_window(off_wall)
             if not _deeper_beyond_chance(-diff[band]):
                 cand = replace(cand, reason="no_depth_edge")
         if cand.reason is None:
@@ -1000,6 +1001,24 @@ def _signed_rank_tails(n: int) -> np.ndarray:
     tails = np.cumsum(ways[::-1])[::-1] / 2.0**n
     tails.setflags(write=False)
     return tails
+
+
+def _out_of_the_window(off_wall: np.ndarray) -> np.ndarray:
+    """The off-wall pixels of a candidate's window connected, through off-wall pixels, to its
+    edge: a surface that goes on out of the window, e.g. the background beyond the wall's own
+    outline, not one seen through this rim. A hole's surface behind shows only inside its rim,
+    and its mixed pixels lie within a few pixels of it (the window reaches 4 px and more
+    beyond the candidate). A blob of no depth a pixel or two from the wall's outline takes the
+    background in (bench_vision --hostile: at 1-1.5 m the 2 m wall's outline is in view), and
+    its pixels behind the wall would otherwise say "a depth edge" beyond chance."""
+    labels, count = label4(off_wall)
+    if count == 0:
+        return off_wall
+    edge = np.concatenate((labels[0], labels[-1], labels[:, 0], labels[:, -1]))
+    out = np.zeros(count + 1, dtype=bool)
+    out[edge] = True
+    out[0] = False
+    return out[labels]
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ from fvs_rsi.vision.detector import (
     _bore_side,
     _deeper_beyond_chance,
     _effective_points,
+    _out_of_the_window,
     _plane_axes,
     _rays,
     detect_hole,
@@ -292,6 +293,51 @@ def test_a_depth_edge_is_off_wall_pixels_behind_beyond_chance():
     # 60 behind and 20 in front, those in front the nearer to the wall: a hole's rim, not a
     # sign count's 4e-6 but the ranks' 1e-14.
     assert _deeper_beyond_chance(np.concatenate((np.linspace(0.02, 0.2, 60), -np.full(20, 0.01))))
+
+
+def test_off_wall_pixels_reaching_out_of_the_window_are_another_surface():
+    # A candidate's window: the background beyond the wall's outline along its right edge,
+    # reached from the blob's side by a chain of off-wall pixels; a blob's border outliers
+    # (isolated, or a clump) inside. Only what goes on out of the window is another surface.
+    off = np.zeros((12, 14), dtype=bool)
+    off[:, 12:] = True  # the background, to the window's right edge
+    off[5, 8:12] = True  # a chain to it
+    off[3, 3] = True
+    off[6:8, 6:8] = True
+    off[0, 5] = True  # a pixel on the top edge: out of the window too
+    out = _out_of_the_window(off)
+    expected = np.zeros_like(off)
+    expected[:, 12:] = True
+    expected[5, 8:12] = True
+    expected[0, 5] = True
+    assert np.array_equal(out, expected)
+    assert not _out_of_the_window(np.zeros((5, 5), dtype=bool)).any()
+
+
+def test_a_blob_beside_the_walls_outline_is_no_hole():
+    # A wall's image-right outline at 1.4 m, the back wall 0.5 m behind it, and a blob of no
+    # depth of the hole's size (f·20 mm/z = 6.1 px) 1.5-2 px from the outline, its border ragged
+    # as a D435's (half the pixels within ±1.5 px of it dropped). Where the ragged border joins
+    # the blob to the background, the background's pixels are off the wall and behind it, but
+    # they are another surface, not one seen through a rim: main took 4 of these 60 for holes.
+    z_m = 1.4
+    scene = wall_ahead(z_m, holes=(), width_m=1.0, back_wall_m=0.5, thickness_m=0.0)
+    depth = shot(scene, seed=1, artifacts=replace(IDEAL, subpixel_rms_px=0.08)).depth
+    row = depth[240].astype(int)
+    outline = int(np.nonzero(np.abs(row - 1400) < 60)[0].max())  # the wall's last column
+    assert abs(int(row[outline + 3]) - 1900) < 60  # the back wall beyond it
+    v, u = np.mgrid[0:480, 0:848]
+    r_px = 425.0 * 0.02 / z_m
+    params = DetectorParams(expected_radius_m=0.02)
+    for gap_px in (1.5, 2.0):
+        dist = np.hypot(u - (outline - gap_px - r_px), v - 240.0)
+        border = np.abs(dist - r_px) < 1.5
+        for seed in range(30):
+            ragged = border & (np.random.default_rng(seed).random(dist.shape) < 0.5)
+            blob = depth.copy()
+            blob[(dist < r_px - 1.5) | ragged] = 0
+            det = detect_hole(blob, D435_848X480, CAMERA_DOWN, params=params)
+            assert not det.found, (gap_px, seed, det.score)
 
 
 @pytest.mark.parametrize("n", [5, 14, 40, 80, 81, 300])
