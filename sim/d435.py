@@ -657,7 +657,7 @@ class SyntheticD435:
     def _quantise(self, depth: np.ndarray) -> np.ndarray:
         # Nearer than MinZ the disparity lies beyond the matcher's search: no depth, never a
         # clipped one. Only what falls nearer is cut: a patch border's outlier in front of a wall
-        # at 0.3 m (0.27 m at +3 px) is reported, as by a D435, and as those behind it are.
+        # at 0.3 m (0.288 m at +3 px) is reported, as by a D435, and as those behind it are.
         in_range = (depth >= self.min_range_m) & (depth <= self.max_range_m)
         scaled = depth * np.float32(1.0 / self.depth_units_m) + np.float32(0.5)
         scaled[~in_range] = 0.0

@@ -388,3 +388,7 @@ def test_bad_scene_and_camera():
         Scene(t_world_wall=np.eye(4), back_wall_m=0.005, thickness_m=0.01)
     with pytest.raises(ValueError):
         SyntheticD435(min_range_m=2.0, max_range_m=1.0)
+    with pytest.raises(ValueError, match="disparity_search_px"):
+        SyntheticD435(disparity_search_px=0)
+    with pytest.raises(ValueError, match="baseline_m"):
+        SyntheticD435(baseline_m=0.0)
