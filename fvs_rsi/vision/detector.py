@@ -1007,8 +1007,10 @@ def _out_of_the_window(off_wall: np.ndarray) -> np.ndarray:
     """The off-wall pixels of a candidate's window connected, through off-wall pixels, to its
     edge: a surface that goes on out of the window, e.g. the background beyond the wall's own
     outline, not one seen through this rim. A hole's surface behind shows only inside its rim,
-    and its mixed pixels lie within a few pixels of it (the window reaches 4 px and more
-    beyond the candidate). A blob of no depth a pixel or two from the wall's outline takes the
+    and its mixed pixels lie within a few pixels of it; but the window reaches only 4 px beyond
+    the half-resolution candidate's box, 2 px beyond the full-resolution rim at worst, and a
+    chain of mixed pixels can touch its edge there (bench_vision --full: 2 of 950 frames lost,
+    a surface 5 cm behind). A blob of no depth a pixel or two from the wall's outline takes the
     background in (bench_vision --hostile: at 1-1.5 m the 2 m wall's outline is in view), and
     its pixels behind the wall would otherwise say "a depth edge" beyond chance."""
     labels, count = label4(off_wall)
