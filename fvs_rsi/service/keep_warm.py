@@ -11,9 +11,10 @@ returns, so the loop reads the packet at once (or, when none came, waits for it 
 
 The shadow is a second core built from the same settings with no record sink, fed each packet
 the real core answered and each observation the real core was given, in the same order, one
-cycle later: it replays the real core's inputs (its answers are the real core's, a cycle late,
-until something else is asked of the real core: a stop, a new target) and shares no mutable
-object with it. Its answers are dropped: never sent, never recorded, never told
+cycle later (a packet in the rehearsal before the next one, the observations after it once the
+next answer is out): it replays the real core's inputs (its answers are the real core's, a
+cycle late, until something else is asked of the real core: a stop, a new target) and shares
+no mutable object with it. Its answers are dropped: never sent, never recorded, never told
 to a listener, the vision worker or the binding. An exception in the rehearsal turns keep-warm
 off with one log line and leaves the real core as it was.
 """
@@ -73,6 +74,8 @@ class Rehearsal:
         # _MAX_PENDING (older ones are dropped: the shadow then sees lost packets, a worse
         # replica only).
         self._pending: list[tuple[bytes, float, list[_Observation]]] = []
+        # The observations after the last packet replayed, still to be replayed (catch_up).
+        self._owed: list[_Observation] = []
 
     def note(self, data: bytes, now_s: float) -> None:
         pending = self._pending
@@ -91,15 +94,26 @@ class Rehearsal:
             self._pending[-1][2].append((capture_time_s, found, copy, quality))
 
     def run(self) -> int:
-        """Replay the noted packets and observations on the shadow (its answers dropped); how
-        many packets were replayed."""
+        """Replay the noted packets and observations on the shadow (its answers dropped), in
+        the order the real core had them; how many packets were replayed. The observations
+        after the last packet are owed, for catch_up: run in the lead before the next packet,
+        taking a camera frame in (~0.2 ms, the fusion's interpolation) made that packet wait
+        for the rehearsal (at 30 fps, 5 % of the packets), and it is no part of the answer's
+        path to warm."""
         pending, self._pending = self._pending, []
         shadow = self._shadow
         for data, now_s, observations in pending:
+            self.catch_up()
             shadow.on_datagram(data, now_s)
-            for obs in observations:
-                shadow.on_observation(*obs)
+            self._owed = observations
         return len(pending)
+
+    def catch_up(self) -> None:
+        """Replay the observations owed since the last run (the edge calls it after the next
+        answer is out, in the idle rest of the cycle)."""
+        owed, self._owed = self._owed, []
+        for obs in owed:
+            self._shadow.on_observation(*obs)
 
 
 def keep_warm_wanted(rsi: RsiConfig, sched_fifo: bool, cpus: int) -> tuple[bool, str]:
@@ -182,6 +196,7 @@ class KeepWarm:
             elif dt > SESSION_GAP_S:  # a new session: the robot's clock may have a new rate
                 self.cycle_s = self._cycle_s
         rehearsal = self._rehearsal
+        rehearsal.catch_up()  # before this packet: the shadow has them in the real core's order
         rehearsal.note(data, now_s)
         if obs is not None:
             rehearsal.note_observation(obs.capture_time_s, obs.found, obs.t_cam_hole, obs.quality)

@@ -205,9 +205,37 @@ def test_the_shadow_is_a_replica_one_packet_behind_that_shares_nothing() -> None
         t = apply_relative_correction(t, np.array(korr[:3]) * 1e-3, korr[3:], "base")
     assert shadow.counters.cycles == real.counters.cycles - 1
     assert rehearsal.run() == 1
+    rehearsal.catch_up()
     assert shadow.counters == real.counters
     assert shadow.session_counters == real.session_counters
     assert shadow.fusion.counts == real.fusion.counts
+
+
+def test_a_frame_is_replayed_after_the_next_answer_not_in_the_lead_before_it() -> None:
+    """The rehearsal before a packet replays the packet before it; the frame the real core took
+    in after that packet is owed until catch_up (the edge calls it after the next answer), and
+    then the shadow has both, in the real core's order."""
+    shadow = ServiceCore(paper_settings())
+    rehearsal = Rehearsal(shadow)
+    t = paper_scenario.flange_start_matrix()
+    rehearsal.note(rob_packet(4, t), 0.0)
+    rehearsal.note_observation(0.0, True, seen(t), 0.95)
+    assert rehearsal.run() == 1
+    assert shadow.counters.cycles == 1 and shadow.fusion.counts["accepted"] == 0
+    rehearsal.catch_up()
+    assert shadow.fusion.counts["accepted"] == 1
+    rehearsal.catch_up()  # owed once
+    assert shadow.fusion.counts["accepted"] == 1
+    # A run with two packets noted (no rehearsal between them): the first one's frame between
+    # the two, the second's owed.
+    rehearsal.note(rob_packet(8, t), 0.004)
+    rehearsal.note_observation(0.004, True, seen(t), 0.95)
+    rehearsal.note(rob_packet(12, t), 0.008)
+    rehearsal.note_observation(0.008, True, seen(t), 0.95)
+    assert rehearsal.run() == 2
+    assert shadow.counters.cycles == 3 and shadow.fusion.counts["accepted"] == 2
+    rehearsal.catch_up()
+    assert shadow.fusion.counts["accepted"] == 3
 
 
 def test_a_shadow_with_a_record_sink_is_refused() -> None:
