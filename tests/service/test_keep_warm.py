@@ -218,8 +218,12 @@ def test_a_frame_is_replayed_after_the_next_answer_not_in_the_lead_before_it() -
     shadow = ServiceCore(paper_settings())
     rehearsal = Rehearsal(shadow)
     t = paper_scenario.flange_start_matrix()
-    rehearsal.note(rob_packet(4, t), 0.0)
-    rehearsal.note_observation(0.0, True, seen(t), 0.95)
+
+    def packet_and_frame(k: int) -> None:  # as the edge notes them: the packet, then the frame
+        rehearsal.note(rob_packet(4 * k, t), 0.004 * k)
+        rehearsal.note_observation(0.004 * k, True, seen(t), 0.95)
+
+    packet_and_frame(1)
     assert rehearsal.run() == 1
     assert shadow.counters.cycles == 1 and shadow.fusion.counts["accepted"] == 0
     rehearsal.catch_up()
@@ -228,10 +232,8 @@ def test_a_frame_is_replayed_after_the_next_answer_not_in_the_lead_before_it() -
     assert shadow.fusion.counts["accepted"] == 1
     # A run with two packets noted (no rehearsal between them): the first one's frame between
     # the two, the second's owed.
-    rehearsal.note(rob_packet(8, t), 0.004)
-    rehearsal.note_observation(0.004, True, seen(t), 0.95)
-    rehearsal.note(rob_packet(12, t), 0.008)
-    rehearsal.note_observation(0.008, True, seen(t), 0.95)
+    packet_and_frame(2)
+    packet_and_frame(3)
     assert rehearsal.run() == 2
     assert shadow.counters.cycles == 3 and shadow.fusion.counts["accepted"] == 2
     rehearsal.catch_up()
