@@ -397,8 +397,9 @@ class ToolConfig(PoseConfig):
     z: Annotated[float, _bounds("m", -1.0, 1.0)] = 0.0
 
 
-# The D435 sees nothing nearer than about 0.3 m; the alignment phase needs the hole in view with
-# some depth to spare (the tool's lateral corrections move the camera a little along its axis).
+# The D435's depth is usable from about 0.3 m (it reports none below MinZ, 0.17 m, and speckle
+# is worst below 0.3 m); the alignment phase needs the hole in view with some depth to spare
+# (the tool's lateral corrections move the camera a little along its axis).
 INSERTION_MIN_VIEW_M = 0.35
 
 
